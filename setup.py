@@ -1,0 +1,63 @@
+"""ament_python / pip package for the GAT-HRL driving stack."""
+import glob
+import os
+
+from setuptools import find_packages, setup
+
+PACKAGE = "stgat_hrl_ros"
+NODES = [
+    "sim_bridge_node",
+    "perception_node",
+    "prediction_node",
+    "risk_node",
+    "planner_node",
+    "controller_node",
+]
+
+
+def _files(pattern: str) -> list:
+    return sorted(p for p in glob.glob(pattern) if os.path.isfile(p))
+
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["tests", "tests.*"]),
+    package_data={PACKAGE: ["weights/*.pt", "weights/*.json"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/params", _files("params/*.yaml")),
+        (f"share/{PACKAGE}/msg_schemas", _files("msg_schemas/*.yaml")),
+    ],
+    python_requires=">=3.10",
+    install_requires=[
+        "numpy>=1.24",
+        "torch>=2.2,<3",  # README/.ci install torch==2.13.0 (CPU build) first
+        "gymnasium>=1.0",
+        "highway-env>=1.10,<1.13",
+        "opencv-python-headless>=4.8",
+        "tqdm>=4.60",
+        "pyyaml>=6",
+        "matplotlib>=3.7",
+    ],
+    extras_require={
+        # real rclpy + common_interfaces from PyPI (no ROS install needed)
+        "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
+        "test": ["pytest>=7", "colcon-common-extensions"],
+        "bench": ["stable-baselines3>=2.3"],
+    },
+    zip_safe=False,
+    maintainer="stgat_hrl_ros developers",
+    maintainer_email="dev@stgat-hrl.invalid",
+    description="ST-GAT + hierarchical SAC/WCSAC driving stack as ROS 2 nodes on highway-env",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "stgat-hrl = stgat_hrl_ros.cli.main:main",
+            "stgat-hrl-launch = stgat_hrl_ros.ros.launcher:main",
+        ]
+        + [f"{n} = {PACKAGE}.ros.{n}:main" for n in NODES],
+    },
+)

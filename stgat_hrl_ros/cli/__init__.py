@@ -1,0 +1,1 @@
+"""In-process command-line tools (no ROS needed): `stgat-hrl <subcommand>`."""

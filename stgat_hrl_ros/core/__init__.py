@@ -1,0 +1,1 @@
+"""ROS-free algorithms: features, prediction, risk, planning, control, RL. numpy/torch only."""

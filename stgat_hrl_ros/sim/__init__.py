@@ -1,0 +1,1 @@
+"""highway-env scenarios standing in for CARLA: roundabout and five-way intersection."""
