@@ -1,0 +1,39 @@
+"""`stgat-hrl evaluate`: success-rate table of a policy over seeded episodes (in-process or --graph)."""
+from __future__ import annotations
+
+import argparse
+
+from ..utils import atomic_write_json
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("evaluate", help="run a policy over N seeded episodes and write a JSON record")
+    p.add_argument("--scenario", required=True, choices=("roundabout", "fiveway"))
+    p.add_argument("--policy", required=True, help="idm | fsm-ttc | classical | gat-hrl | flat-sac | hrl-mlp")
+    p.add_argument("--episodes", type=int, default=300)
+    p.add_argument("--seed-start", type=int, default=100_000)
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--vehicles", type=int, default=None, help="traffic density (concurrent vehicles)")
+    p.add_argument("--sensor", choices=("front", "surround"), default="front")
+    p.add_argument("--graph", action="store_true", help="run through the ROS 2 node graph (launcher)")
+    p.add_argument("--json", required=True, help="output path (written atomically)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..evaluation import evaluate, format_table
+
+    if args.episodes < 1:
+        raise SystemExit("--episodes must be >= 1")
+    if args.graph:
+        from ..ros.launcher import run_graph
+
+        rec = run_graph(scenario=args.scenario, policy=args.policy, episodes=args.episodes,
+                        seed_start=args.seed_start, json_path=args.json, vehicles=args.vehicles,
+                        sensor=args.sensor)
+    else:
+        rec = evaluate(args.scenario, args.policy, args.episodes, args.seed_start, workers=args.workers,
+                       vehicles=args.vehicles, sensor=args.sensor)
+    atomic_write_json(args.json, rec)
+    print(format_table([rec]))
+    return 0

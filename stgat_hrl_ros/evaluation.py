@@ -1,0 +1,90 @@
+"""Episode runner behind `stgat-hrl evaluate`: seeded episodes, optional worker processes, and the
+result record (rates + per-episode detail) shared with the ROS bridge's JSON output."""
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from typing import Dict, Iterable, List, Optional
+
+from .core.types import OUTCOMES
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    scenario: str
+    policy: str
+    seed: int
+    vehicles: Optional[int] = None
+    sensor: str = "front"
+
+
+def run_episode(spec: EpisodeSpec) -> Dict:
+    """Drive one seeded episode to its outcome. Returns {seed, outcome, sim_time_s, steps}."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from .policies import make_driver
+    from .sim import make_env
+
+    env = make_env(spec.scenario, vehicles=spec.vehicles)
+    driver = make_driver(spec.policy, scenario=spec.scenario, sensor=spec.sensor)
+    obs, info = env.reset(seed=spec.seed)
+    driver.reset(info["route"], spec.seed)
+    steps = 0
+    while True:
+        obs, _, terminated, truncated, info = env.step(driver.act(obs))
+        steps += 1
+        if terminated or truncated:
+            break
+    env.close()
+    return {"seed": spec.seed, "outcome": info["outcome"], "sim_time_s": round(float(info["sim_time_s"]), 3),
+            "steps": steps}
+
+
+def summarise(scenario: str, policy: str, seed_start: int, details: List[Dict], **extra) -> Dict:
+    """The evaluation record: rates per outcome (they sum to 1) and the per-episode list."""
+    n = len(details)
+    if n == 0:
+        raise ValueError("no episodes to summarise")
+    unknown = {d["outcome"] for d in details} - set(OUTCOMES)
+    if unknown:
+        raise ValueError(f"episodes ended with unknown outcome(s) {sorted(unknown)}")
+    rec = {"scenario": scenario, "policy": policy, "episodes": n, "seed_start": seed_start}
+    for o in OUTCOMES:
+        rec[f"{o}_rate"] = sum(d["outcome"] == o for d in details) / n
+    rec["episodes_detail"] = sorted(details, key=lambda d: d["seed"])
+    rec.update(extra)
+    return rec
+
+
+def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers: int = 1,
+             vehicles: Optional[int] = None, sensor: str = "front", progress: bool = True) -> Dict:
+    """Run `episodes` seeds starting at `seed_start`; `workers` > 1 uses separate processes."""
+    from tqdm import tqdm
+
+    specs = [EpisodeSpec(scenario, policy, seed_start + i, vehicles, sensor) for i in range(episodes)]
+    bar = tqdm(total=len(specs), desc=f"{policy}@{scenario}", disable=not progress, unit="ep")
+    details: List[Dict] = []
+
+    def _tick(results: Iterable[Dict]):
+        for r in results:
+            details.append(r)
+            bar.update(1)
+            bar.set_postfix(success=f"{sum(d['outcome'] == 'success' for d in details) / len(details):.3f}")
+
+    if workers <= 1:
+        _tick(run_episode(s) for s in specs)
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            _tick(pool.map(run_episode, specs, chunksize=max(1, len(specs) // (workers * 8))))
+    bar.close()
+    return summarise(scenario, policy, seed_start, details, sensor=sensor, vehicles=vehicles)
+
+
+def format_table(records: List[Dict]) -> str:
+    """Plain-text table of evaluation records (one row per record)."""
+    head = f"{'scenario':<11}{'policy':<11}{'episodes':>9}{'success':>9}{'collision':>10}{'timeout':>9}{'offroad':>9}"
+    rows = [head, "-" * len(head)]
+    for r in records:
+        rows.append(f"{r['scenario']:<11}{r['policy']:<11}{r['episodes']:>9}{100 * r['success_rate']:>8.2f}%"
+                    f"{100 * r['collision_rate']:>9.2f}%{100 * r['timeout_rate']:>8.2f}%{100 * r['offroad_rate']:>8.2f}%")
+    return "\n".join(rows)

@@ -1,0 +1,36 @@
+"""Policy registry: a name on the command line -> a Driver (reset(route, seed), act(obs) -> cmd).
+
+Every driver sees the world through the same sensor rig and acts through the same low-level
+command, so their success rates are comparable.
+"""
+from __future__ import annotations
+
+from typing import Callable, Dict
+
+from .core.sensor import SensorRig
+
+POLICIES = ("idm", "fsm-ttc", "classical", "gat-hrl", "flat-sac", "hrl-mlp")
+
+
+def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front"):
+    """Build the driver called `name` for `scenario` with a 'front' or 'surround' sensor rig."""
+    rig = SensorRig(sensor)
+    builders: Dict[str, Callable] = {
+        "idm": lambda: _baselines().IDMDriver(sensor=rig),
+        "fsm-ttc": lambda: _baselines().FSMTTCDriver(sensor=rig),
+        "classical": lambda: _stack().ClassicalStack(scenario=scenario, sensor=sensor),
+    }
+    if name not in builders:
+        known = ", ".join(sorted(builders))
+        raise ValueError(f"unknown policy {name!r}; available here: {known}")
+    return builders[name]()
+
+
+def _baselines():
+    from .core import baselines
+    return baselines
+
+
+def _stack():
+    from .core import stack
+    return stack
