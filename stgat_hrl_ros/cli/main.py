@@ -14,6 +14,7 @@ _MODULES = (
     "stgat_hrl_ros.cli.predictor_tools",
     "stgat_hrl_ros.cli.rl_tools",
     "stgat_hrl_ros.cli.risk_tools",
+    "stgat_hrl_ros.cli.train_tools",
     "stgat_hrl_ros.cli.graph_tools",
 )
 
