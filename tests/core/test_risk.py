@@ -1,0 +1,244 @@
+"""SAT overlap on hand-made box pairs, exact box distance, and the risk penalty."""
+import time
+
+import numpy as np
+import pytest
+
+from stgat_hrl_ros.core.risk import (
+    RiskParams, assess_risk, obb_corners, obb_distance, obb_overlap, obb_sat_gap,
+)
+
+Q = np.pi / 4
+
+
+def box(x, y, yaw=0.0, L=4.0, W=2.0):
+    return np.array([x, y, yaw, L, W], dtype=float)
+
+
+@pytest.mark.parametrize("a,b,expected", [
+    (box(0, 0), box(4.0, 0), True),                 # touching end to end
+    (box(0, 0), box(4.01, 0), False),
+    (box(0, 0), box(0, 2.0), True),                 # touching side by side
+    (box(0, 0), box(0, 2.01), False),
+    (box(0, 0, L=10, W=10), box(1, 1), True),       # containment
+    (box(1, 1), box(0, 0, L=10, W=10), True),
+    (box(0, 0), box(1.0, 0.5, yaw=0.3), True),      # plain overlap
+])
+def test_sat_axis_aligned_cases(a, b, expected):
+    assert bool(obb_overlap(a, b)) is expected
+    assert bool(obb_overlap(b, a)) is expected
+
+
+def test_rotated_45_diamond_corner():
+    # unit-square diamond (rotated 45 deg), corner reaches sqrt(2)/2 from its centre
+    a = box(0, 0, L=2, W=2)                         # edge at x = 1
+    h = np.sqrt(2) / 2
+    assert obb_overlap(a, box(1 + h - 1e-6, 0, yaw=Q, L=1, W=1))
+    assert not obb_overlap(a, box(1 + h + 1e-6, 0, yaw=Q, L=1, W=1))
+
+
+def test_separated_only_along_a_non_coordinate_axis():
+    # two 45-deg boxes side by side along the diagonal: their AABBs overlap, the boxes do not
+    a = box(0, 0, yaw=Q, L=6, W=1)
+    n = np.array([-np.sin(Q), np.cos(Q)])           # a's left normal, a diagonal direction
+    b_sep = np.concatenate([1.2 * n, [Q, 6, 1]])    # 1.2 m apart centre to centre, width 1 -> 0.2 m gap
+    b_hit = np.concatenate([0.9 * n, [Q, 6, 1]])
+    ca, cb = obb_corners(a), obb_corners(b_sep)
+    assert ca[:, 0].max() > cb[:, 0].min() and ca[:, 1].max() > cb[:, 1].min()   # AABBs overlap
+    assert not obb_overlap(a, b_sep)
+    assert obb_overlap(a, b_hit)
+    assert obb_sat_gap(a, b_sep) == pytest.approx(0.2)
+    assert obb_distance(a, b_sep) == pytest.approx(0.2)
+
+
+def test_crossing_t_shape_and_broadcast():
+    a = box(0, 0, L=10, W=1)
+    b = box(0, 3, yaw=np.pi / 2, L=4, W=1)          # bottom end at y=1, a's top at 0.5
+    assert not obb_overlap(a, b)
+    assert obb_distance(a, b) == pytest.approx(0.5)
+    # broadcast (3,) x (1,) over leading dims
+    bs = np.stack([box(0, y, yaw=np.pi / 2, L=4, W=1) for y in (2.4, 2.6, 10)])
+    assert obb_overlap(bs, a[None]).tolist() == [True, False, False]
+
+
+def test_obb_distance_corner_to_corner():
+    a = box(0, 0, L=2, W=2)
+    b = box(4, 4, L=2, W=2)                          # corners (1,1) and (3,3)
+    assert obb_distance(a, b) == pytest.approx(2 * np.sqrt(2))
+    assert obb_sat_gap(a, b) == pytest.approx(2.0)   # SAT gap is a lower bound
+    assert obb_distance(a, box(0.5, 0, L=2, W=2)) == 0.0
+
+
+def straight(x0, v, T=30, dt=0.1, y=0.0, yaw=0.0):
+    t = dt * np.arange(1, T + 1)
+    return np.stack([x0 + v * t * np.cos(yaw), y + v * t * np.sin(yaw), np.full(T, yaw)], -1)
+
+
+def test_no_conflict():
+    ego = straight(0, 10)
+    pred = straight(0, 10, y=5.0)[None]              # parallel, 5 m to the left
+    r = assess_risk(ego, (4.5, 1.8), pred, np.array([[4.5, 1.8]]))
+    assert r.risk == 0 and not r.conflict
+    assert r.first_conflict_time == np.inf and r.first_conflict_index == -1
+    assert r.min_distance == pytest.approx(5.0)
+    assert r.min_gap == pytest.approx(3.2)
+
+
+def test_head_on_conflict_time_and_value():
+    ego = straight(0, 10)                             # ego at x = 1..30
+    pred = straight(40, 10, yaw=np.pi)[None]            # oncoming, x = 39..10, closing at 20 m/s
+    r = assess_risk(ego, (4.0, 2.0), pred, np.array([[4.0, 2.0]]), ids=np.array([17]),
+                    params=RiskParams(time_decay_s=np.inf))
+    # contact when the centre gap = 4 m: 40 - 20 t = 4 -> t = 1.8 s
+    assert r.first_conflict_time == pytest.approx(1.8)
+    assert r.first_conflict_step == 17
+    assert r.first_conflict_id == 17 and r.first_conflict_index == 0
+    assert r.risk == pytest.approx(1 / 38.0)           # 1 / centre distance at the first step
+    assert r.per_step_cost[16] == 0 and r.per_step_cost[17] == pytest.approx(1 / 38.0)
+    r2 = assess_risk(ego, (4.0, 2.0), pred, np.array([[4.0, 2.0]]))  # default tau = 3 s discount
+    assert r2.risk == pytest.approx(np.exp(-1.8 / 3.0) / 38.0)
+
+
+def test_risk_grows_as_distance_shrinks():
+    sizes = np.array([[4.0, 2.0]])
+    risks = []
+    for gap in (30.0, 20.0, 10.0, 5.0):
+        ego = straight(0, 10)
+        pred = straight(gap, 0.0)[None]                # stopped car ahead at `gap`
+        risks.append(assess_risk(ego, (4.0, 2.0), pred, sizes, params=RiskParams(time_decay_s=np.inf)).risk)
+    assert all(b > a > 0 for a, b in zip(risks, risks[1:])), risks
+    # floor at 1 m
+    r = assess_risk(straight(0, 0.0), (4, 2), straight(0.5, 0.0)[None], sizes).risk
+    assert r == pytest.approx(np.exp(-0.1 / 3.0) / 1.0)
+
+
+def test_margin_and_valid_mask():
+    ego = straight(0, 10)
+    pred = straight(0, 10, y=2.5)[None]               # 0.5 m lateral clearance
+    sizes = np.array([[4.0, 2.0]])
+    assert assess_risk(ego, (4, 2), pred, sizes).risk == 0
+    assert assess_risk(ego, (4, 2), pred, sizes, margin=0.6).first_conflict_time == pytest.approx(0.1)
+    hit = straight(20, 0.0)[None]
+    valid = np.ones((1, 30), bool)
+    valid[0, 10:] = False                              # prediction ends before the contact at ~1.6 s
+    bad = hit.copy()
+    bad[0, 10:] = np.nan
+    r = assess_risk(ego, (4, 2), bad, sizes, valid=valid)
+    assert r.risk == 0 and r.min_distance == pytest.approx(20 - 10 * 1.0)
+    with pytest.raises(ValueError, match="NaN"):
+        assess_risk(ego, (4, 2), bad, sizes)
+
+
+def test_first_conflict_picks_earliest_agent():
+    ego = straight(0, 10)
+    far = straight(25, 0.0)                            # hit at ~2.1 s
+    near = straight(12, 0.0, y=0.5)                    # hit at ~0.8 s
+    r = assess_risk(ego, (4, 2), np.stack([far, near]), np.array([[4, 2], [4, 2]]), ids=np.array([3, 9]))
+    assert r.first_conflict_id == 9 and r.first_conflict_time == pytest.approx(0.8)
+    assert r.agent_risk[1] > r.agent_risk[0] > 0
+
+
+def test_shapes_refused_and_empty():
+    ego = straight(0, 10)
+    r = assess_risk(ego, (4, 2), np.zeros((0, 30, 3)), np.zeros((0, 2)))
+    assert r.risk == 0 and r.min_distance == np.inf and r.per_step_cost.shape == (30,)
+    with pytest.raises(ValueError, match="pred"):
+        assess_risk(ego, (4, 2), np.zeros((1, 20, 3)), np.ones((1, 2)))
+    with pytest.raises(ValueError, match="ego_plan"):
+        assess_risk(ego[:, :2], (4, 2), np.zeros((1, 30, 3)), np.ones((1, 2)))
+    with pytest.raises(ValueError, match="sizes"):
+        assess_risk(ego, (4, 2), np.zeros((1, 30, 3)), np.ones((2, 2)))
+    with pytest.raises(ValueError, match="d_floor"):
+        RiskParams(d_floor_m=0)
+
+
+def test_speed_32_agents_30_steps():
+    rng = np.random.default_rng(1)
+    ego = straight(0, 10)
+    pred = np.concatenate([rng.uniform(-30, 30, (32, 30, 2)), rng.uniform(-3, 3, (32, 30, 1))], -1)
+    sizes = np.tile([4.5, 1.9], (32, 1))
+    assess_risk(ego, (4.5, 1.9), pred, sizes)
+    # CPU time of this process, best of 7 batches: robust to other processes sharing the CPU
+    # (measured ~0.3 ms idle; the margin path adds the exact distance on near pairs only)
+    for margin in (0.0, 1.0):
+        batches = []
+        for _ in range(7):
+            t0 = time.process_time()
+            for _ in range(30):
+                assess_risk(ego, (4.5, 1.9), pred, sizes, margin=margin)
+            batches.append((time.process_time() - t0) / 30)
+        assert min(batches) < 1e-3, f"margin {margin}: {min(batches) * 1e6:.0f} us per call"
+
+
+# ---- detector metrics used by `stgat-hrl risk-eval`
+def test_future_event_labels_window():
+    from stgat_hrl_ros.cli.risk_tools import future_event_labels
+
+    ev = np.zeros(10, bool)
+    ev[6] = True
+    # frame k is positive when the event is at k+1..k+3
+    assert future_event_labels(ev, 3).tolist() == [0, 0, 0, 1, 1, 1, 0, 0, 0, 0]
+    with pytest.raises(ValueError, match="window"):
+        future_event_labels(ev, 0)
+
+
+def test_detection_counts_and_average_precision():
+    from stgat_hrl_ros.cli.risk_tools import average_precision, detection_counts
+
+    scores = np.array([0.0, 0.02, 0.2, 0.5, 0.0, 0.1])
+    labels = np.array([0, 0, 1, 1, 1, 0], bool)
+    d = detection_counts(scores, labels, 0.1)
+    assert (d["tp"], d["fp"], d["fn"], d["tn"]) == (2, 1, 1, 2)
+    assert d["precision"] == pytest.approx(2 / 3) and d["recall"] == pytest.approx(2 / 3)
+    z = detection_counts(scores, labels, 0.0)              # threshold 0 = any predicted overlap
+    assert z["tp"] == 2 and z["fp"] == 2
+    assert np.isnan(detection_counts(scores, labels, 0.9)["precision"])
+    # ranking 0.5(+) 0.2(+) 0.1(-) 0.02(-): AP = 1/3 + 1/3 = 2/3 (one positive never fires)
+    assert average_precision(scores, labels) == pytest.approx(2 / 3)
+
+
+def _synthetic_rear_end_log():
+    """Ego at 10 m/s towards a car stopped 40 m ahead; the log ends with the collision."""
+    from stgat_hrl_ros.cli.risk_tools import EpisodeLog
+    from stgat_hrl_ros.core.types import EGO, EGO_FIELDS, OBJ, OBJ_FIELDS
+
+    K = 37                                         # gap 40 - 10*t hits the 4.5 m box length at t = 3.55 s
+    t = 0.1 * np.arange(K)
+    ego = np.zeros((K, len(EGO_FIELDS)))
+    ego[:, EGO["x"]], ego[:, EGO["vx"]], ego[:, EGO["speed"]] = 10 * t, 10.0, 10.0
+    ego[:, EGO["length"]], ego[:, EGO["width"]] = 4.5, 1.9
+    car = np.zeros(len(OBJ_FIELDS))
+    car[OBJ["id"]], car[OBJ["x"]], car[OBJ["length"]], car[OBJ["width"]] = 4, 40.0, 4.5, 1.9
+    far = car.copy()
+    far[OBJ["id"]], far[OBJ["y"]] = 9, 30.0       # never near
+    return EpisodeLog(seed=0, outcome="collision", t=t, ego=ego, objects=[np.stack([car, far])] * K)
+
+
+def test_risk_eval_pipeline_on_a_synthetic_rear_end():
+    from stgat_hrl_ros.cli.risk_tools import episode_scores, future_event_labels, near_miss_events
+
+    log = _synthetic_rear_end_log()
+    ev = near_miss_events(log, 1.0)
+    # box gap 40 - 10 t - 4.5 < 1 m from t > 3.45 s (frame 35), and the last (collision) frame
+    assert np.nonzero(ev)[0].tolist() == [35, 36]
+    labels = future_event_labels(ev, 20)
+    assert np.nonzero(labels)[0].tolist() == list(range(15, 36))
+    sc = episode_scores(log, ("cv", "oracle"), "front", 20, RiskParams())
+    for name in ("cv", "oracle"):
+        fired = np.nonzero(sc[name] > 0)[0]
+        # overlap predicted within 2 s once the centre gap <= 20 m + box length: t >= 1.55 s
+        assert fired.min() == 16, (name, fired)
+        assert np.all(np.diff(sc[name][16:-1]) > 0)   # risk grows as the distance shrinks
+
+
+def test_margin_is_euclidean_not_square_corners():
+    ego = np.zeros((1, 3))
+    ego_size = (2.0, 2.0)                               # corners at (+-1, +-1)
+    d = 1.2                                             # corner-to-corner gap along the diagonal
+    off = 2.0 + d / np.sqrt(2)
+    pred = np.array([[[off, off, 0.0]]])
+    sizes = np.array([[2.0, 2.0]])
+    assert obb_distance(box(0, 0, L=2, W=2), box(off, off, L=2, W=2)) == pytest.approx(d)
+    # an inflated rectangle (1 m per side) would overlap here; the exact margin test does not
+    assert not assess_risk(ego, ego_size, pred, sizes, margin=1.0).conflict
+    assert assess_risk(ego, ego_size, pred, sizes, margin=1.25).conflict

@@ -1,0 +1,88 @@
+"""Front-camera FOV filter: wedge edges, corner-in-FOV, range, surround, parameter validation."""
+import numpy as np
+import pytest
+
+from stgat_hrl_ros.core.sensor import SensorRig
+from stgat_hrl_ros.core.types import EGO, EGO_FIELDS, OBJ, OBJ_FIELDS
+
+
+def ego(x=0.0, y=0.0, yaw=0.0):
+    e = np.zeros(len(EGO_FIELDS))
+    e[EGO["x"]], e[EGO["y"]], e[EGO["yaw"]] = x, y, yaw
+    e[EGO["length"]], e[EGO["width"]] = 5.0, 2.0
+    return e
+
+
+def obj(x, y, yaw=0.0, L=0.01, W=0.01, id_=0):
+    r = np.zeros(len(OBJ_FIELDS))
+    r[OBJ["id"]], r[OBJ["x"]], r[OBJ["y"]], r[OBJ["yaw"]] = id_, x, y, yaw
+    r[OBJ["length"]], r[OBJ["width"]] = L, W
+    return r
+
+
+def bearing_point(deg, dist):
+    return obj(dist * np.cos(np.deg2rad(deg)), dist * np.sin(np.deg2rad(deg)))
+
+
+def test_wedge_edges_point_objects():
+    rig = SensorRig("front", fov_deg=90.0, range_m=50.0)
+    objs = np.stack([bearing_point(44.0, 20), bearing_point(46.0, 20), bearing_point(-44.0, 20),
+                     bearing_point(-46.0, 20), bearing_point(180.0, 5)])
+    assert rig.visible(ego(), objs).tolist() == [True, False, True, False, False]
+
+
+def test_wedge_follows_ego_pose():
+    rig = SensorRig("front", 90.0, 50.0)
+    e = ego(100.0, 50.0, yaw=np.pi / 2)       # facing north
+    objs = np.stack([obj(100.0, 70.0), obj(120.0, 50.0), obj(100.0, 30.0)])
+    assert rig.visible(e, objs).tolist() == [True, False, False]
+
+
+def test_corner_in_fov_makes_visible():
+    rig = SensorRig("front", 90.0, 50.0)
+    # centre at bearing 50.2 deg (outside the 45 deg half-FOV), but the front-right corner
+    # (12.5, 10.0) is at 38.7 deg -> visible
+    car = obj(10.0, 12.0, yaw=0.0, L=5.0, W=4.0)
+    assert np.degrees(np.arctan2(12.0, 10.0)) > 45
+    assert rig.visible(ego(), car[None]).tolist() == [True]
+    tiny = obj(10.0, 12.0, L=0.1, W=0.1)       # same centre, no corner inside
+    assert rig.visible(ego(), tiny[None]).tolist() == [False]
+
+
+def test_range_and_surround():
+    front = SensorRig("front", 90.0, range_m=30.0)
+    surround = SensorRig("surround", range_m=30.0)
+    objs = np.stack([obj(29.9, 0.0), obj(30.1, 0.0), obj(-10.0, 0.0), obj(0.0, -29.0), obj(-31.0, 0.0)])
+    assert front.visible(ego(), objs).tolist() == [True, False, False, False, False]
+    assert surround.visible(ego(), objs).tolist() == [True, False, True, True, False]
+    # a long vehicle whose rear corners are in range although its centre is not
+    truck = obj(33.0, 0.0, L=8.0, W=2.5)
+    assert front.visible(ego(), truck[None]).tolist() == [True]
+
+
+def test_mount_offset_and_filter():
+    rig = SensorRig("front", 90.0, 50.0, mount_x_m=2.0)
+    objs = np.stack([obj(3.0, 1.5, id_=1), obj(1.0, 0.5, id_=2)])   # 45 deg from the centre, 56 deg from the mount
+    assert rig.visible(ego(), objs).tolist() == [False, False]
+    assert SensorRig("front", 90.0, 50.0).visible(ego(), objs).tolist() == [True, True]
+    assert rig.filter(ego(), np.zeros((0, len(OBJ_FIELDS)))).shape == (0, len(OBJ_FIELDS))
+    assert SensorRig().filter(ego(), objs)[:, OBJ["id"]].tolist() == [1, 2]
+
+
+@pytest.mark.parametrize("kw,msg", [(dict(fov_deg=0.0), "fov_deg"), (dict(fov_deg=361.0), "fov_deg"),
+                                     (dict(range_m=0.0), "range_m"), (dict(kind="lidar"), "kind"),
+                                     (dict(fov_deg=float("nan")), "fov_deg")])
+def test_bad_params(kw, msg):
+    with pytest.raises(ValueError, match=msg):
+        SensorRig(**kw)
+
+
+def test_fov_360_sees_behind():
+    assert SensorRig("front", 360.0, 50.0).visible(ego(), obj(-10.0, 0.0)[None]).tolist() == [True]
+
+
+def test_bad_inputs():
+    with pytest.raises(ValueError, match="shape"):
+        SensorRig().visible(ego(), np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="NaN"):
+        SensorRig().visible(ego(), obj(np.nan, 0)[None])
