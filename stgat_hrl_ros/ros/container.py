@@ -1,0 +1,72 @@
+"""Several stage nodes in one process (like a ROS 2 component container), one executor.
+
+    python -m stgat_hrl_ros.ros.container perception_node prediction_node planner_node risk_node \
+        controller_node --ros-args --params-file params/roundabout.yaml
+
+Each node is exactly the node its own console script runs (same parameters, topics, diagnostics);
+messages still travel through DDS, but a frame passes from stage to stage inside one thread
+instead of waking five processes, which removes most of the per-hop scheduling latency on a
+loaded machine. `stgat-hrl-launch --container` uses it for the five stage nodes.
+"""
+from __future__ import annotations
+
+import sys
+from typing import Callable, Dict, List, Optional
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+
+from .common import ParameterError, make_executor
+
+CONTAINABLE = ("perception_node", "prediction_node", "planner_node", "risk_node", "controller_node")
+
+
+def _factories() -> Dict[str, Callable]:
+    from .controller_node import ControllerNode
+    from .perception_node import PerceptionNode
+    from .planner_node import PlannerNode
+    from .prediction_node import PredictionNode
+    from .risk_node import RiskNode
+
+    return {"perception_node": PerceptionNode, "prediction_node": PredictionNode, "planner_node": PlannerNode,
+            "risk_node": RiskNode, "controller_node": ControllerNode}
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    import os
+
+    argv = list(sys.argv[1:] if args is None else args)
+    cut = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
+    names, ros_args = argv[:cut], argv[cut:]
+    unknown = [n for n in names if n not in CONTAINABLE]
+    if not names or unknown:
+        print(f"usage: container NODE... [--ros-args ...]; NODE in {CONTAINABLE}; unknown: {unknown}",
+              file=sys.stderr)
+        return 2
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    nodes = []
+    rc = 0
+    try:
+        rclpy.init(args=["container"] + ros_args)
+        fac = _factories()
+        executor = make_executor()
+        for n in names:
+            try:
+                node = fac[n]()
+            except ParameterError as e:
+                print(f"[{n}] {e}", file=sys.stderr, flush=True)
+                return 2
+            nodes.append(node)
+            executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())

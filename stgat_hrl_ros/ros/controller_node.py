@@ -1,0 +1,105 @@
+"""controller_node: /planning/trajectory/points + /prediction/latent + /risk/assessment + /sim/ego/state
+-> /control/command (steer, throttle, brake, turn_signal), stamped with the frame it answers.
+
+kind: stanley (Stanley lateral + PI speed, brakes for predicted conflicts) | wcsac (issue 5).
+Stale inputs: when frame k's ego state has waited `stale_timeout_s` (wall clock) without the
+plan / risk / latent of frame k, the node answers frame k with core.types.safe_command() (full
+brake) and counts it (`stale_brakes` on /diagnostics).
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+from rclpy.clock import Clock, ClockType
+
+from ..core.types import safe_command
+from . import codec
+from .common import FrameSync, PipelineNode, PlanCache, RouteBook, build_stage, declare, declare_dataclass, run_node
+
+
+class ControllerNode(PipelineNode):
+    NODE_NAME = "controller_node"
+
+    def warn_keys(self):
+        return ("stale_brakes",)
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        from ..core import stack
+        from ..core.control import SpeedParams, StanleyParams
+
+        kind = declare(self, "kind", "stanley", "tracking controller", choices=("stanley", "wcsac"))
+        self.stale_timeout = declare(self, "stale_timeout_s", 1.0,
+                                     "[s] wall time a frame may wait for its inputs before the node brakes",
+                                     lo=0.01, hi=60.0)
+        tracker = declare_dataclass(self, "tracker", stack.TrackerParams, "tracker")
+        stanley = declare_dataclass(self, "stanley", StanleyParams, "Stanley lateral law")
+        speed = declare_dataclass(self, "speed", SpeedParams, "PI speed controller")
+        self.stage = build_stage("kind", lambda: stack.ControllerStage(kind, params=tracker, stanley=stanley,
+                                                                       speed=speed))
+        self.diag.counters["stale_brakes"] = 0
+        self.episode = None
+        self.routes = RouteBook()
+        self.pub = self.publisher("/control/command")
+        self.sync = FrameSync(("ego", "plan", "latent", "risk"), self.on_frame,
+                              extra_ready=lambda slot: self._route_for(slot["ego"]) is not None,
+                              on_rewind=self._rewind)
+        self.subscribe("/sim/ego/route", lambda m: m, lambda m, v: self._route(self.routes.put_path(m)))
+        self.subscribe("/sim/ego/route_info", codec.decode_route_info,
+                       lambda m, v: self._route(self.routes.put_info(m)))
+        self.subscribe("/sim/ego/state", codec.decode_ego_state, lambda m, v: self.sync.put("ego", v.stamp_ns, v))
+        self.subscribe("/planning/trajectory/points", PlanCache().decode,
+                       lambda m, v: self.sync.put("plan", codec.header_ns(m), v))
+        self.subscribe("/prediction/latent", codec.decode_latent,
+                       lambda m, v: self.sync.put("latent", codec.header_ns(m), v))
+        self.subscribe("/risk/assessment", lambda m: m,  # validated with the frame's exact t below
+                       lambda m, v: self.sync.put("risk", codec.header_ns(m), codec.decode_risk(m, t=0.0)))
+        self.watchdog = self.create_timer(min(0.05, self.stale_timeout / 4), self._watchdog,
+                                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _route_for(self, ego):
+        return self.routes.for_episode(ego.episode, ego.stamp_ns)
+
+    def _rewind(self) -> None:
+        self.episode = None
+        self.get_logger().warning("frame stamps went back (the bridge restarted): stage reset at the next frame")
+
+    def _route(self, rm) -> None:
+        if rm is not None:
+            self.sync.retry()
+
+    def on_frame(self, stamp_ns: int, slot) -> None:
+        ego = slot["ego"]
+        if ego.episode != self.episode:
+            self.stage.reset(self._route_for(ego).route)
+            self.episode = ego.episode
+        risk = slot["risk"]
+        risk.t = ego.t
+        cmd = self.guarded(lambda: self.stage.step(ego.t, ego.ego, slot["plan"], slot["latent"], risk))
+        if cmd is None:
+            cmd = safe_command()
+        self.pub.publish(codec.encode_command(stamp_ns, cmd))
+        self.diag.count("frames")
+
+    def _watchdog(self) -> None:
+        now = time.monotonic()
+        late = [s for s, slot in self.sync.pending.items()
+                if "ego" in slot and now - self.sync.arrived_wall.get(s, now) > self.stale_timeout]
+        if not late:
+            return
+        newest = max(late)
+        for s in late:
+            self.sync.take(s)
+        self.pub.publish(codec.encode_command(newest, safe_command()))
+        self.diag.count("stale_brakes")
+        self.get_logger().warning(f"inputs stale for {len(late)} frame(s): safe command (full brake)",
+                                  throttle_duration_sec=1.0)
+
+
+def main(args=None) -> int:
+    return run_node(ControllerNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,292 @@
+"""`stgat-hrl-launch`: start the six nodes as separate processes and run N episodes.
+
+    stgat-hrl-launch --scenario roundabout --episodes 20 --seed-start 100000 --json out.json
+
+Each node runs as its own process (`python -m stgat_hrl_ros.ros.<node> --ros-args --params-file
+params/<scenario>.yaml --params-file <overrides>`), in its own session so that a terminal's
+Ctrl-C reaches only the launcher, which then stops the nodes: SIGINT to each process group,
+SIGKILL after a timeout, never by name. A stage node that dies is restarted (counted; more than
+`--max-restarts` per node is a failure). The run ends when the bridge has written the JSON.
+
+DDS stays on this machine by default: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless the user
+set it. The ROS domain is the user's ROS_DOMAIN_ID, or one derived from the pid (printed).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence
+
+import yaml
+
+PACKAGE = "stgat_hrl_ros"
+STAGES = ("perception_node", "prediction_node", "planner_node", "risk_node", "controller_node")
+BRIDGE = "sim_bridge_node"
+NODES = STAGES + (BRIDGE,)
+CONTAINER = "stage_container"
+
+# policy -> stage kinds (the same stages the in-process policy of that name chains)
+POLICY_PARAMS: Dict[str, Dict[str, Dict[str, object]]] = {
+    "classical": {"prediction_node": {"kind": "cv"}, "planner_node": {"kind": "rule"},
+                  "controller_node": {"kind": "stanley"}},
+    "gat-hrl": {"prediction_node": {"kind": "stgat"}, "planner_node": {"kind": "sac"},
+                "controller_node": {"kind": "wcsac"}},
+}
+
+
+def params_dir() -> Path:
+    """params/ of the installed package (ament index) when present, else of this source tree."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        p = Path(get_package_share_directory(PACKAGE)) / "params"
+        if p.is_dir():
+            return p
+    except Exception:  # noqa: BLE001 - not installed through colcon / no AMENT_PREFIX_PATH
+        pass
+    return Path(__file__).resolve().parents[2] / "params"
+
+
+def graph_env(base: Optional[Dict[str, str]] = None) -> Dict[str, str]:
+    env = dict(os.environ if base is None else base)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if not env.get("ROS_DOMAIN_ID"):
+        env["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 200)
+    env.setdefault("OMP_NUM_THREADS", "1")
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    return env
+
+
+def stop_process(proc: subprocess.Popen, timeout: float = 5.0) -> Optional[int]:
+    """SIGINT to the process group, SIGKILL after `timeout`. Returns the exit code."""
+    if proc.poll() is not None:
+        return proc.returncode
+    try:
+        os.killpg(proc.pid, signal.SIGINT)
+    except ProcessLookupError:
+        return proc.wait()
+    try:
+        return proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        return proc.wait()
+
+
+class GraphLauncher:
+    """Start, supervise and stop the node graph for one evaluation run."""
+
+    def __init__(self, scenario: str, episodes: int, seed_start: int, json_path: Optional[str],
+                 policy: str = "classical", params_files: Sequence[str] = (), vehicles: Optional[int] = None,
+                 sensor: str = "front", overrides: Optional[Dict[str, Dict[str, object]]] = None,
+                 max_restarts: int = 3, log_dir: Optional[str] = None, env: Optional[Dict[str, str]] = None,
+                 verbose: bool = True, stop_timeout: float = 5.0, container: bool = False):
+        if policy not in POLICY_PARAMS:
+            raise ValueError(f"policy {policy!r} has no node graph; available: {sorted(POLICY_PARAMS)}")
+        self.scenario, self.episodes, self.seed_start = scenario, int(episodes), int(seed_start)
+        self.json_path = str(Path(json_path).resolve()) if json_path else ""
+        self.policy, self.vehicles, self.sensor = policy, vehicles, sensor
+        scen = params_dir() / f"{scenario}.yaml"
+        if not scen.is_file():
+            raise FileNotFoundError(f"no parameter file for scenario {scenario!r}: {scen}")
+        self.params_files = [str(scen)] + [str(Path(p).resolve()) for p in params_files]
+        self.overrides = overrides or {}
+        self.max_restarts = int(max_restarts)
+        self.log_dir = Path(log_dir) if log_dir else None
+        self.env = graph_env(env)
+        self.verbose = verbose
+        self.stop_timeout = stop_timeout
+        self.procs: Dict[str, subprocess.Popen] = {}
+        # container: the five stage nodes in one process (ros/container.py), the bridge apart
+        self.units = ((CONTAINER,) if container else STAGES)
+        self.restarts: Dict[str, int] = {n: 0 for n in self.units + (BRIDGE,)}
+        self._tmp = tempfile.TemporaryDirectory(prefix="stgat_hrl_launch_")
+        self._logs: List = []
+
+    def say(self, msg: str) -> None:
+        if self.verbose:
+            print(f"[stgat-hrl-launch] {msg}", flush=True)
+
+    # ---------------------------------------------------------------- parameters
+    def _override_file(self) -> str:
+        node_params: Dict[str, Dict[str, object]] = {n: {} for n in NODES}
+        for node, kv in POLICY_PARAMS[self.policy].items():
+            node_params[node].update(kv)
+        node_params[BRIDGE].update(scenario=self.scenario, episodes=self.episodes, seed_start=self.seed_start,
+                                   results_json=self.json_path, policy=self.policy, sensor=self.sensor)
+        if self.vehicles is not None:
+            node_params[BRIDGE]["vehicles"] = int(self.vehicles)
+        node_params["perception_node"]["sensor"] = self.sensor
+        for node, kv in self.overrides.items():
+            node_params.setdefault(node, {}).update(kv)
+        doc = {n: {"ros__parameters": kv} for n, kv in node_params.items() if kv}
+        path = Path(self._tmp.name) / "overrides.yaml"
+        path.write_text(yaml.safe_dump(doc, sort_keys=True))
+        return str(path)
+
+    # ---------------------------------------------------------------- processes
+    def command(self, node: str, override: str) -> List[str]:
+        if node == CONTAINER:
+            cmd = [sys.executable, "-m", f"{PACKAGE}.ros.container", *STAGES, "--ros-args"]
+        else:
+            cmd = [sys.executable, "-m", f"{PACKAGE}.ros.{node}", "--ros-args"]
+        for p in self.params_files + [override]:
+            cmd += ["--params-file", p]
+        return cmd
+
+    def _start(self, node: str, override: str) -> None:
+        out = None
+        if self.log_dir is not None:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+            out = open(self.log_dir / f"{node}.log", "ab")
+            self._logs.append(out)
+        self.procs[node] = subprocess.Popen(self.command(node, override), env=self.env, start_new_session=True,
+                                            stdout=out, stderr=subprocess.STDOUT if out else None)
+
+    def run(self) -> int:
+        """Start everything, supervise until the bridge exits; returns the exit status."""
+        override = self._override_file()
+        self.say(f"{self.scenario}: {self.episodes} episode(s) from seed {self.seed_start}, policy {self.policy}, "
+                 f"ROS_DOMAIN_ID={self.env['ROS_DOMAIN_ID']} "
+                 f"ROS_AUTOMATIC_DISCOVERY_RANGE={self.env['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
+        rc = 1
+        try:
+            for n in self.units:
+                self._start(n, override)
+            self._start(BRIDGE, override)
+            self.say(f"started {', '.join(f'{n} (pid {p.pid})' for n, p in self.procs.items())}")
+            while True:
+                time.sleep(0.2)
+                b = self.procs[BRIDGE].poll()
+                if b is not None:
+                    rc = b
+                    if b == 0:
+                        self.say("episodes done")
+                    else:
+                        self.say(f"{BRIDGE} exited with {b}: failure")
+                    break
+                failed = False
+                for n in self.units:
+                    c = self.procs[n].poll()
+                    if c is None:
+                        continue
+                    if c == 2:  # refused its parameters: restarting cannot help
+                        self.say(f"{n} refused its parameters (exit 2): failure")
+                        failed = True
+                        break
+                    self.restarts[n] += 1
+                    if self.restarts[n] > self.max_restarts:
+                        self.say(f"{n} died (exit {c}) more than {self.max_restarts} times: failure")
+                        failed = True
+                        break
+                    self.say(f"{n} died (exit {c}); restart {self.restarts[n]}/{self.max_restarts}")
+                    self._start(n, override)
+                if failed:
+                    rc = 1
+                    break
+        except KeyboardInterrupt:
+            self.say("interrupted: stopping the graph")
+            rc = 130
+        finally:
+            self.shutdown()
+        if rc == 0 and self.json_path and not Path(self.json_path).is_file():
+            self.say(f"bridge exited 0 but {self.json_path} is missing")
+            rc = 1
+        return rc
+
+    def shutdown(self) -> None:
+        for n in reversed(list(self.procs)):  # bridge first: it stops producing frames
+            stop_process(self.procs[n], self.stop_timeout)
+        for f in self._logs:
+            f.close()
+        self._logs.clear()
+
+    def __del__(self):
+        try:
+            self._tmp.cleanup()
+        except Exception:  # noqa: BLE001
+            pass
+
+
+# ---------------------------------------------------------------- API for `stgat-hrl evaluate --graph`
+def run_graph(scenario: str, policy: str, episodes: int, seed_start: int, json_path: str,
+              vehicles: Optional[int] = None, sensor: str = "front", params_files: Sequence[str] = (),
+              overrides: Optional[Dict[str, Dict[str, object]]] = None, camera: bool = False,
+              log_dir: Optional[str] = None, verbose: bool = True, max_restarts: int = 3,
+              container: bool = False) -> dict:
+    """Run the evaluation through the node graph; returns the record the bridge wrote to json_path
+    (the same record as the in-process `stgat_hrl_ros.evaluation.evaluate`). The camera is off
+    by default (nothing consumes it in an evaluation). container: the five stage nodes share one
+    process (ros/container.py). Raises RuntimeError on failure."""
+    ov = {BRIDGE: {"camera_enabled": bool(camera)}}
+    for n, kv in (overrides or {}).items():
+        ov.setdefault(n, {}).update(kv)
+    lau = GraphLauncher(scenario, episodes, seed_start, json_path, policy=policy, params_files=params_files,
+                        vehicles=vehicles, sensor=sensor, overrides=ov, log_dir=log_dir, verbose=verbose,
+                        max_restarts=max_restarts, container=container)
+    rc = lau.run()
+    if rc != 0:
+        raise RuntimeError(f"node graph run failed (exit {rc}); restarts: {lau.restarts}")
+    with open(json_path) as fh:
+        rec = json.load(fh)
+    rec.setdefault("graph", {})["restarts"] = dict(lau.restarts)
+    return rec
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="stgat-hrl-launch", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--scenario", required=True, choices=("roundabout", "fiveway"))
+    p.add_argument("--episodes", type=int, default=1)
+    p.add_argument("--seed-start", type=int, default=100_000)
+    p.add_argument("--json", default="", help="evaluation record path (written atomically by the bridge)")
+    p.add_argument("--policy", default="classical", choices=sorted(POLICY_PARAMS))
+    p.add_argument("--params-file", action="append", default=[], help="extra ROS parameter file(s), applied last")
+    p.add_argument("--vehicles", type=int, default=None)
+    p.add_argument("--sensor", default="front", choices=("front", "surround"))
+    p.add_argument("--mode", default=None, choices=("synchronous", "real_time"))
+    p.add_argument("--no-camera", action="store_true", help="do not render /sim/camera/image")
+    p.add_argument("--max-restarts", type=int, default=3)
+    p.add_argument("--log-dir", default=None, help="write each node's output to <dir>/<node>.log")
+    p.add_argument("--container", action="store_true",
+                   help="run the five stage nodes in one process (ros/container.py); the bridge stays separate")
+    return p
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.episodes < 1:
+        print("--episodes must be >= 1", file=sys.stderr)
+        return 2
+    ov: Dict[str, Dict[str, object]] = {BRIDGE: {}}
+    if args.mode:
+        ov[BRIDGE]["mode"] = args.mode
+    if args.no_camera:
+        ov[BRIDGE]["camera_enabled"] = False
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    lau = GraphLauncher(args.scenario, args.episodes, args.seed_start, args.json or None, policy=args.policy,
+                        params_files=args.params_file, vehicles=args.vehicles, sensor=args.sensor, overrides=ov,
+                        max_restarts=args.max_restarts, log_dir=args.log_dir, container=args.container)
+    rc = lau.run()
+    if rc == 0 and args.json:
+        with open(args.json) as fh:
+            rec = json.load(fh)
+        from ..evaluation import format_table
+
+        print(format_table([rec]))
+        lost = sum(lau.restarts.values())
+        print(f"sync timeouts: {rec.get('graph', {}).get('sync_timeouts')}, node restarts: {lost}")
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,61 @@
+"""perception_node: /sim/objects + /sim/ego/state -> /perception/graph (eq. 1, sensor-filtered, T_h history).
+
+Subscribe -> decode -> core.stack.PerceptionStage.step -> encode -> publish, once per frame
+(lockstep on the header stamp). The stage is reset when the episode index changes.
+"""
+from __future__ import annotations
+
+import sys
+
+from ..core.types import Observation
+from . import codec
+from .common import PipelineNode, build_stage, declare, run_node
+
+
+class PerceptionNode(PipelineNode):
+    NODE_NAME = "perception_node"
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        from ..core import stack
+        from ..core.sensor import SENSOR_KINDS
+
+        sensor = declare(self, "sensor", "front", "sensor rig: front camera wedge or surround", choices=SENSOR_KINDS)
+        fov = declare(self, "fov_deg", 90.0, "[deg] horizontal field of view of the front camera", lo=1.0, hi=360.0)
+        rng = declare(self, "range_m", 50.0, "[m] detection range", lo=1.0, hi=1000.0)
+        T_h = declare(self, "T_h", stack.T_H, "[frames] graph history length", lo=1, hi=200)
+        max_agents = declare(self, "max_agents", 64, "graph nodes incl. the ego", lo=1, hi=4096)
+        self.stage = build_stage("sensor", lambda: stack.PerceptionStage(sensor=sensor, T_h=T_h, fov_deg=fov,
+                                                                         range_m=rng, max_agents=max_agents))
+        self.episode = None
+        self.pub = self.publisher("/perception/graph")
+        from .common import FrameSync
+
+        self.sync = FrameSync(("ego", "objects"), self.on_frame, on_rewind=self._rewind)
+        self.subscribe("/sim/ego/state", codec.decode_ego_state,
+                       lambda m, v: self.sync.put("ego", v.stamp_ns, v))
+        self.subscribe("/sim/objects", codec.decode_objects,
+                       lambda m, v: self.sync.put("objects", codec.header_ns(m), v))
+
+    def _rewind(self) -> None:
+        self.episode = None  # the bridge restarted: reset the stage at the next frame
+
+    def on_frame(self, stamp_ns: int, slot) -> None:
+        ego = slot["ego"]
+        if ego.episode != self.episode:
+            self.stage.reset()
+            self.episode = ego.episode
+        obs = Observation(t=ego.t, ego=ego.ego, objects=slot["objects"], frame=ego.frame)
+        graph = self.guarded(lambda: self.stage.step(obs))
+        if graph is None:
+            return
+        self.pub.publish(codec.encode_graph(stamp_ns, graph))
+        self.diag.count("frames")
+
+
+def main(args=None) -> int:
+    return run_node(PerceptionNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

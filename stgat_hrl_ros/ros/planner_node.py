@@ -1,0 +1,72 @@
+"""planner_node: /sim/ego/state + /sim/ego/route(+_info) + /prediction/latent -> /planning/trajectory/points
+(exact record, consumed by risk + controller) and /planning/trajectory (nav_msgs/Path, time-stamped poses).
+
+kind: rule (rule-based Frenet planner) | sac (issue 5). Replans every `period` frames; the held
+plan is re-published each frame with that frame's stamp.
+"""
+from __future__ import annotations
+
+import sys
+
+from . import codec
+from .common import FrameSync, PipelineNode, RouteBook, build_stage, declare, declare_dataclass, run_node
+
+
+class PlannerNode(PipelineNode):
+    NODE_NAME = "planner_node"
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        from ..core import stack
+
+        kind = declare(self, "kind", "rule", "planner", choices=("rule", "sac"))
+        period = declare(self, "period", 5, "[frames] replanning period", lo=1, hi=1000)
+        params = declare_dataclass(self, "rule", stack.RulePlannerParams, "rule-based planner",
+                                   positive=("horizon", "lat_accel_max", "preview"))
+        self.stage = build_stage("kind", lambda: stack.PlannerStage(kind, period=period, params=params))
+        self.episode = None
+        self.routes = RouteBook()
+        self.path_cache: dict = {}
+        self.pub_points = self.publisher("/planning/trajectory/points")
+        self.pub_path = self.publisher("/planning/trajectory", data=False)
+        self.sync = FrameSync(("ego", "latent"), self.on_frame,
+                              extra_ready=lambda slot: self._route_for(slot["ego"]) is not None,
+                              on_rewind=self._rewind)
+        self.subscribe("/sim/ego/route", lambda m: m, lambda m, v: self._route(self.routes.put_path(m)))
+        self.subscribe("/sim/ego/route_info", codec.decode_route_info,
+                       lambda m, v: self._route(self.routes.put_info(m)))
+        self.subscribe("/sim/ego/state", codec.decode_ego_state, lambda m, v: self.sync.put("ego", v.stamp_ns, v))
+        self.subscribe("/prediction/latent", codec.decode_latent,
+                       lambda m, v: self.sync.put("latent", codec.header_ns(m), v))
+
+    def _route_for(self, ego):
+        return self.routes.for_episode(ego.episode, ego.stamp_ns)
+
+    def _rewind(self) -> None:
+        self.episode = None
+        self.get_logger().warning("frame stamps went back (the bridge restarted): stage reset at the next frame")
+
+    def _route(self, rm) -> None:
+        if rm is not None:
+            self.sync.retry()
+
+    def on_frame(self, stamp_ns: int, slot) -> None:
+        ego = slot["ego"]
+        if ego.episode != self.episode:
+            self.stage.reset(self._route_for(ego).route)
+            self.episode = ego.episode
+            self.path_cache.clear()
+        plan = self.guarded(lambda: self.stage.step(ego.t, ego.ego, slot["latent"]))
+        if plan is None:
+            return
+        self.pub_points.publish(codec.encode_plan(stamp_ns, plan))
+        self.diag.count("frames")
+        self.pub_path.publish(codec.encode_plan_path(stamp_ns, ego.t, plan, cache=self.path_cache))
+
+
+def main(args=None) -> int:
+    return run_node(PlannerNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,56 @@
+"""prediction_node: /perception/graph -> /prediction/trajectories, /prediction/latent, /prediction/markers.
+
+kind: cv | ctrv (kinematic baselines, latent c_t empty: D = 0) | stgat (eqs. 2-4, latent c_t).
+Markers (RViz / Foxglove) every `marker_period` frames, after the data outputs.
+"""
+from __future__ import annotations
+
+import sys
+
+from . import codec
+from .common import PipelineNode, build_stage, declare, run_node
+
+
+class PredictionNode(PipelineNode):
+    NODE_NAME = "prediction_node"
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        from ..core import stack
+
+        kind = declare(self, "kind", "cv", "predictor", choices=stack.PredictionStage.KINDS)
+        T_f = declare(self, "T_f", stack.T_F, "[frames] prediction horizon", lo=1, hi=500)
+        weights = declare(self, "weights", "", "ST-GAT weights file ('' = packaged default)")
+        self.marker_period = declare(self, "marker_period", 5, "[frames] markers every N frames (0 = off)",
+                                     lo=0, hi=100000)
+        self.stage = build_stage("kind", lambda: stack.PredictionStage(kind, T_f=T_f, weights=weights or None))
+        self.last_t = None
+        self.k = 0
+        self.pub_traj = self.publisher("/prediction/trajectories")
+        self.pub_latent = self.publisher("/prediction/latent")
+        self.pub_markers = self.publisher("/prediction/markers", data=False)
+        self.subscribe("/perception/graph", codec.decode_graph, self.on_graph)
+
+    def on_graph(self, msg, graph) -> None:
+        stamp_ns = codec.header_ns(msg)
+        if self.last_t is not None and graph.t <= self.last_t:  # episode-local time restarted: new episode
+            self.stage.reset()
+        self.last_t = graph.t
+        pred = self.guarded(lambda: self.stage.step(graph))
+        if pred is None:
+            return
+        m_traj, m_lat = codec.encode_prediction(stamp_ns, pred)
+        self.pub_traj.publish(m_traj)
+        self.pub_latent.publish(m_lat)
+        self.diag.count("frames")
+        if self.marker_period and self.k % self.marker_period == 0:
+            self.pub_markers.publish(codec.encode_markers(stamp_ns, pred))
+        self.k += 1
+
+
+def main(args=None) -> int:
+    return run_node(PredictionNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

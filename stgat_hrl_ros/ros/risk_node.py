@@ -1,0 +1,56 @@
+"""risk_node: /planning/trajectory/points + /prediction/trajectories + /sim/ego/state -> /risk/assessment.
+
+Ego plan vs predicted neighbour boxes over the horizon (paper III-B, core.stack.RiskStage).
+"""
+from __future__ import annotations
+
+import sys
+
+from . import codec
+from .common import FrameSync, PipelineNode, PlanCache, build_stage, declare, declare_dataclass, run_node
+
+
+class RiskNode(PipelineNode):
+    NODE_NAME = "risk_node"
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        from ..core import stack
+        from ..core.risk import RiskParams
+
+        T_f = declare(self, "T_f", stack.T_F, "[frames] horizon checked (= the predictor's T_f)", lo=1, hi=500)
+        params = declare_dataclass(self, "risk", RiskParams, "risk penalty", positive=("d_floor_m", "dt"))
+        self.stage = build_stage("risk.dt", lambda: stack.RiskStage(params=params, T_f=T_f))
+        self.episode = None
+        self.pub = self.publisher("/risk/assessment")
+        self.sync = FrameSync(("ego", "plan", "pred"), self.on_frame, on_rewind=self._rewind)
+        self.subscribe("/sim/ego/state", codec.decode_ego_state, lambda m, v: self.sync.put("ego", v.stamp_ns, v))
+        self.subscribe("/planning/trajectory/points", PlanCache().decode,
+                       lambda m, v: self.sync.put("plan", codec.header_ns(m), v))
+        # validated on arrival; Prediction.t is set to the frame's exact time when the frame fires
+        self.subscribe("/prediction/trajectories", lambda m: codec.decode_prediction(m, t=0.0),
+                       lambda m, v: self.sync.put("pred", codec.header_ns(m), v))
+
+    def _rewind(self) -> None:
+        self.episode = None  # the bridge restarted: reset the stage at the next frame
+
+    def on_frame(self, stamp_ns: int, slot) -> None:
+        ego = slot["ego"]
+        pred = slot["pred"]
+        pred.t = ego.t
+        if ego.episode != self.episode:
+            self.stage.reset()
+            self.episode = ego.episode
+        risk = self.guarded(lambda: self.stage.step(slot["plan"], pred, ego.ego))
+        if risk is None:
+            return
+        self.pub.publish(codec.encode_risk(stamp_ns, risk))
+        self.diag.count("frames")
+
+
+def main(args=None) -> int:
+    return run_node(RiskNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,285 @@
+"""sim_bridge_node: runs a scenario (stgat_hrl_ros.sim.make_env) and is the graph's clock.
+
+Publishes per frame /clock, /sim/objects, /sim/ego/state (exact ego record), /sim/ego/odometry,
+/sim/status and (every `camera_period` frames) /sim/camera/image; per episode the latched
+/sim/ego/route + /sim/ego/route_info. Applies /control/command.
+
+mode = synchronous (default, like CARLA's synchronous mode with fixed_delta_seconds = env.dt):
+publish frame k, wait for the command stamped k (`command_timeout_s` -> core.types.safe_command(),
+counted as sync_timeouts), then step. mode = real_time: step every env.dt / real_time_factor of
+wall time with the newest command (safe command when none arrived for `command_timeout_s`).
+
+Runs `episodes` episodes with seeds seed_start, seed_start + 1, ... and writes the same record as
+`stgat-hrl evaluate` (stgat_hrl_ros.evaluation.summarise) atomically to `results_json`, then exits 0.
+"""
+from __future__ import annotations
+
+import hashlib
+import sys
+import time
+from typing import Dict, List, Optional
+
+import numpy as np
+from rclpy.node import Node
+
+from ..core.types import safe_command
+from . import codec
+from .codec import CodecError
+from .common import STAGE_NODES, Diagnostics, all_matched, declare, make_executor, run_node
+
+
+class SimBridgeNode(Node):
+    NODE_NAME = "sim_bridge_node"
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        from ..sim import SCENARIOS
+
+        p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        self.scenario = p("scenario", "roundabout", "scenario to run", choices=SCENARIOS)
+        self.vehicles = p("vehicles", -1, "concurrent background vehicles (-1 = the scenario's default)", lo=-1,
+                          hi=500)
+        self.time_limit_s = p("time_limit_s", 0.0, "[s] episode time limit (0 = the scenario's default)",
+                              lo=0.0, hi=3600.0)
+        self.episodes = p("episodes", 1, "episodes to run back to back", lo=1, hi=10_000_000)
+        self.seed_start = p("seed_start", 100_000, "seed of the first episode (then +1 per episode)",
+                            lo=0, hi=2 ** 31 - 1)
+        self.mode = p("mode", "synchronous", "synchronous: wait for each frame's command; real_time: wall-clock steps",
+                      choices=("synchronous", "real_time"))
+        self.real_time_factor = p("real_time_factor", 1.0, "real_time mode: sim seconds per wall second",
+                                  lo=0.01, hi=100.0)
+        self.command_timeout_s = p("command_timeout_s", 5.0, "[s] wall time to wait for a frame's command", lo=0.001,
+                                   hi=600.0)
+        self.startup_timeout_s = p("startup_timeout_s", 60.0, "[s] wall time to wait for the stage nodes",
+                                   lo=0.0, hi=3600.0)
+        self.require_nodes = p("require_nodes", list(STAGE_NODES),
+                               "nodes that must report ready on /diagnostics before frame 0 ([''] = none)")
+        self.camera_enabled = p("camera_enabled", True, "publish /sim/camera/image (env.render())")
+        self.camera_period = p("camera_period", 5, "[frames] camera image every N frames", lo=1, hi=100000)
+        self.camera_downsample = p("camera_downsample", 2, "publish every N-th pixel row/column (640x480 / 2 = 320x240, "
+                                   "small enough for Fast DDS shared memory)", lo=1, hi=16)
+        self.results_json = p("results_json", "", "path of the evaluation record ('' = do not write)")
+        self.policy = p("policy", "classical", "policy name recorded in the evaluation record")
+        self.sensor = p("sensor", "front", "sensor name recorded in the evaluation record")
+        self.latency_log = p("latency_log", "", "path: per-frame publish->command latencies [ms] as JSON ('' = off)")
+        period = p("diagnostics_period_s", 1.0, "[s] wall-clock period of /diagnostics", lo=0.05, hi=60.0)
+        self.require_nodes = [n for n in self.require_nodes if n]
+
+        from ..sim import make_env
+
+        try:
+            self.env = make_env(self.scenario, vehicles=None if self.vehicles < 0 else self.vehicles,
+                                time_limit_s=self.time_limit_s or None,
+                                render_mode="rgb_array" if self.camera_enabled else None)
+        except ValueError as e:
+            from .common import ParameterError
+
+            raise ParameterError("scenario", str(e)) from None
+        self.dt = float(self.env.dt)
+
+        self.diag = Diagnostics(self, period_s=period, warn_keys=("sync_timeouts",))
+        self.diag.counters.update(sync_timeouts=0, episodes_done=0, late_commands=0)
+        pub = lambda t: self.create_publisher(codec.schema(t).msg_class(), t, codec.schema(t).qos_profile())  # noqa
+        self.pub_clock = pub("/clock")
+        self.pub_state = pub("/sim/ego/state")
+        self.pub_objects = pub("/sim/objects")
+        self.pub_odom = pub("/sim/ego/odometry")
+        self.pub_route = pub("/sim/ego/route")
+        self.pub_route_info = pub("/sim/ego/route_info")
+        self.pub_status = pub("/sim/status")
+        self.pub_image = pub("/sim/camera/image")
+        sch = codec.schema("/control/command")
+        self.sub_cmd = self.create_subscription(sch.msg_class(), sch.topic, self._on_command, sch.qos_profile())
+        dsch = codec.schema("/diagnostics")
+        self.peer_ready: Dict[str, bool] = {}
+        self.peer_values: Dict[str, Dict[str, str]] = {}
+        self.sub_diag = self.create_subscription(dsch.msg_class(), dsch.topic, self._on_diag, dsch.qos_profile())
+        self.diag.set_ready_fn(lambda: all_matched([self.sub_cmd], [self.pub_state, self.pub_objects]))
+
+        self.commands: Dict[int, np.ndarray] = {}
+        self.cmd_arrival: Dict[int, float] = {}
+        self.latest_cmd: Optional[tuple] = None     # (stamp_ns, cmd, wall time)
+        self.published_at: Dict[int, float] = {}
+        self.latencies_ms: List[float] = []
+        self._exec = None
+
+    # ---------------------------------------------------------------- callbacks
+    def _on_command(self, msg) -> None:
+        now = time.perf_counter()
+        try:
+            cmd = codec.decode_command(msg)
+        except CodecError as e:
+            self.diag.reject(codec.schema("/control/command").topic, e)
+            return
+        s = codec.header_ns(msg)
+        self.commands[s] = cmd
+        self.cmd_arrival[s] = now
+        self.latest_cmd = (s, cmd, time.monotonic())
+        t_pub = self.published_at.pop(s, None)
+        if t_pub is not None:
+            self.latencies_ms.append((now - t_pub) * 1e3)
+
+    def _on_diag(self, msg) -> None:
+        for st in msg.status:
+            if st.name in self.require_nodes:
+                vals = {kv.key: kv.value for kv in st.values}
+                self.peer_ready[st.name] = vals.get("ready") == "1"
+                self.peer_values[st.name] = vals
+
+    # ---------------------------------------------------------------- helpers
+    def _spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while True:
+            rem = end - time.monotonic()
+            if rem <= 0:
+                return
+            self._exec.spin_once(timeout_sec=min(rem, 0.05))
+
+    def _wait_ready(self) -> bool:
+        deadline = time.monotonic() + self.startup_timeout_s
+        self.get_logger().info(f"waiting for {self.require_nodes or 'no nodes'} to report ready, a /control/command "
+                               f"publisher and readers of /sim/ego/state + /sim/objects")
+        while True:
+            own = all_matched([self.sub_cmd], [self.pub_state, self.pub_objects])
+            peers = all(self.peer_ready.get(n, False) for n in self.require_nodes)
+            if own and peers:
+                self._spin_for(0.5)  # let the writer side of every match settle
+                return True
+            if time.monotonic() > deadline:
+                missing = [n for n in self.require_nodes if not self.peer_ready.get(n, False)]
+                self.get_logger().error(f"stage nodes not ready after {self.startup_timeout_s} s: {missing}"
+                                        f"{'' if own else ' (no /control/command publisher)'}")
+                return False
+            self._exec.spin_once(timeout_sec=0.05)
+
+    def _publish_frame(self, stamp_ns: int, obs, episode: int, seed: int, done: int) -> None:
+        self.pub_clock.publish(codec.encode_clock(stamp_ns))
+        m_obj = codec.encode_objects(stamp_ns, obs.objects)
+        m_state = codec.encode_ego_state(stamp_ns, obs.t, obs.frame, episode, obs.ego)
+        self.published_at[stamp_ns] = time.perf_counter()
+        self.pub_objects.publish(m_obj)
+        self.pub_state.publish(m_state)
+        self.pub_odom.publish(codec.encode_odometry(stamp_ns, obs.ego))
+        self.pub_status.publish(codec.encode_status(stamp_ns, episode, seed, obs.frame, obs.t, None, done,
+                                                    self.episodes, self.diag.counters["sync_timeouts"]))
+        if self.camera_enabled and obs.frame % self.camera_period == 0:
+            img = self.env.render()
+            if img is not None:
+                k = self.camera_downsample
+                self.pub_image.publish(codec.encode_image(stamp_ns, img[::k, ::k] if k > 1 else img))
+
+    def _command_sync(self, stamp_ns: int) -> np.ndarray:
+        deadline = time.monotonic() + self.command_timeout_s
+        while stamp_ns not in self.commands:
+            rem = deadline - time.monotonic()
+            if rem <= 0:
+                self.diag.count("sync_timeouts")
+                self.published_at.pop(stamp_ns, None)
+                self.get_logger().warning(f"no command for frame stamp {stamp_ns} within "
+                                          f"{self.command_timeout_s} s: safe command", throttle_duration_sec=1.0)
+                return safe_command()
+            self._exec.spin_once(timeout_sec=min(rem, 0.05))
+        return self.commands.pop(stamp_ns)
+
+    def _command_real_time(self, stamp_ns: int, tick_end: float) -> np.ndarray:
+        self._spin_until(tick_end)
+        if stamp_ns in self.commands:
+            return self.commands.pop(stamp_ns)
+        self.diag.count("late_commands")
+        if self.latest_cmd is not None and time.monotonic() - self.latest_cmd[2] <= self.command_timeout_s:
+            return self.latest_cmd[1]
+        return safe_command()
+
+    def _spin_until(self, t_end: float) -> None:
+        while True:
+            rem = t_end - time.monotonic()
+            if rem <= 0:
+                return
+            self._exec.spin_once(timeout_sec=min(rem, 0.05))
+
+    # ---------------------------------------------------------------- the run
+    def run(self) -> int:
+        from ..evaluation import summarise
+        from ..utils import atomic_write_json
+
+        self._exec = make_executor(single=True)
+        self._exec.add_node(self)
+        log = self.get_logger()
+        if not self._wait_ready():
+            return 1
+        log.info(f"{self.scenario}: {self.episodes} episode(s) from seed {self.seed_start}, mode {self.mode}")
+        base_ns = codec.NS_PER_S
+        details: List[dict] = []
+        digests: Dict[str, str] = {}
+        period = self.dt / self.real_time_factor
+        for e in range(self.episodes):
+            seed = self.seed_start + e
+            obs, info = self.env.reset(seed=seed)
+            stamp = base_ns + codec.seconds_to_ns(obs.t)
+            path, rinfo = codec.encode_route(stamp, info["route"], episode=e, seed=seed)
+            self.pub_route.publish(path)
+            self.pub_route_info.publish(rinfo)
+            self.diag.values.update(episode=str(e), seed=str(seed))
+            steps = 0
+            digest = hashlib.sha256()
+            tick = time.monotonic()
+            while True:
+                stamp = base_ns + codec.seconds_to_ns(obs.t)
+                self._publish_frame(stamp, obs, e, seed, len(details))
+                if self.mode == "synchronous":
+                    cmd = self._command_sync(stamp)
+                else:
+                    tick += period
+                    cmd = self._command_real_time(stamp, tick)
+                self.commands = {s: c for s, c in self.commands.items() if s > stamp}
+                digest.update(np.ascontiguousarray(cmd, dtype=np.float64).tobytes())
+                obs, _, terminated, truncated, info = self.env.step(cmd)
+                steps += 1
+                self.diag.values["frame"] = str(obs.frame)
+                if terminated or truncated:
+                    break
+            outcome, sim_time = info["outcome"], float(info["sim_time_s"])
+            end_stamp = base_ns + codec.seconds_to_ns(obs.t)
+            self.pub_clock.publish(codec.encode_clock(end_stamp))
+            self.pub_status.publish(codec.encode_status(end_stamp, e, seed, obs.frame, obs.t, outcome,
+                                                        len(details) + 1, self.episodes,
+                                                        self.diag.counters["sync_timeouts"]))
+            digests[str(seed)] = digest.hexdigest()
+            details.append({"seed": seed, "outcome": outcome, "sim_time_s": round(sim_time, 3), "steps": steps})
+            self.diag.count("episodes_done")
+            succ = sum(d["outcome"] == "success" for d in details) / len(details)
+            log.info(f"[episode {e + 1}/{self.episodes}] seed {seed}: {outcome} after {sim_time:.1f} s "
+                     f"({steps} frames); success so far {100 * succ:.1f} %; "
+                     f"sync timeouts {self.diag.counters['sync_timeouts']}")
+            base_ns = end_stamp + codec.NS_PER_S
+        self._spin_for(1.2)  # deliver the final status; collect the nodes' last 1 Hz diagnostics
+        self.diag.publish()
+        peers = {n: {k: int(v) for k, v in vals.items() if k in ("frames", "rejected_total", "stage_errors",
+                                                                  "stale_brakes") and v.lstrip("-").isdigit()}
+                 for n, vals in sorted(self.peer_values.items())}
+        rec = summarise(self.scenario, self.policy, self.seed_start, details, sensor=self.sensor,
+                        vehicles=None if self.vehicles < 0 else self.vehicles, mode=self.mode,
+                        graph={"sync_timeouts": self.diag.counters["sync_timeouts"],
+                               "late_commands": self.diag.counters["late_commands"],
+                               "rejected_commands": self.diag.counters["rejected_total"],
+                               # per stage node, from its last /diagnostics report (1 Hz)
+                               "nodes": peers,
+                               "frames": int(sum(d["steps"] for d in details)),
+                               # sha256 of the float64 commands applied, per seed: equal digests =
+                               # bit-identical episodes (tests compare them with the in-process run)
+                               "command_sha256": digests})
+        if self.results_json:
+            atomic_write_json(self.results_json, rec)
+            log.info(f"wrote {self.results_json}")
+        if self.latency_log:
+            atomic_write_json(self.latency_log, {"latency_ms": self.latencies_ms, "vehicles": self.vehicles,
+                                                 "scenario": self.scenario})
+        return 0
+
+
+def main(args=None) -> int:
+    return run_node(SimBridgeNode, args, spin=lambda node: node.run())
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,257 @@
+"""Codec round trips (bit-exact) and rejection of malformed messages, driven by msg_schemas/."""
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from stgat_hrl_ros.core.features import FEATURE_FIELDS, Graph
+from stgat_hrl_ros.core.risk import RiskAssessment
+from stgat_hrl_ros.core.trajectory import PlannedTrajectory
+from stgat_hrl_ros.core.types import CMD_FIELDS, EGO_FIELDS, OBJ_FIELDS, ConflictZone, Route
+from stgat_hrl_ros.ros import codec
+from stgat_hrl_ros.ros.codec import CodecError
+
+REPO = Path(__file__).resolve().parents[2]
+RNG = np.random.default_rng(0)
+STAMP = 7 * codec.NS_PER_S + 300_000_000
+
+DESIGN_TOPICS = {  # the node/topic table of DESIGN.md (+ the exact companions documented in the schemas)
+    "/clock", "/diagnostics", "/sim/ego/odometry", "/sim/ego/route", "/sim/objects", "/sim/camera/image",
+    "/sim/status", "/perception/graph", "/prediction/trajectories", "/prediction/latent",
+    "/prediction/markers", "/risk/assessment", "/planning/trajectory", "/control/command",
+    "/sim/ego/state", "/sim/ego/route_info", "/planning/trajectory/points",
+}
+COMMON_INTERFACES = {"std_msgs", "geometry_msgs", "nav_msgs", "sensor_msgs", "visualization_msgs",
+                     "diagnostic_msgs", "trajectory_msgs", "shape_msgs", "rosgraph_msgs"}
+
+
+def _ego(t=0.0):
+    e = RNG.normal(size=len(EGO_FIELDS))
+    e[EGO_FIELDS.index("speed")] = abs(e[EGO_FIELDS.index("speed")])
+    e[EGO_FIELDS.index("length")], e[EGO_FIELDS.index("width")] = 4.5, 1.8
+    e[EGO_FIELDS.index("turn_signal")] = 1.0
+    return e
+
+
+def _objects(n):
+    o = RNG.normal(size=(n, len(OBJ_FIELDS))) * 10
+    o[:, 0] = np.arange(n) * 3 + 1
+    o[:, OBJ_FIELDS.index("length")] = 4.0
+    o[:, OBJ_FIELDS.index("width")] = 2.0
+    o[:, OBJ_FIELDS.index("turn_signal")] = RNG.integers(-1, 2, n)
+    return o
+
+
+def _graph(T_h=10, N=21):
+    mask = RNG.random((T_h, N)) > 0.3
+    mask[:, 0] = True
+    feats = RNG.normal(size=(T_h, N, 10)) * np.where(mask, 1.0, 0.0)[..., None]
+    ids = np.concatenate([[-1], np.arange(1, N) * 2]).astype(np.int64)
+    return Graph(t=0.30000000000000004, ids=ids, feats=feats, mask=mask, sizes=RNG.random((N, 2)) + 1)
+
+
+# ------------------------------------------------------------------------------ schemas
+def test_every_topic_has_a_schema_with_common_interfaces_type_and_qos():
+    s = codec.load_schemas()
+    assert set(s) == DESIGN_TOPICS
+    for topic, sch in s.items():
+        pkg, kind, name = sch.type.split("/")
+        assert pkg in COMMON_INTERFACES and kind == "msg", topic
+        assert sch.msg_class().__name__ == name
+        assert sch.qos.reliability in ("reliable", "best_effort") and sch.qos.depth >= 1
+        assert sch.qos.durability in ("volatile", "transient_local")
+        assert (sch.rate_hz_sim or sch.rate_hz_wall or sch.per_episode), topic
+        if sch.type not in ("rosgraph_msgs/msg/Clock", "diagnostic_msgs/msg/DiagnosticArray"):
+            assert sch.frame, topic            # every data message carries a header + frame
+        for f in sch.fields:
+            assert f.unit, (topic, f.name)     # units documented
+    assert s["/sim/ego/route"].qos.durability == "transient_local"
+    assert s["/control/command"].qos.reliability == "reliable"
+    assert s["/sim/ego/odometry"].frame == "map" and s["/sim/ego/odometry"].child_frame == "ego_vehicle"
+
+
+def test_schema_file_names_follow_topics_and_match_core_tables():
+    for p in (REPO / "msg_schemas").glob("*.yaml"):
+        topic = yaml.safe_load(p.read_text())["topic"]
+        assert p.stem == topic.strip("/").replace("/", "."), p
+    codec.check_schema_matches_core()
+    assert codec.schema("/sim/objects").names == OBJ_FIELDS
+    assert codec.schema("/control/command").names == CMD_FIELDS
+    assert codec.schema("/perception/graph").names[4:14] == FEATURE_FIELDS
+
+
+# ------------------------------------------------------------------------------ round trips
+def test_ego_state_and_objects_round_trip_bit_exact():
+    ego = _ego()
+    m = codec.encode_ego_state(STAMP, 0.30000000000000004, 3, 2, ego)
+    d = codec.decode_ego_state(m)
+    assert d.stamp_ns == STAMP and d.t == 0.30000000000000004 and d.frame == 3 and d.episode == 2
+    assert d.ego.tobytes() == ego.tobytes()
+    assert m.header.frame_id == "map" and m.point_step == 8 * (3 + len(EGO_FIELDS))
+    obj = _objects(20)
+    back = codec.decode_objects(codec.encode_objects(STAMP, obj))
+    assert back.shape == (20, 12) and back.tobytes() == obj.tobytes()
+    empty = codec.decode_objects(codec.encode_objects(STAMP, np.zeros((0, 12))))
+    assert empty.shape == (0, 12)
+
+
+def test_graph_round_trip_bit_exact():
+    g = _graph()
+    m = codec.encode_graph(STAMP, g)
+    assert (m.height, m.width) == (10, 21)
+    b = codec.decode_graph(m, T_h=10)
+    assert b.t == g.t
+    assert b.ids.dtype == np.int64 and np.array_equal(b.ids, g.ids)
+    assert b.feats.tobytes() == g.feats.tobytes() and b.mask.dtype == bool and np.array_equal(b.mask, g.mask)
+    assert b.sizes.tobytes() == g.sizes.tobytes()
+
+
+def test_prediction_plan_risk_command_round_trip_bit_exact():
+    from stgat_hrl_ros.core.stack import Prediction
+
+    n, T_f = 7, 30
+    pred = Prediction(t=1.5, ids=np.arange(n) + 4, traj=RNG.normal(size=(n, T_f, 3)), sizes=RNG.random((n, 2)) + 1,
+                      latent=RNG.normal(size=16).astype(np.float32))
+    mt, ml = codec.encode_prediction(STAMP, pred)
+    assert (mt.height, mt.width) == (n, T_f)
+    lat = codec.decode_latent(ml)
+    back = codec.decode_prediction(mt, t=1.5, latent=lat, T_f=T_f)
+    assert back.traj.tobytes() == pred.traj.tobytes() and np.array_equal(back.ids, pred.ids)
+    assert back.sizes.tobytes() == pred.sizes.tobytes() and lat.tobytes() == pred.latent.tobytes()
+    # no neighbours and no latent (cv / ctrv): still well-formed
+    none = Prediction(t=1.5, ids=np.zeros(0, np.int64), traj=np.zeros((0, T_f, 3)), sizes=np.zeros((0, 2)))
+    mt, ml = codec.encode_prediction(STAMP, none)
+    b0 = codec.decode_prediction(mt, t=1.5, latent=codec.decode_latent(ml))
+    assert b0.traj.shape == (0, T_f, 3) and b0.latent.shape == (0,)
+    # markers: one strip + one box per agent after DELETEALL
+    mk = codec.encode_markers(STAMP, pred)
+    assert len(mk.markers) == 1 + 2 * n and len(mk.markers[1].points) == T_f
+
+    K = 31
+    plan = PlannedTrajectory(t0=1.0000000000000002, times=np.arange(K) * 0.1, xy=RNG.normal(size=(K, 2)),
+                             yaw=RNG.normal(size=K), v=RNG.random(K) * 10)
+    bp = codec.decode_plan(codec.encode_plan(STAMP, plan))
+    assert bp.t0 == plan.t0 and bp.s is None and bp.d is None and bp.a is None
+    for k in ("times", "xy", "yaw", "v"):
+        assert getattr(bp, k).tobytes() == np.asarray(getattr(plan, k), np.float64).tobytes()
+    plan_sd = PlannedTrajectory(t0=0.0, times=np.arange(K) * 0.1, xy=np.zeros((K, 2)), yaw=np.zeros(K),
+                                v=np.ones(K), s=np.arange(K) * 1.0, d=np.zeros(K), a=None)
+    b2 = codec.decode_plan(codec.encode_plan(STAMP, plan_sd))
+    assert np.array_equal(b2.s, plan_sd.s) and np.array_equal(b2.d, plan_sd.d) and b2.a is None
+    path = codec.encode_plan_path(STAMP, 1.5, plan)
+    pa = codec.decode_plan_path(path)
+    assert pa.shape == (K, 4)
+    # pose k is stamped at t0 + times[k] on the run-global clock (frame time 1.5 s <-> STAMP)
+    assert abs(pa[5, 0] - (STAMP / 1e9 + plan.t0 + 0.5 - 1.5)) < 1e-9
+    assert np.allclose(pa[:, 3], np.arctan2(np.sin(plan.yaw), np.cos(plan.yaw)))
+
+    r = RiskAssessment(t=1.5, risk=0.25, first_conflict_time=1.2, first_conflict_index=3, first_conflict_id=9,
+                       first_conflict_step=12, min_distance=3.5, min_gap=-0.1)
+    br = codec.decode_risk(codec.encode_risk(STAMP, r), t=1.5)
+    assert br.conflict and (br.risk, br.first_conflict_time, br.first_conflict_id, br.min_gap) == (0.25, 1.2, 9, -0.1)
+    free = codec.decode_risk(codec.encode_risk(STAMP, RiskAssessment(t=1.5)), t=1.5)
+    assert free.first_conflict_time == math.inf and free.min_distance == math.inf and not free.conflict
+
+    cmd = np.array([-0.3, 0.2, 0.0, -1.0])
+    mc = codec.encode_command(STAMP, cmd)
+    assert mc.header.frame_id == "ego_vehicle" and codec.header_ns(mc) == STAMP
+    assert codec.decode_command(mc).tobytes() == cmd.tobytes()
+
+
+def test_route_odometry_image_status_round_trip():
+    xy = np.cumsum(RNG.random((50, 2)), axis=0)
+    route = Route(centerline=xy, lane_width=4.0, speed_limit=8.333333333333334, route_id=3, turn=-1,
+                  entry="n", exit="e", conflict_zones=[ConflictZone(10.1, 20.2, False, "merge"),
+                                                       ConflictZone(30.0, 31.7, True, "diverge")])
+    path, info = codec.encode_route(STAMP, route, episode=4, seed=1234)
+    rm = codec.decode_route(path, info)
+    assert (rm.episode, rm.seed, rm.stamp_ns) == (4, 1234, STAMP)
+    r = rm.route
+    assert r.centerline.tobytes() == xy.tobytes() and r.speed_limit == route.speed_limit
+    assert (r.route_id, r.turn, r.entry, r.exit, r.lane_width) == (3, -1, "n", "e", 4.0)
+    assert r.conflict_zones == route.conflict_zones
+
+    ego = _ego()
+    odo = codec.decode_odometry(codec.encode_odometry(STAMP, ego))
+    yaw = ego[EGO_FIELDS.index("yaw")]
+    assert np.isclose(np.cos(odo[2]), np.cos(yaw)) and np.isclose(np.sin(odo[2]), np.sin(yaw))
+    assert np.isclose(np.hypot(odo[3], odo[4]), np.hypot(ego[3], ego[4]))
+
+    img = RNG.integers(0, 255, (60, 80, 3), dtype=np.uint8)
+    assert np.array_equal(codec.decode_image(codec.encode_image(STAMP, img)), img)
+    st = codec.decode_status(codec.encode_status(STAMP, 1, 77, 12, 1.2, "collision", 1, 5, 2))
+    assert st == {"episode": 1, "seed": 77, "frame": 12, "sim_time": 1.2, "outcome": "collision",
+                  "episodes_done": 1, "episodes_total": 5, "sync_timeouts": 2}
+
+
+def test_time_stamps_are_integer_nanoseconds():
+    ns = 1_234 * codec.NS_PER_S + 999_999_999
+    assert codec.stamp_to_ns(codec.ns_to_stamp(ns)) == ns
+    assert codec.seconds_to_ns(0.30000000000000004) == 300_000_000
+
+
+# ------------------------------------------------------------------------------ rejection
+def _kind(fn, *a, **k):
+    with pytest.raises(CodecError) as e:
+        fn(*a, **k)
+    return e.value
+
+
+def test_malformed_messages_raise_typed_errors_naming_the_problem():
+    from sensor_msgs.msg import PointField
+
+    good = codec.encode_objects(STAMP, _objects(3))
+    # wrong frame
+    m = codec.encode_objects(STAMP, _objects(3))
+    m.header.frame_id = "odom"
+    e = _kind(codec.decode_objects, m)
+    assert e.kind == "frame" and "odom" in str(e) and e.topic == "/sim/objects"
+    # missing field
+    m = codec.encode_objects(STAMP, _objects(3))
+    m.fields = list(m.fields)[:-1]
+    e = _kind(codec.decode_objects, m)
+    assert e.kind == "layout" and "turn_signal" in str(e)
+    # truncated data
+    m = codec.encode_objects(STAMP, _objects(3))
+    m.data = bytes(m.data)[:-8]
+    assert _kind(codec.decode_objects, m).kind == "layout"
+    # wrong datatype
+    m = codec.encode_objects(STAMP, _objects(3))
+    f = list(m.fields)
+    f[1] = PointField(name="x", offset=8, datatype=PointField.FLOAT32, count=1)
+    m.fields = f
+    assert _kind(codec.decode_objects, m).kind == "layout"
+    # NaN / inf
+    o = _objects(3)
+    o[1, OBJ_FIELDS.index("vx")] = np.nan
+    e = _kind(codec.decode_objects, codec.encode_objects(STAMP, o))
+    assert e.kind == "nonfinite" and "'vx'" in str(e) and "point 1" in str(e)
+    ego = _ego()
+    ego[0] = np.inf
+    assert _kind(codec.decode_ego_state, codec.encode_ego_state(STAMP, 0.0, 0, 0, ego)).kind == "nonfinite"
+    # out of range command is rejected, not clipped
+    e = _kind(codec.decode_command, codec.encode_command(STAMP, np.array([1.5, 0, 0, 0])))
+    assert e.kind == "range" and "'steer'" in str(e)
+    e = _kind(codec.decode_command, codec.encode_command(STAMP, np.array([0.0, 0, 0, 0.5])))
+    assert e.kind == "value" and "turn_signal" in str(e)
+    # unsorted ids, wrong message type
+    o = _objects(3)[::-1].copy()
+    assert _kind(codec.decode_objects, codec.encode_objects(STAMP, o)).kind == "value"
+    assert _kind(codec.decode_objects, codec.encode_ego_state(STAMP, 0.0, 0, 0, _ego())).kind == "layout"
+    from nav_msgs.msg import Path
+    assert _kind(codec.decode_objects, Path()).kind == "type"
+    # graph: node 0 must be the ego
+    g = _graph()
+    g.ids[0] = 5
+    assert _kind(codec.decode_graph, codec.encode_graph(STAMP, g)).kind == "value"
+    # nullable plan columns: NaN only as a whole column
+    K = 5
+    bad = PlannedTrajectory(t0=0.0, times=np.arange(K) * 0.1, xy=np.zeros((K, 2)), yaw=np.zeros(K), v=np.ones(K),
+                            s=np.array([0, 1, np.nan, 3, 4.0]))
+    assert _kind(codec.decode_plan, codec.encode_plan(STAMP, bad)).kind == "nonfinite"
+    # inf is allowed where documented (no conflict), NaN never
+    r = RiskAssessment(t=0.0, first_conflict_time=float("nan"))
+    assert _kind(codec.decode_risk, codec.encode_risk(STAMP, r), t=0.0).kind == "nonfinite"
+    assert codec.decode_objects(good).shape == (3, 12)

@@ -1,0 +1,116 @@
+"""sim_bridge_node alone, with the test acting as the controller: synchronous mode waits for the
+command stamped with the frame, a missing command times out to the safe command (counted), a
+malformed command is rejected (counted) and the bridge keeps running; real-time mode steps on
+the wall clock without waiting."""
+import json
+
+import numpy as np
+
+from stgat_hrl_ros.core.types import EGO_FIELDS
+from stgat_hrl_ros.ros import codec
+
+from ros_helpers import node_cmd, spin_until  # noqa: E402
+
+
+def _bridge(procs, tmp_path, *extra):
+    return procs(node_cmd("sim_bridge_node", "-p", "scenario:=roundabout", "-p", "require_nodes:=['']",
+                          "-p", "camera_enabled:=false", "-p", "episodes:=1", "-p", "seed_start:=5",
+                          "-p", f"results_json:={tmp_path / 'out.json'}", "-p", "diagnostics_period_s:=0.2",
+                          *extra))
+
+
+def _io(node):
+    states, diags = [], []
+    ss = codec.schema("/sim/ego/state")
+    node.create_subscription(ss.msg_class(), ss.topic, lambda m: states.append(codec.decode_ego_state(m)),
+                             ss.qos_profile())
+    ds = codec.schema("/diagnostics")
+    node.create_subscription(ds.msg_class(), ds.topic, lambda m: diags.extend(
+        {kv.key: kv.value for kv in s.values} for s in m.status if s.name == "sim_bridge_node"), ds.qos_profile())
+    os_ = codec.schema("/sim/objects")  # the bridge starts once its data outputs have a reader
+    node.create_subscription(os_.msg_class(), os_.topic, lambda m: None, os_.qos_profile())
+    cs = codec.schema("/control/command")
+    pub = node.create_publisher(cs.msg_class(), cs.topic, cs.qos_profile())
+    return states, diags, pub
+
+
+def test_synchronous_bridge_waits_times_out_and_rejects(procs, rclpy_node, tmp_path):
+    node = rclpy_node
+    states, diags, pub = _io(node)
+    p = _bridge(procs, tmp_path, "-p", "command_timeout_s:=1.0", "-p", "time_limit_s:=0.5")
+    assert spin_until(node, lambda: len(states) >= 1, 60), "no frame 0"
+    spin_until(node, lambda: False, 0.4)
+    assert len(states) == 1, "the bridge stepped without a command"     # it waits
+    go = np.array([0.0, 1.0, 0.0, 0.0])
+    bad = codec.encode_command(states[0].stamp_ns, go)
+    bad.header.frame_id = "map"                                           # wrong frame: rejected
+    pub.publish(bad)
+    spin_until(node, lambda: False, 0.3)
+    assert len(states) == 1
+    pub.publish(codec.encode_command(states[0].stamp_ns, go))            # frame 0 answered
+    assert spin_until(node, lambda: len(states) >= 2, 10)
+    assert states[1].frame == 1 and states[1].t > states[0].t
+    # frame 1 is never answered: after 1 s the safe command is applied (speed drops) and counted
+    assert spin_until(node, lambda: len(states) >= 3, 10)
+    v = EGO_FIELDS.index("speed")
+    for k in range(2, 5):  # keep braking frames coming
+        spin_until(node, lambda: len(states) > k, 10)
+    assert states[-1].ego[v] < states[1].ego[v]
+    assert spin_until(node, lambda: p.poll() is not None, 30), "bridge did not finish the episode"
+    assert p.returncode == 0
+    rec = json.loads((tmp_path / "out.json").read_text())
+    assert rec["episodes_detail"][0]["outcome"] == "timeout" and rec["graph"]["sync_timeouts"] >= 3
+    assert rec["graph"]["rejected_commands"] == 1
+    assert any(d.get("rejected//control/command") == "1" for d in diags)
+
+
+def test_real_time_bridge_steps_on_the_wall_clock(procs, rclpy_node, tmp_path):
+    node = rclpy_node
+    states, diags, pub = _io(node)
+    p = _bridge(procs, tmp_path, "-p", "mode:=real_time", "-p", "time_limit_s:=2.0", "-p", "real_time_factor:=2.0")
+    assert spin_until(node, lambda: p.poll() is not None, 60), "bridge did not finish"
+    assert p.returncode == 0
+    rec = json.loads((tmp_path / "out.json").read_text())
+    assert rec["mode"] == "real_time" and rec["episodes_detail"][0]["steps"] == 20
+    assert rec["graph"]["late_commands"] == 20                        # nobody answered; it did not wait
+
+
+def _in_process_digest(scenario, seed, time_limit):
+    import hashlib
+
+    from stgat_hrl_ros.core.stack import ClassicalStack
+    from stgat_hrl_ros.sim import make_env
+
+    env = make_env(scenario, time_limit_s=time_limit)
+    drv = ClassicalStack(scenario=scenario)
+    obs, info = env.reset(seed=seed)
+    drv.reset(info["route"], seed)
+    h = hashlib.sha256()
+    while True:
+        cmd = drv.act(obs)
+        h.update(np.ascontiguousarray(cmd, dtype=np.float64).tobytes())
+        obs, _, term, trunc, info = env.step(cmd)
+        if term or trunc:
+            return h.hexdigest()
+
+
+def test_stage_nodes_survive_a_bridge_restart(procs, tmp_path):
+    """`ros2 run` style: the stage nodes keep running while the bridge is started twice; the
+    second run (its clock starts again at 1 s) still reproduces the in-process episode."""
+    from stgat_hrl_ros.ros.launcher import STAGES, params_dir, stop_process
+
+    params = str(params_dir() / "fiveway.yaml")
+    for n in STAGES:
+        procs(node_cmd(n, "--params-file", params))
+    for run, seed in enumerate((21, 22)):
+        out = tmp_path / f"run{run}.json"
+        b = procs(node_cmd("sim_bridge_node", "--params-file", params, "-p", "time_limit_s:=3.0",
+                           "-p", f"seed_start:={seed}", "-p", "camera_enabled:=false", "-p", f"results_json:={out}"))
+        try:
+            b.wait(timeout=120)
+        finally:
+            stop_process(b)
+        assert b.returncode == 0, b.stdout.read().decode()[-3000:]
+        rec = json.loads(out.read_text())
+        assert rec["graph"]["sync_timeouts"] == 0
+        assert rec["graph"]["command_sha256"][str(seed)] == _in_process_digest("fiveway", seed, 3.0), f"run {run}"

@@ -1,0 +1,147 @@
+"""The whole graph in real processes (launcher), watched by an outside plain rclpy subscriber.
+
+* every topic of msg_schemas/ arrives with its documented type, frame and rate;
+* synchronous mode reproduces the in-process `classical` episodes bit for bit (the sha256 of the
+  applied commands per seed) and the evaluation record has the in-process fields;
+* use_sim_time works (stage nodes' diagnostics are stamped on the bridge's /clock).
+"""
+import hashlib
+import json
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from stgat_hrl_ros.ros import codec
+
+from ros_helpers import spin_until  # noqa: E402
+
+SCENARIO, SEEDS, VEHICLES, TIME_LIMIT = "roundabout", (3, 4), 20, 8.0
+PER_FRAME = ("/sim/ego/state", "/sim/objects", "/sim/ego/odometry", "/perception/graph",
+             "/prediction/trajectories", "/prediction/latent", "/planning/trajectory/points",
+             "/planning/trajectory", "/risk/assessment", "/control/command")
+
+
+def _in_process_digests():
+    from stgat_hrl_ros.core.stack import ClassicalStack
+    from stgat_hrl_ros.sim import make_env
+
+    env = make_env(SCENARIO, vehicles=VEHICLES, time_limit_s=TIME_LIMIT)
+    out = {}
+    for seed in SEEDS:
+        drv = ClassicalStack(scenario=SCENARIO, sensor="front")
+        obs, info = env.reset(seed=seed)
+        drv.reset(info["route"], seed)
+        h, steps = hashlib.sha256(), 0
+        while True:
+            cmd = drv.act(obs)
+            h.update(np.ascontiguousarray(cmd, dtype=np.float64).tobytes())
+            obs, _, term, trunc, info = env.step(cmd)
+            steps += 1
+            if term or trunc:
+                break
+        out[seed] = (h.hexdigest(), info["outcome"], round(float(info["sim_time_s"]), 3), steps)
+    return out
+
+
+@pytest.fixture(scope="module")
+def graph_run(tmp_path_factory, rclpy_node):
+    tmp = tmp_path_factory.mktemp("graph")
+    over = tmp / "over.yaml"
+    over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {TIME_LIMIT}\n"
+                    "    diagnostics_period_s: 0.5\n    camera_enabled: true\n")
+    node = rclpy_node
+    got = {t: [] for t in codec.load_schemas()}
+    for t, sch in codec.load_schemas().items():
+        qos = sch.qos_profile()
+        qos.depth = max(qos.depth, 50)  # an observer keeps more than the writer's depth (best-effort topics)
+        node.create_subscription(sch.msg_class(), t, lambda m, _t=t: got[_t].append((time.monotonic(), m)), qos)
+    js = tmp / "graph.json"
+    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", SCENARIO, "--episodes", str(len(SEEDS)),
+           "--seed-start", str(SEEDS[0]), "--json", str(js), "--vehicles", str(VEHICLES), "--params-file", str(over),
+           "--log-dir", str(tmp / "logs")]
+    p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        spin_until(node, lambda: p.poll() is not None, 150)
+        spin_until(node, lambda: False, 0.5)
+    finally:
+        from stgat_hrl_ros.ros.launcher import stop_process
+
+        stop_process(p)
+    out = p.stdout.read()
+    logs = {f.name: f.read_text()[-3000:] for f in (tmp / "logs").glob("*.log")}
+    assert p.returncode == 0, (out, logs)
+    return json.loads(js.read_text()), got, out
+
+
+def test_graph_reproduces_in_process_episodes_bit_for_bit(graph_run):
+    rec, _, out = graph_run
+    ref = _in_process_digests()
+    assert rec["scenario"] == SCENARIO and rec["policy"] == "classical" and rec["episodes"] == len(SEEDS)
+    for k in ("success_rate", "collision_rate", "timeout_rate", "offroad_rate", "seed_start", "episodes_detail"):
+        assert k in rec
+    assert rec["graph"]["sync_timeouts"] == 0 and rec["graph"]["rejected_commands"] == 0
+    nodes = rec["graph"]["nodes"]
+    assert set(nodes) == {"perception_node", "prediction_node", "planner_node", "risk_node", "controller_node"}
+    assert all(v["rejected_total"] == 0 and v["stage_errors"] == 0 for v in nodes.values())
+    assert nodes["controller_node"]["stale_brakes"] == 0
+    for d in rec["episodes_detail"]:
+        digest, outcome, sim_time, steps = ref[d["seed"]]
+        assert (d["outcome"], d["sim_time_s"], d["steps"]) == (outcome, sim_time, steps)
+        assert rec["graph"]["command_sha256"][str(d["seed"])] == digest, f"seed {d['seed']} diverged"
+    assert "episodes done" in out
+
+
+def test_outside_subscriber_receives_every_topic_with_documented_type_and_rate(graph_run):
+    rec, got, _ = graph_run
+    schemas = codec.load_schemas()
+    for t, sch in schemas.items():
+        assert got[t], f"nothing received on {t}"
+        cls = sch.msg_class()
+        assert all(isinstance(m, cls) for _, m in got[t]), t
+        if sch.frame and hasattr(got[t][0][1], "header"):
+            assert {m.header.frame_id for _, m in got[t]} == {sch.frame}, t
+    # frames the observer saw, from /sim/status (running records)
+    status = [codec.decode_status(m) for _, m in got["/sim/status"]]
+    frames = {codec.header_ns(m) for (_, m), s in zip(got["/sim/status"], status) if s["outcome"] is None}
+    total = sum(d["steps"] for d in rec["episodes_detail"])
+    assert len(frames) >= total - 10, (len(frames), total)          # observer may join a few frames late
+    first = min(frames)
+    for t in PER_FRAME:                                              # 10 Hz sim time: one per frame
+        stamps = [codec.header_ns(m) for _, m in got[t]]
+        assert len(stamps) == len(set(stamps)), f"{t}: duplicate frames"
+        assert {s for s in frames if s >= first} <= set(stamps), f"{t}: missing frames"
+        gaps = np.diff(sorted(s for s in stamps if s in frames)) / 1e9
+        assert np.isclose(np.min(gaps), 0.1), t                      # 0.1 s sim time apart
+    assert {codec.stamp_to_ns(m.clock) for _, m in got["/clock"]} >= frames  # clock ticks every frame (+ episode ends)
+    for t, every in (("/sim/camera/image", 5), ("/prediction/markers", 5)):  # 2 Hz sim time, best effort
+        n, expected = len(got[t]), len(frames) / every
+        assert 0.8 * expected - 2 <= n <= expected + len(SEEDS) + 2, (t, n, expected)
+    # latched per-episode topics: the route of each episode, both halves with the same stamp
+    routes = [codec.decode_route(p, i) for (_, p), (_, i) in zip(got["/sim/ego/route"], got["/sim/ego/route_info"])]
+    assert [r.seed for r in routes] == list(SEEDS) and all(len(r.route.centerline) > 10 for r in routes)
+    assert [s["outcome"] for s in status if s["outcome"]] == [d["outcome"] for d in rec["episodes_detail"]]
+    # /diagnostics from all six nodes, ready, at >= 1 Hz wall
+    names = {}
+    for tm, m in got["/diagnostics"]:
+        for st in m.status:
+            names.setdefault(st.name, []).append((tm, m.header.stamp, {kv.key: kv.value for kv in st.values}))
+    assert set(names) >= {"sim_bridge_node", "perception_node", "prediction_node", "planner_node", "risk_node",
+                          "controller_node"}
+    for n, rows in names.items():
+        assert any(v["ready"] == "1" for _, _, v in rows), n
+        span = rows[-1][0] - rows[0][0]
+        assert len(rows) >= span / 1.0 - 1, (n, len(rows), span)
+    # use_sim_time: the stage nodes stamp diagnostics with the bridge's clock (sim time, seconds
+    # since the run started), the bridge itself with wall time
+    last_clock = max(codec.stamp_to_ns(m.clock) for _, m in got["/clock"])
+    for n in ("perception_node", "controller_node"):
+        sim = [codec.stamp_to_ns(s) for _, s, _ in names[n] if 0 < codec.stamp_to_ns(s)]
+        assert sim and max(sim) <= last_clock and max(sim) > codec.NS_PER_S, n
+    assert codec.stamp_to_ns(names["sim_bridge_node"][-1][1]) > 1e9 * 1e9  # wall clock (epoch ns)
+    # the Path has poses time-stamped at future plan times
+    path = got["/planning/trajectory"][-1][1]
+    ps = [codec.stamp_to_ns(q.header.stamp) for q in path.poses]
+    assert ps == sorted(ps) and ps[-1] > codec.header_ns(path) and len(ps) > 5

@@ -1,0 +1,123 @@
+"""The launcher restarts a node that dies (counted), the controller brakes while its inputs are
+stale, and Ctrl-C stops every node process."""
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+from stgat_hrl_ros.ros import codec
+from stgat_hrl_ros.ros.launcher import stop_process
+
+from ros_helpers import spin_until  # noqa: E402
+
+
+def _launch(tmp_path, episodes, time_limit):
+    over = tmp_path / "over.yaml"
+    over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {time_limit}\n"
+                    "controller_node:\n  ros__parameters:\n    stale_timeout_s: 0.3\n    diagnostics_period_s: 0.3\n")
+    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", "fiveway", "--episodes", str(episodes),
+           "--seed-start", "11", "--json", str(tmp_path / "out.json"), "--params-file", str(over), "--no-camera",
+           "--log-dir", str(tmp_path / "logs")]
+    p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
+    threading.Thread(target=lambda: lines.extend(iter(p.stdout.readline, "")), daemon=True).start()
+    return p, lines
+
+
+def _pids(lines):
+    for ln in lines:
+        if "started " in ln:
+            return {n: int(pid) for n, pid in re.findall(r"(\w+_node) \(pid (\d+)\)", ln)}
+    return {}
+
+
+def test_dead_node_is_restarted_and_controller_brakes_meanwhile(tmp_path, rclpy_node):
+    node = rclpy_node
+    diags, status = [], []
+    ds = codec.schema("/diagnostics")
+    node.create_subscription(ds.msg_class(), ds.topic, lambda m: diags.extend(
+        {kv.key: kv.value for kv in s.values} | {"_name": s.name} for s in m.status), ds.qos_profile())
+    ss = codec.schema("/sim/status")
+    node.create_subscription(ss.msg_class(), ss.topic, lambda m: status.append(codec.decode_status(m)),
+                             ss.qos_profile())
+    p, lines = _launch(tmp_path, episodes=1, time_limit=12.0)
+    try:
+        assert spin_until(node, lambda: len(status) > 20 and _pids(lines), 120), lines
+        planner = _pids(lines)["planner_node"]
+        os.kill(planner, signal.SIGKILL)  # this pid only: the launcher's child
+        assert spin_until(node, lambda: p.poll() is not None, 150), lines
+    finally:
+        stop_process(p)
+    assert p.returncode == 0, "".join(lines)
+    text = "".join(lines)
+    assert "planner_node died (exit -9); restart 1/3" in text
+    stale = [int(d.get("stale_brakes", 0)) for d in diags if d["_name"] == "controller_node"]
+    assert max(stale) >= 1, "controller did not brake while the planner was down"
+    rec = json.loads((tmp_path / "out.json").read_text())
+    assert rec["episodes"] == 1 and rec["episodes_detail"][0]["seed"] == 11
+
+
+def test_ctrl_c_stops_every_node(tmp_path):
+    p, lines = _launch(tmp_path, episodes=50, time_limit=60.0)
+    try:
+        end = time.monotonic() + 60
+        while not _pids(lines) and time.monotonic() < end:
+            time.sleep(0.2)
+        pids = _pids(lines)
+        assert len(pids) == 6, lines
+        time.sleep(3.0)
+        os.killpg(p.pid, signal.SIGINT)   # what a terminal's Ctrl-C sends to the launcher
+        rc = p.wait(timeout=60)
+    finally:
+        stop_process(p)
+    assert rc == 130, "".join(lines)
+    time.sleep(0.5)
+    for n, pid in pids.items():
+        try:
+            os.kill(pid, 0)
+            alive = True
+        except ProcessLookupError:
+            alive = False
+        assert not alive, f"{n} (pid {pid}) still running"
+    assert not (tmp_path / "out.json").exists()
+
+
+def test_container_layout_reproduces_the_in_process_episode(tmp_path):
+    """--container: the five stage nodes in one process, same results bit for bit."""
+    import hashlib
+
+    import numpy as np
+
+    from stgat_hrl_ros.core.stack import ClassicalStack
+    from stgat_hrl_ros.sim import make_env
+
+    over = tmp_path / "over.yaml"
+    over.write_text("sim_bridge_node:\n  ros__parameters:\n    time_limit_s: 6.0\n")
+    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", "fiveway", "--episodes", "1",
+           "--seed-start", "11", "--json", str(tmp_path / "c.json"), "--params-file", str(over), "--no-camera",
+           "--container"]
+    p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        out, _ = p.communicate(timeout=180)
+    finally:
+        stop_process(p)  # SIGINT to its group: the launcher stops its nodes
+    assert p.returncode == 0, out[-3000:]
+    assert "stage_container (pid" in out
+    rec = json.loads((tmp_path / "c.json").read_text())
+    env = make_env("fiveway", time_limit_s=6.0)
+    drv = ClassicalStack(scenario="fiveway")
+    obs, info = env.reset(seed=11)
+    drv.reset(info["route"], 11)
+    h = hashlib.sha256()
+    while True:
+        cmd = drv.act(obs)
+        h.update(np.ascontiguousarray(cmd, dtype=np.float64).tobytes())
+        obs, _, term, trunc, info = env.step(cmd)
+        if term or trunc:
+            break
+    assert rec["graph"]["command_sha256"]["11"] == h.hexdigest()
+    assert rec["episodes_detail"][0]["outcome"] == info["outcome"]

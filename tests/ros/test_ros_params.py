@@ -1,0 +1,52 @@
+"""Bad parameter values are refused at start: non-zero exit, message naming the parameter."""
+import subprocess
+
+import pytest
+
+from stgat_hrl_ros.ros.launcher import params_dir
+
+from ros_helpers import node_cmd  # noqa: E402
+
+
+def _run(module, *ros_args, timeout=60):
+    r = subprocess.run(node_cmd(module, *ros_args), capture_output=True, text=True, timeout=timeout,
+                       start_new_session=True)
+    return r.returncode, r.stdout + r.stderr
+
+
+@pytest.mark.parametrize("module,arg,name", [
+    ("planner_node", "period:=0", "period"),                   # below the integer range
+    ("prediction_node", "kind:=lstm", "kind"),                 # not one of the choices
+    ("controller_node", "stale_timeout_s:=-1.0", "stale_timeout_s"),
+    ("perception_node", "fov_deg:=\"wide\"", "fov_deg"),       # wrong type
+    ("sim_bridge_node", "scenario:=highway", "scenario"),
+])
+def test_bad_parameter_exits_nonzero_naming_it(module, arg, name):
+    rc, out = _run(module, "-p", arg)
+    assert rc == 2, out
+    assert f"invalid parameter '{name}'" in out, out
+
+
+def test_bad_value_in_params_file_is_refused(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("risk_node:\n  ros__parameters:\n    risk.d_floor_m: 0.0\n")
+    rc, out = _run("risk_node", "--params-file", str(params_dir() / "roundabout.yaml"), "--params-file", str(bad))
+    assert rc == 2 and "invalid parameter 'risk.d_floor_m'" in out, out
+
+
+def test_parameter_descriptors_have_ranges_and_descriptions():
+    import rclpy
+
+    from stgat_hrl_ros.ros.planner_node import PlannerNode
+
+    rclpy.init(args=["--ros-args", "--params-file", str(params_dir() / "fiveway.yaml")])
+    try:
+        node = PlannerNode()
+        d = node.describe_parameters(["period", "kind", "rule.horizon"])
+        assert d[0].integer_range[0].from_value == 1 and d[0].read_only
+        assert "rule" in d[1].additional_constraints and d[1].description
+        assert d[2].floating_point_range[0].from_value == 0.0
+        assert node.get_parameter("use_sim_time").value is True  # from the params file
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
