@@ -1,0 +1,59 @@
+"""`stgat-hrl collect / train-predictor / predict-eval / bench predictor` end to end (synthetic
+episodes, so no simulator is needed)."""
+import json
+
+import numpy as np
+import pytest
+
+from stgat_hrl_ros.cli import predictor_tools as pt
+from stgat_hrl_ros.cli.main import build_parser, main
+
+
+def test_subcommands_registered():
+    p = build_parser()
+    for argv in (["collect", "--scenario", "roundabout", "--episodes", "1", "--out", "x"],
+                 ["train-predictor", "--data", "d", "--out", "w.pt"],
+                 ["predict-eval", "--scenario", "fiveway", "--episodes", "2", "--json", "r.json"],
+                 ["bench", "predictor"]):
+        assert callable(p.parse_args(argv).func)
+
+
+def test_displacement_metrics_hand_case():
+    gt = np.zeros((2, 30, 3))
+    pred = np.zeros((2, 30, 3))
+    pred[:, :, 0] = np.arange(1, 31) * 0.1      # error grows 0.1 m per step
+    m = pt.displacement_metrics(pred, gt)
+    assert m["fde_1s"] == pytest.approx(1.0)
+    assert m["fde_3s"] == pytest.approx(3.0)
+    assert m["ade_1s"] == pytest.approx(0.55)
+    assert m["ade_3s"] == pytest.approx(1.55)
+
+
+def test_collect_train_eval_end_to_end(tmp_path, capsys):
+    data, w = tmp_path / "data", tmp_path / "w" / "m.pt"
+    assert main(["collect", "--scenario", "synthetic", "--episodes", "10", "--seed-start", "0",
+                 "--out", str(data)]) == 0
+    assert {p.name for p in data.iterdir()} == {"train", "val", "test"}
+    assert main(["train-predictor", "--data", str(data), "--out", str(w), "--epochs", "2",
+                 "--steps-per-epoch", "20", "--batch", "16", "--stride", "3"]) == 0
+    man = json.loads(w.with_suffix(".json").read_text())
+    assert man["data"]["seeds"]["val"]["synthetic"] == [8]
+    assert set(man["metrics"]) >= {"val_ade_3s", "val_fde_3s", "epochs_run"}
+    out = tmp_path / "eval.json"
+    # seeds that were used in training are refused
+    with pytest.raises(SystemExit, match="training"):
+        main(["predict-eval", "--scenario", "synthetic", "--episodes", "2", "--seed-start", "0",
+              "--json", str(out), "--weights", str(w)])
+    assert main(["predict-eval", "--scenario", "synthetic", "--episodes", "2", "--seed-start", "500",
+                 "--json", str(out), "--weights", str(w), "--stride", "4"]) == 0
+    res = json.loads(out.read_text())
+    for name in ("stgat", "cv", "ctrv"):
+        assert set(res[name]) == {f"{k}_{h}s" for k in ("ade", "fde") for h in (1, 2, 3)}
+    assert res["inference"]["mean_ms"] > 0
+    assert res["seeds"] == [500, 501]
+
+
+def test_bench_predictor_prints_table(capsys):
+    assert main(["bench", "predictor", "--agents", "8", "16", "--reps", "5"]) == 0
+    txt = capsys.readouterr().out
+    assert "agents" in txt and "stgat ms" in txt
