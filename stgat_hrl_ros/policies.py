@@ -19,6 +19,10 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front"):
         "idm": lambda: _baselines().IDMDriver(sensor=rig),
         "fsm-ttc": lambda: _baselines().FSMTTCDriver(sensor=rig),
         "classical": lambda: _stack().ClassicalStack(scenario=scenario, sensor=sensor),
+        # the learned stacks (issue 5): SAC planner + WCSAC controller, and the two ablations
+        "gat-hrl": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat"),
+        "hrl-mlp": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="mlp"),
+        "flat-sac": lambda: _hrl().FlatSacDriver(scenario=scenario, sensor=sensor),
     }
     if name not in builders:
         known = ", ".join(sorted(builders))
@@ -29,6 +33,11 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front"):
 def _baselines():
     from .core import baselines
     return baselines
+
+
+def _hrl():
+    from .core import hrl
+    return hrl
 
 
 def _stack():

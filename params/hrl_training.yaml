@@ -1,0 +1,79 @@
+# Training configurations of the hierarchical policies (`stgat-hrl train --config NAME`).
+# Not a node parameter file: read by stgat_hrl_ros/training/config.py.
+# Units: steps are env frames (0.1 s) for controller/flat, planner decisions (5 frames) for planner.
+common:
+  seed: 0                      # training episode i uses seed seed_base + i (< 100000)
+  seed_base: 1000
+  val_seed_base: 50000         # validation seeds (model selection); test seeds are >= 100000
+  context: none                # none | stgat | mlp   (c_t of eq. 7)
+  prediction: cv               # cv | stgat           (risk module + c_t source)
+  sensor: front
+  vehicles: null               # null = scenario default density
+  time_limit_s: null
+  checkpoint_every_s: 120      # [s] wall time between checkpoints
+  log_every: 200               # [updates] between rows of updates.csv
+  demo_steps: 4000             # expert (classical) transitions collected before RL
+  bc_updates: 1500             # behaviour-cloning gradient steps on the demonstrations
+  bc_log_std: -2.5             # BC pulls log sigma towards this (small exploration noise)
+  critic_warmup_updates: 500   # critic-only updates on the demonstrations before actor updates
+  bc_weight: 0.5               # weight of the BC regulariser during RL (expert labels on visited states)
+  bc_weight_final: 0.05        # ... linearly annealed to this over the run
+  update_every: 4              # [env steps] between gradient updates (UTD = updates_per / update_every)
+  updates_per: 1
+  eval_every: 4000             # [env steps]
+  eval_episodes: 4             # per scenario, deterministic policy, validation seeds
+  perturb_plans: 0.5           # controller stage: share of episodes with perturbed rule plans
+  sac:
+    hidden: [128, 128]
+    batch_size: 128
+    policy_lr: 0.0003
+    q_lr: 0.001
+    gamma: 0.98
+    tau: 0.005
+    alpha: 0.01
+    autotune: true
+    learning_starts: 0
+    buffer_size: 200000
+  wcsac:
+    safety_form: hinge         # hinge (eq. 10) | cvar
+    d: 0.5                     # limit on min_j Q_safe (discounted risk sum)
+    beta: 5.0
+    risk_level: 0.5
+    kappa_lr: 0.01
+  planner_terminal:            # R_path addition (eq. 11 has no goal / crash term); eqs. 11/12: params/rewards.yaml
+    success: 10.0
+    collision: 20.0
+    timeout: 5.0
+  lat_acc_max: 4.0             # [m/s^2] plan_infeasible threshold of r_lane3
+configs:
+  smoke:                       # CI: < 2 minutes for one stage
+    steps: 300
+    time_limit_s: 8.0
+    vehicles: 6
+    demo_steps: 150
+    bc_updates: 40
+    critic_warmup_updates: 10
+    eval_every: 200
+    eval_episodes: 1
+    checkpoint_every_s: 0
+    log_every: 10
+    sac: {hidden: [32, 32], batch_size: 32, buffer_size: 5000}
+  default: {}
+  planner:                     # planner level: steps are planner decisions (5 frames each)
+    demo_steps: 600
+    bc_updates: 1500
+    critic_warmup_updates: 500
+    update_every: 2
+    eval_every: 1200
+    eval_episodes: 4
+  planner_v2:                  # planner, second recipe: v1 (`planner`) learned to stop and time out
+    demo_steps: 600            # (-20 per colliding plan dominated R_path), so: lighter plan-collision
+    bc_updates: 1500           # penalty, stronger progress / timeout terms, a BC pull that stays
+    critic_warmup_updates: 500 # (0.5 at the end instead of 0.05)
+    update_every: 2
+    eval_every: 1000
+    eval_episodes: 4
+    bc_weight: 1.0
+    bc_weight_final: 0.5
+    planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
+    path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}

@@ -1,0 +1,59 @@
+"""`stgat-hrl train`: train one level of the hierarchy (or the flat ablation) in-process.
+
+    stgat-hrl train --stage controller --scenario both --steps 20000 --out runs/ctrl [--resume] [--config smoke]
+    stgat-hrl train --stage planner --scenario both --steps 4000 --out runs/plan \
+        --controller-weights runs/ctrl/weights/hrl_controller_none_both.pt --context stgat --prediction stgat
+    stgat-hrl train --stage flat --scenario both --steps 20000 --out runs/flat
+
+`--steps` counts RL env steps after the demonstration phase (controller/flat: frames; planner:
+planner decisions of 5 frames). Outputs: see stgat_hrl_ros/training/loop.py.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def _run(args: argparse.Namespace) -> int:
+    import os
+
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from stgat_hrl_ros.training.loop import train
+
+    over = {}
+    if args.context:
+        over["context"] = args.context
+    if args.prediction:
+        over["prediction"] = args.prediction
+    if args.stgat_weights:
+        over["stgat_weights"] = args.stgat_weights
+    if args.seed is not None:
+        over["seed"] = args.seed
+    man = train(args.stage, args.scenario, args.steps, args.out, resume=args.resume, config=args.config,
+                overrides=over, controller_weights=args.controller_weights, progress=not args.no_progress,
+                max_wall_s=args.max_wall_s)
+    best = man.get("metrics") or {}
+    print(json.dumps({"weights": man["file"], "sha256": man["sha256"], "complete": man.get("complete"),
+                      "env_steps": man.get("total_env_steps"), "wall_s": man.get("total_wall_s"),
+                      "val_success_rate": best.get("success_rate"),
+                      "expert_val_success_rate": (man.get("expert_val") or {}).get("success_rate")}, indent=2))
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("train", help="train the SAC planner / WCSAC controller / flat-sac ablation",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--stage", required=True, choices=("controller", "planner", "flat"))
+    p.add_argument("--scenario", required=True, choices=("roundabout", "fiveway", "both"))
+    p.add_argument("--steps", type=int, required=True, help="RL env steps after the demonstration phase")
+    p.add_argument("--out", required=True, help="run directory (logs, checkpoints, weights)")
+    p.add_argument("--resume", action="store_true", help="continue from OUT/ckpt after a kill")
+    p.add_argument("--config", default="default", help="smoke | default (params/hrl_training.yaml)")
+    p.add_argument("--context", choices=("none", "stgat", "mlp"), help="c_t of eq. 7 (config default: none)")
+    p.add_argument("--prediction", choices=("cv", "ctrv", "stgat"), help="predictor for risk + c_t")
+    p.add_argument("--controller-weights", help="planner stage: the frozen controller (default: Stanley)")
+    p.add_argument("--stgat-weights", help="ST-GAT .pt (with its .json) for prediction/c_t (default: committed)")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--max-wall-s", type=float, help="stop (checkpointed, resumable) after this wall time")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=_run)

@@ -1,0 +1,448 @@
+"""Off-policy training loop of the hierarchical policies (demonstration-initialised SAC / WCSAC).
+
+Phases (all resumable; the phase and counters live in the checkpoint):
+  1. demo      run the classical stage (expert) for `demo_steps` env steps; every transition goes
+               into the replay buffer, every (state, expert action) into the demo buffer.
+  2. bc        `bc_updates` behaviour-cloning steps of the actor (MSE of tanh(mu) to the expert
+               action, log sigma pulled to `bc_log_std`), then `critic_warmup_updates` critic-only
+               updates, so the RL phase starts from the classical behaviour with fitted critics.
+  3. rl        the agent acts (stochastic policy), SAC/WCSAC `update()` every `update_every` env
+               steps, plus a BC regulariser step on expert labels of the visited states (DAgger
+               style; weight annealed bc_weight -> bc_weight_final).
+Every `eval_every` env steps (and once after BC): deterministic evaluation on fixed validation
+seeds (val_seed_base + i, never used for training and < 100000); the best actor by
+(success rate, mean return) is kept. Checkpoints every `checkpoint_every_s` of wall time and at
+the end: agent (with optimizers), replay buffer, demo buffer, counters, RNG states.
+
+Outputs under --out: train.csv (episodes), updates.csv, eval.csv, curves.png, ckpt/, and
+weights/hrl_<stage>_<context>_<scenario>.pt + .json manifest (sha256, config, seeds, metrics).
+"""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import time
+from pathlib import Path
+from typing import Dict, List, Optional
+
+import numpy as np
+import torch
+
+from ..core.hrl import save_policy
+from ..core.replay import ReplayBuffer
+from ..core.sac import SAC, SACConfig
+from ..core.wcsac import WCSAC, WCSACConfig
+from ..utils import atomic_write_bytes, atomic_write_json
+from .envs import ControllerEnv, FlatEnv, PlannerEnv
+
+STAGES = ("controller", "planner", "flat")
+
+
+# ------------------------------------------------------------------------------------ helpers
+class DemoBuffer:
+    """Ring of (state, expert action) pairs for the BC loss; seeded sampling; npz persistence."""
+
+    def __init__(self, obs_dim: int, act_dim: int, capacity: int = 200_000, seed: int = 0):
+        self.obs = np.zeros((capacity, obs_dim), np.float32)
+        self.act = np.zeros((capacity, act_dim), np.float32)
+        self.capacity, self.pos, self.size = capacity, 0, 0
+        self.rng = np.random.default_rng(seed + 17)
+
+    def add(self, obs, act) -> None:
+        self.obs[self.pos], self.act[self.pos] = obs, act
+        self.pos = (self.pos + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def sample(self, n: int):
+        idx = self.rng.integers(0, self.size, size=n)
+        return torch.from_numpy(self.obs[idx]), torch.from_numpy(self.act[idx])
+
+    def save(self, path) -> None:
+        import io
+
+        buf = io.BytesIO()
+        np.savez(buf, obs=self.obs[:self.size], act=self.act[:self.size],
+                 meta=np.array(json.dumps({"pos": self.pos, "size": self.size, "rng": self.rng.bit_generator.state})))
+        atomic_write_bytes(path, buf.getvalue())
+
+    def load(self, path) -> None:
+        with np.load(path, allow_pickle=False) as d:
+            meta = json.loads(str(d["meta"]))
+            n = int(meta["size"])
+            self.obs[:n], self.act[:n] = d["obs"], d["act"]
+        self.size, self.pos = n, int(meta["pos"])
+        self.rng.bit_generator.state = meta["rng"]
+
+
+def bc_step(agent: SAC, demo: DemoBuffer, batch: int, weight: float, log_std_target: Optional[float]) -> float:
+    """One actor step on weight * [MSE(tanh(mu(s)), a_expert) (+ (log sigma - target)^2)]."""
+    obs, act = demo.sample(batch)
+    mean, log_std = agent.actor(obs)
+    loss = (torch.tanh(mean) - 0.97 * act).pow(2).sum(-1).mean()
+    if log_std_target is not None:
+        loss = loss + 0.1 * (log_std - log_std_target).pow(2).sum(-1).mean()
+    agent.actor_optimizer.zero_grad(set_to_none=True)
+    (weight * loss).backward()
+    agent.actor_optimizer.step()
+    return float(loss.detach())
+
+
+def critic_step(agent: SAC, batch) -> float:
+    """A critic-only update: SAC.update() (critics, safety critics, targets) with the actor, the
+    entropy temperature, the multipliers and their optimizers restored afterwards, so the
+    demonstration-initialised actor is untouched while the critics fit."""
+    import copy
+
+    keep_actor = copy.deepcopy(agent.actor.state_dict())
+    keep_opt = copy.deepcopy(agent.actor_optimizer.state_dict())
+    keep_alpha = agent.log_alpha.detach().clone()
+    keep_alpha_opt = copy.deepcopy(agent.alpha_optimizer.state_dict()) if agent.alpha_optimizer else None
+    extra = {k: t.detach().clone() for k, t in getattr(agent, "_extra_tensors", dict)().items()}
+    info = agent.update(batch)
+    agent.actor.load_state_dict(keep_actor)
+    agent.actor_optimizer.load_state_dict(keep_opt)
+    with torch.no_grad():
+        agent.log_alpha.copy_(keep_alpha)
+        for k, t in getattr(agent, "_extra_tensors", dict)().items():
+            t.copy_(extra[k])
+    if keep_alpha_opt is not None:
+        agent.alpha_optimizer.load_state_dict(keep_alpha_opt)
+    return float(info["q_loss"])
+
+
+class _CSV:
+    def __init__(self, path: Path, fields: List[str]):
+        self.path, self.fields = path, fields
+        new = not path.is_file()
+        self.fh = open(path, "a", newline="")
+        self.w = csv.DictWriter(self.fh, fieldnames=fields, extrasaction="ignore")
+        if new:
+            self.w.writeheader()
+
+    def row(self, d: Dict) -> None:
+        self.w.writerow({k: (round(v, 5) if isinstance(v, float) else v) for k, v in d.items()})
+        self.fh.flush()
+
+    def close(self):
+        self.fh.close()
+
+
+def _scenarios(arg: str):
+    return ("roundabout", "fiveway") if arg == "both" else (arg,)
+
+
+def make_stage_env(stage: str, cfg: Dict, scenarios, controller_weights=None):
+    common = dict(scenarios=scenarios, sensor=cfg["sensor"], vehicles=cfg["vehicles"],
+                  time_limit_s=cfg["time_limit_s"], seed=cfg["seed"])
+    if stage != "flat":
+        common["stgat_weights"] = cfg.get("stgat_weights")
+    if stage == "controller":
+        return ControllerEnv(context=cfg["context"], prediction=cfg["prediction"],
+                             perturb_plans=cfg["perturb_plans"], **common)
+    if stage == "planner":
+        policy, cctx = None, cfg.get("controller_context", cfg["context"])
+        if controller_weights:
+            from ..core.hrl import PolicyNet
+
+            policy = PolicyNet(controller_weights, expect={"stage": "controller"})
+            cctx = policy.meta["context"]
+        return PlannerEnv(context=cfg["context"], prediction=cfg["prediction"], terminal=cfg["planner_terminal"],
+                          lat_acc_max=cfg["lat_acc_max"], path_reward_overrides=cfg.get("path_reward_overrides"),
+                          controller_policy=policy, controller_context=cctx, **common)
+    if stage == "flat":
+        return FlatEnv(**common)
+    raise ValueError(f"stage must be one of {STAGES}, got {stage!r}")
+
+
+def make_agent(stage: str, cfg: Dict, obs_dim: int, act_dim: int) -> SAC:
+    sac = dict(cfg["sac"])
+    if stage == "controller":
+        return WCSAC(obs_dim, act_dim, WCSACConfig.from_dict({**sac, **cfg["wcsac"]}))
+    return SAC(obs_dim, act_dim, SACConfig.from_dict(sac))
+
+
+def evaluate_actor(env, policy, seeds: List[int], scenarios) -> Dict:
+    """Deterministic episodes on fixed seeds for each scenario; policy=None runs the expert."""
+    res = {"episodes": 0, "success": 0, "returns": [], "cost": [], "outcomes": {}}
+    for sc in scenarios:
+        for seed in seeds:
+            obs, info = env.reset(seed=seed, options={"scenario": sc, "perturb": False})
+            ret, cost = 0.0, 0.0
+            while True:
+                a = info["expert_action"] if policy is None else policy(obs)
+                obs, r, te, tr, info = env.step(a)
+                ret += r
+                cost += info["cost"]
+                if te or tr:
+                    break
+            o = info["outcome"]
+            res["episodes"] += 1
+            res["success"] += o == "success"
+            res["outcomes"][o] = res["outcomes"].get(o, 0) + 1
+            res["returns"].append(ret)
+            res["cost"].append(cost)
+    n = max(res["episodes"], 1)
+    return {"episodes": res["episodes"], "success_rate": res["success"] / n,
+            "mean_return": float(np.mean(res["returns"])), "mean_cost": float(np.mean(res["cost"])),
+            "outcomes": res["outcomes"]}
+
+
+def plot_curves(out: Path) -> None:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except Exception:  # pragma: no cover
+        return
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    tr = out / "train.csv"
+    ev = out / "eval.csv"
+    if tr.is_file():
+        rows = list(csv.DictReader(open(tr)))
+        if rows:
+            x = [int(r["env_step"]) for r in rows]
+            ret = np.array([float(r["return"]) for r in rows])
+            k = max(1, len(ret) // 20)
+            sm = np.convolve(ret, np.ones(k) / k, mode="same")
+            axes[0].plot(x, ret, ".", alpha=0.3)
+            axes[0].plot(x, sm)
+            axes[0].set_title("training episode return")
+            succ = np.array([r["outcome"] == "success" for r in rows], float)
+            axes[1].plot(x, np.convolve(succ, np.ones(k) / k, mode="same"))
+            axes[1].set_title("training success (moving avg)")
+    if ev.is_file():
+        rows = list(csv.DictReader(open(ev)))
+        if rows:
+            x = [int(r["env_step"]) for r in rows]
+            axes[2].plot(x, [float(r["success_rate"]) for r in rows], "o-", label="policy")
+            axes[2].plot(x, [float(r["expert_success_rate"]) for r in rows], "--", label="classical expert")
+            axes[2].set_ylim(-0.05, 1.05)
+            axes[2].legend()
+            axes[2].set_title("validation success rate")
+    for a in axes:
+        a.set_xlabel("env steps")
+    fig.tight_layout()
+    fig.savefig(out / "curves.png", dpi=80)
+    plt.close(fig)
+
+
+# ------------------------------------------------------------------------------------ train
+def train(stage: str, scenario: str, steps: int, out: str, resume: bool = False, config: str = "default",
+          overrides: Optional[Dict] = None, controller_weights: Optional[str] = None, progress: bool = True,
+          max_wall_s: Optional[float] = None) -> Dict:
+    """Train one stage; returns the manifest dict of the exported weights (see module docstring)."""
+    from tqdm import tqdm
+
+    from .config import load_config
+
+    torch.set_num_threads(1)
+    cfg = load_config(config, overrides=overrides)
+    cfg["stage"], cfg["scenario"], cfg["steps"] = stage, scenario, int(steps)
+    if stage == "flat":
+        cfg["context"] = "mlp"
+    out = Path(out)
+    ck = out / "ckpt"
+    ck.mkdir(parents=True, exist_ok=True)
+    scen = _scenarios(scenario)
+    torch.manual_seed(cfg["seed"])
+    env = make_stage_env(stage, cfg, scen, controller_weights)
+    obs_dim, act_dim = env.obs_dim, env.action_space.shape[0]
+    agent = make_agent(stage, cfg, obs_dim, act_dim)
+    buf = ReplayBuffer(obs_dim, act_dim, int(cfg["sac"]["buffer_size"]), seed=cfg["seed"])
+    demo = DemoBuffer(obs_dim, act_dim, int(cfg["sac"]["buffer_size"]), seed=cfg["seed"])
+    st = {"phase": "demo", "env_steps": 0, "demo_steps": 0, "rl_steps": 0, "updates": 0, "episodes": 0,
+          "wall_s": 0.0, "best": None, "bc_done": 0, "critic_done": 0, "evals": 0}
+    if resume and (ck / "state.json").is_file():
+        st = json.loads((ck / "state.json").read_text())
+        agent.load_state_dict(torch.load(ck / "agent.pt", weights_only=True))
+        buf = ReplayBuffer.load(ck / "replay.npz", capacity=int(cfg["sac"]["buffer_size"]))
+        demo.load(ck / "demo.npz")
+        torch.set_rng_state(torch.load(ck / "torch_rng.pt", weights_only=True))
+        print(f"resumed {stage} at phase {st['phase']}, env step {st['env_steps']}", flush=True)
+    elif not resume:
+        for f in ("train.csv", "updates.csv", "eval.csv"):
+            if (out / f).is_file():
+                (out / f).unlink()
+    name = f"hrl_{stage}_{cfg['context']}_{scenario}"
+    (out / "weights").mkdir(exist_ok=True)
+    meta = {"stage": stage, "context": cfg["context"], "scenario": scenario, "prediction": cfg["prediction"],
+            "controller_context": cfg["context"] if stage == "controller" else None}
+    if cfg["prediction"] == "stgat" or cfg["context"] == "stgat":
+        from ..core.stgat import DEFAULT_WEIGHTS
+        from ..utils import sha256_file
+
+        meta["stgat_sha256"] = sha256_file(cfg.get("stgat_weights") or DEFAULT_WEIGHTS)
+    if stage == "planner":
+        meta["controller_context"] = getattr(env, "controller_context", "none")
+        meta["controller_weights_sha256"] = (env.controller_policy.sha256 if env.controller_policy else None)
+    train_csv = _CSV(out / "train.csv", ["env_step", "episode", "phase", "scenario", "seed", "outcome", "return",
+                                         "cost", "length", "wall_s"])
+    upd_csv = _CSV(out / "updates.csv", ["update", "env_step", "q_loss", "actor_loss", "alpha", "entropy",
+                                         "q_reward", "q_safe", "safety_value", "bc_loss", "wall_s"])
+    eval_csv = _CSV(out / "eval.csv", ["env_step", "phase", "success_rate", "mean_return", "mean_cost",
+                                       "outcomes", "expert_success_rate", "wall_s"])
+    val_seeds = [int(cfg["val_seed_base"]) + i for i in range(int(cfg["eval_episodes"]))]
+    t_start = time.time() - st["wall_s"]
+    last_ck = time.time()
+    total = int(cfg["demo_steps"]) + int(steps)
+    bar = tqdm(total=total, initial=min(st["env_steps"], total), desc=f"train {stage}@{scenario}",
+               disable=not progress, unit="step")
+
+    def act_policy(o):
+        return agent.act(o, deterministic=True)
+
+    def save_ckpt():
+        st["wall_s"] = time.time() - t_start
+        agent.save(ck / "agent.pt")
+        buf.save(ck / "replay.npz")
+        demo.save(ck / "demo.npz")
+        b = __import__("io").BytesIO()
+        torch.save(torch.get_rng_state(), b)
+        atomic_write_bytes(ck / "torch_rng.pt", b.getvalue())
+        atomic_write_json(ck / "state.json", st)
+
+    def export(path: Path, metrics: Dict) -> Dict:
+        sha = save_policy(path, agent.actor.state_dict(), obs_dim, act_dim, cfg["sac"]["hidden"], meta)
+        man = {"format": "stgat_hrl_ros.hrl/1", "file": path.name, "sha256": sha, **meta,
+               "obs_dim": obs_dim, "act_dim": act_dim, "config": cfg, "metrics": metrics,
+               "train_seeds": [int(cfg["seed_base"]), int(cfg["seed_base"]) + st["episodes"]],
+               "val_seeds": val_seeds, "env_steps": st["env_steps"], "demo_steps": st["demo_steps"],
+               "rl_steps": st["rl_steps"], "updates": st["updates"], "wall_s": round(time.time() - t_start, 1),
+               "torch": torch.__version__}
+        atomic_write_json(path.with_suffix(".json"), man)
+        return man
+
+    expert_eval = None
+
+    def do_eval(phase: str):
+        nonlocal expert_eval
+        if expert_eval is None:
+            expert_eval = st.get("expert_eval") or evaluate_actor(env, None, val_seeds, scen)
+            st["expert_eval"] = expert_eval
+        m = evaluate_actor(env, act_policy, val_seeds, scen)
+        st["evals"] += 1
+        eval_csv.row({"env_step": st["env_steps"], "phase": phase, "success_rate": m["success_rate"],
+                      "mean_return": m["mean_return"], "mean_cost": m["mean_cost"],
+                      "outcomes": json.dumps(m["outcomes"]), "expert_success_rate": expert_eval["success_rate"],
+                      "wall_s": time.time() - t_start})
+        key = [m["success_rate"], m["mean_return"]]
+        if st["best"] is None or key > st["best"]["key"]:
+            st["best"] = {"key": key, "env_step": st["env_steps"], "phase": phase, **m}
+            export(out / "weights" / f"{name}.best.pt", m)
+        plot_curves(out)
+        # the episode in progress was interrupted by the evaluation episodes: start a new one
+        return m
+
+    seed = int(cfg["seed_base"]) + st["episodes"]
+    o, info = env.reset(seed=seed)
+    ep_ret, ep_cost, ep_len = 0.0, 0.0, 0
+    bc_w0, bc_w1 = float(cfg["bc_weight"]), float(cfg["bc_weight_final"])
+    last_info = {}
+    import signal
+    import threading
+
+    stop = {"flag": False}
+
+    def _on_term(signum, frame):  # graceful kill: checkpoint + export, resumable with --resume
+        stop["flag"] = True
+
+    old_handler = (signal.signal(signal.SIGTERM, _on_term)
+                   if threading.current_thread() is threading.main_thread() else None)
+    try:
+        while True:
+            if max_wall_s is not None and time.time() - t_start > max_wall_s:
+                print("wall-time budget reached", flush=True)
+                break
+            if stop["flag"]:
+                print("SIGTERM: stopping (checkpointed, resume with --resume)", flush=True)
+                break
+            if st["phase"] == "bc":
+                n_bc, n_cr = int(cfg["bc_updates"]), int(cfg["critic_warmup_updates"])
+                while st["bc_done"] < n_bc:
+                    last_info["bc_loss"] = bc_step(agent, demo, agent.config.batch_size, 1.0, cfg["bc_log_std"])
+                    st["bc_done"] += 1
+                while st["critic_done"] < n_cr:
+                    critic_step(agent, buf.sample(agent.config.batch_size))
+                    st["critic_done"] += 1
+                st["phase"] = "rl"
+                do_eval("bc")
+                save_ckpt()
+                seed = int(cfg["seed_base"]) + st["episodes"]
+                o, info = env.reset(seed=seed)
+                ep_ret, ep_cost, ep_len = 0.0, 0.0, 0
+                continue
+            if st["phase"] == "rl" and st["rl_steps"] >= steps:
+                break
+            expert = np.asarray(info["expert_action"], np.float32)
+            if st["phase"] == "demo":
+                a = expert
+            else:
+                a = agent.act(o)
+            o2, r, te, tr, info = env.step(a)
+            c = float(info["cost"])
+            buf.add(o, a, r, c, o2, float(te))
+            demo.add(o, expert)
+            st["env_steps"] += 1
+            bar.update(1)
+            ep_ret, ep_cost, ep_len = ep_ret + r, ep_cost + c, ep_len + 1
+            o = o2
+            if st["phase"] == "demo":
+                st["demo_steps"] += 1
+            else:
+                st["rl_steps"] += 1
+                if st["rl_steps"] % int(cfg["update_every"]) == 0 and len(buf) >= agent.config.batch_size:
+                    frac = min(1.0, st["rl_steps"] / max(steps, 1))
+                    for _ in range(int(cfg["updates_per"])):
+                        uinfo = agent.update(buf.sample(agent.config.batch_size))
+                        bl = bc_step(agent, demo, agent.config.batch_size, bc_w0 + (bc_w1 - bc_w0) * frac, None)
+                        st["updates"] += 1
+                        if st["updates"] % int(cfg["log_every"]) == 0:
+                            upd_csv.row({"update": st["updates"], "env_step": st["env_steps"], "bc_loss": bl,
+                                         "wall_s": time.time() - t_start,
+                                         **{k: float(v) for k, v in uinfo.items()}})
+            if te or tr:
+                train_csv.row({"env_step": st["env_steps"], "episode": st["episodes"], "phase": st["phase"],
+                               "scenario": info.get("scenario"), "seed": seed, "outcome": info["outcome"],
+                               "return": ep_ret, "cost": ep_cost, "length": ep_len, "wall_s": time.time() - t_start})
+                bar.set_postfix(ep=st["episodes"], out=info["outcome"], ret=f"{ep_ret:.1f}")
+                st["episodes"] += 1
+                seed = int(cfg["seed_base"]) + st["episodes"]
+                o, info = env.reset(seed=seed)
+                ep_ret, ep_cost, ep_len = 0.0, 0.0, 0
+            if st["phase"] == "demo" and st["demo_steps"] >= int(cfg["demo_steps"]):
+                st["phase"] = "bc"
+                continue
+            if st["phase"] == "rl" and st["rl_steps"] % int(cfg["eval_every"]) == 0:
+                do_eval("rl")
+                seed = int(cfg["seed_base"]) + st["episodes"]
+                o, info = env.reset(seed=seed)
+                ep_ret, ep_cost, ep_len = 0.0, 0.0, 0
+            if time.time() - last_ck >= float(cfg["checkpoint_every_s"]) and float(cfg["checkpoint_every_s"]) > 0:
+                save_ckpt()
+                last_ck = time.time()
+        done = st["phase"] == "rl" and st["rl_steps"] >= steps
+        if done and (st["rl_steps"] % int(cfg["eval_every"]) != 0):
+            do_eval("final")
+        save_ckpt()
+        final = export(out / "weights" / f"{name}.last.pt", st["best"] or {})
+        best = st["best"] or {}
+        # the shipped file: the best validated actor (or the last one if none was evaluated)
+        src = out / "weights" / (f"{name}.best.pt" if (out / "weights" / f"{name}.best.pt").is_file() else f"{name}.last.pt")
+        data = src.read_bytes()
+        atomic_write_bytes(out / "weights" / f"{name}.pt", data)
+        man = json.loads(src.with_suffix(".json").read_text())
+        man.update(file=f"{name}.pt", selected=src.name, expert_val=st.get("expert_eval"), complete=done,
+                   total_env_steps=st["env_steps"], total_updates=st["updates"],
+                   total_wall_s=round(time.time() - t_start, 1), best_env_step=best.get("env_step"))
+        atomic_write_json(out / "weights" / f"{name}.json", man)
+        plot_curves(out)
+        return man
+    finally:
+        if old_handler is not None:
+            signal.signal(signal.SIGTERM, old_handler)
+        bar.close()
+        for c in (train_csv, upd_csv, eval_csv):
+            c.close()
+        env.close()

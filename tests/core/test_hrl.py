@@ -1,0 +1,214 @@
+"""The learned stages (core/hrl.py): action/command mapping, states, replanning, weights files, and
+the in-process stack driving the real sim."""
+import json
+
+import numpy as np
+import pytest
+
+from stgat_hrl_ros.core import hrl
+from stgat_hrl_ros.core.features import GraphHistory
+from stgat_hrl_ros.core.risk import RiskAssessment
+from stgat_hrl_ros.core.types import CMD, EGO, EGO_FIELDS, OBJ_FIELDS, Route
+
+
+def _route(length=200.0):
+    x = np.arange(0.0, length + 0.5, 0.5)
+    return Route(centerline=np.stack([x, np.zeros_like(x)], 1), lane_width=4.0, speed_limit=10.0, route_id=3,
+                 turn=1, entry="a", exit="b")
+
+
+def _ego(x=10.0, y=0.0, yaw=0.0, v=5.0):
+    e = np.zeros(len(EGO_FIELDS))
+    e[EGO["x"]], e[EGO["y"]], e[EGO["yaw"]], e[EGO["speed"]] = x, y, yaw, v
+    e[EGO["vx"]], e[EGO["vy"]] = v * np.cos(yaw), v * np.sin(yaw)
+    e[EGO["length"]], e[EGO["width"]] = 5.0, 2.0
+    return e
+
+
+def test_action_command_mapping():
+    cmd = hrl.action_to_command([0.3, 0.6, 0.8])
+    assert cmd[CMD["steer"]] == pytest.approx(0.3)
+    assert cmd[CMD["throttle"]] == pytest.approx(0.6) and cmd[CMD["brake"]] == 0.0
+    assert cmd[CMD["turn_signal"]] == 1.0
+    cmd = hrl.action_to_command([-2.0, -0.5, -0.2])
+    assert cmd[CMD["steer"]] == -1.0 and cmd[CMD["throttle"]] == 0.0 and cmd[CMD["brake"]] == pytest.approx(0.5)
+    assert cmd[CMD["turn_signal"]] == 0.0
+    a = hrl.command_to_action(np.array([0.1, 0.0, 0.7, -1.0]))
+    np.testing.assert_allclose(a, [0.1, -0.7, -1.0])
+    np.testing.assert_allclose(hrl.action_to_command(a), [0.1, 0.0, 0.7, -1.0])
+
+
+def test_neighbour_features_nearest_in_ego_frame():
+    h = GraphHistory(T_h=3)
+    ego = _ego(x=0.0, y=0.0, yaw=np.pi / 2)
+    objs = np.zeros((3, len(OBJ_FIELDS)))
+    objs[:, 0] = [4, 7, 9]
+    objs[:, 1:3] = [[0.0, 10.0], [0.0, 40.0], [-5.0, 0.0]]      # ahead 10 m, ahead 40 m, 5 m west = left
+    objs[:, 3] = np.pi / 2
+    objs[:, 9:11] = [5.0, 2.0]
+    h.push(0.0, ego, objs)
+    f = hrl.neighbour_features(h.graph()).reshape(hrl.MLP_K, hrl.MLP_OBJ_FEATS)
+    # nearest first: the car 5 m to the west is 5 m to the ego's left (ego faces north)
+    assert f[0, 0] == pytest.approx(0.0, abs=1e-6) and f[0, 1] == pytest.approx(5.0 / hrl.POS_SCALE)
+    assert f[1, 0] == pytest.approx(10.0 / hrl.POS_SCALE) and f[1, 1] == pytest.approx(0.0, abs=1e-6)
+    assert f[2, 0] == pytest.approx(40.0 / hrl.POS_SCALE)
+    assert f[:3, 2] == pytest.approx(1.0) and np.all(f[:3, 7] == 1.0) and np.all(f[3:] == 0.0)
+
+
+def test_sac_planner_targets_and_period():
+    calls = []
+
+    def policy(obs):
+        calls.append(obs)
+        return np.array([0.25, 0.0])        # d_end = +1 m, v_target = 5 m/s
+
+    p = hrl.SACPlanner(policy, context="none", scenario="fiveway", period=5)
+    p.reset(_route())
+    ego = _ego(v=5.0)
+    plans = [p.step(0.1 * k, ego, np.zeros(0)) for k in range(11)]
+    assert len(calls) == 3                      # frames 0, 5, 10
+    assert plans[1] is plans[0] and plans[4] is plans[0] and plans[5] is not plans[0]
+    obs = calls[0]
+    assert obs.shape == (len(hrl.PLANNER_FIELDS),)
+    assert obs[hrl.PLANNER_FIELDS.index("v")] == pytest.approx(0.5)
+    assert obs[hrl.PLANNER_FIELDS.index("signal_left")] == 1.0
+    assert obs[hrl.PLANNER_FIELDS.index("scenario_fiveway")] == 1.0
+    assert plans[0].d[-1] == pytest.approx(1.0, abs=1e-6)
+    assert plans[0].v[-1] == pytest.approx(5.0, abs=1e-6)
+    assert p.action_to_targets([-1.0, 1.0]) == (-4.0, 10.0)
+    np.testing.assert_allclose(p.targets_to_action(*p.action_to_targets([0.3, -0.4])), [0.3, -0.4])
+    assert p.state(ego, np.zeros(32)).shape == obs.shape     # context 'none' ignores a latent
+    pm = hrl.SACPlanner(policy, context="mlp", scenario="fiveway")
+    pm.reset(_route())
+    with pytest.raises(ValueError):
+        pm.state(ego, np.zeros(3))               # context 'mlp' needs its 48 features
+
+
+def test_wcsac_controller_state_signs():
+    p = hrl.SACPlanner(lambda o: np.array([0.0, 1.0]), context="none", scenario="roundabout")
+    p.reset(_route())
+    ego = _ego(x=10.0, y=0.5, v=4.0)          # 0.5 m left of the plan
+    plan = p.step(0.0, _ego(x=10.0, y=0.0, v=4.0), np.zeros(0))
+    c = hrl.WCSACController(lambda o: np.array([0.0, 0.5, 0.0]), context="mlp")
+    lat = np.zeros(hrl.MLP_K * hrl.MLP_OBJ_FEATS)
+    risk = RiskAssessment(risk=0.4, first_conflict_time=1.5, first_conflict_index=0, min_distance=6.0)
+    cmd = c.step(0.0, ego, plan, lat, risk)
+    s = c.last_obs
+    F = hrl.CONTROLLER_FIELDS
+    assert s.shape == (len(F) + lat.size,)
+    assert s[F.index("D")] == pytest.approx(0.25, abs=1e-3)
+    assert s[F.index("v")] == pytest.approx(0.4)
+    assert s[F.index("risk")] == pytest.approx(0.4) and s[F.index("ttc")] == pytest.approx(0.5)
+    assert s[F.index("min_dist")] == pytest.approx(0.2)
+    assert s[F.index("v_err")] > 0               # the plan accelerates towards 10 m/s
+    assert cmd[CMD["throttle"]] == pytest.approx(0.5)
+
+
+def test_policy_weights_roundtrip_and_checks(tmp_path):
+    from stgat_hrl_ros.core.sac import Actor
+
+    actor = Actor(7, 2, (16, 16))
+    path = tmp_path / "w.pt"
+    sha = hrl.save_policy(path, actor.state_dict(), 7, 2, (16, 16), {"stage": "planner", "context": "none"})
+    (tmp_path / "w.json").write_text(json.dumps({"sha256": sha}))
+    net = hrl.PolicyNet(path, expect={"stage": "planner"})
+    x = np.linspace(-1, 1, 7)
+    import torch
+    with torch.no_grad():
+        want = torch.tanh(actor(torch.tensor(x, dtype=torch.float32)[None])[0])[0].numpy()
+    np.testing.assert_allclose(net(x), want, atol=1e-6)
+    assert np.all(np.abs(net(x * 100)) <= 1.0)
+    with pytest.raises(hrl.HRLWeightsError, match="stage"):
+        hrl.PolicyNet(path, expect={"stage": "controller"})
+    (tmp_path / "w.json").write_text(json.dumps({"sha256": "0" * 64}))
+    with pytest.raises(hrl.HRLWeightsError, match="sha256"):
+        hrl.PolicyNet(path)
+    with pytest.raises(hrl.HRLWeightsError, match="not found"):
+        hrl.PolicyNet(tmp_path / "missing.pt")
+    with pytest.raises(ValueError):
+        net(np.zeros(3))
+
+
+def _const_weights(tmp_path, stage, context, obs_dim, act_dim, bias):
+    import torch
+
+    from stgat_hrl_ros.core.sac import Actor
+
+    actor = Actor(obs_dim, act_dim, (8,))
+    with torch.no_grad():
+        for p in actor.parameters():
+            p.zero_()
+        actor.head.bias[:act_dim] = torch.tensor(bias)
+    path = tmp_path / f"{stage}.pt"
+    hrl.save_policy(path, actor.state_dict(), obs_dim, act_dim, (8,),
+                    {"stage": stage, "context": context, "controller_context": "none"})
+    return path
+
+
+def test_hrl_stack_drives_the_sim(tmp_path):
+    """A stack with constant policies (planner: lane centre at 6 m/s; controller: straight, light
+    throttle) runs the real sim through the same stage chain as ClassicalStack."""
+    from stgat_hrl_ros.sim import make_env
+
+    pw = _const_weights(tmp_path, "planner", "mlp", len(hrl.PLANNER_FIELDS) + hrl.MLP_K * hrl.MLP_OBJ_FEATS, 2,
+                        [0.0, 0.2])
+    cw = _const_weights(tmp_path, "controller", "none", len(hrl.CONTROLLER_FIELDS), 3, [0.0, 0.2, 0.0])
+    stack = hrl.GatHrlStack(scenario="fiveway", context="mlp", planner_weights=pw, controller_weights=cw)
+    assert stack.name == "hrl-mlp" and stack.prediction.kind == "cv"
+    env = make_env("fiveway", vehicles=4)
+    obs, info = env.reset(seed=3)
+    stack.reset(info["route"], 3)
+    for k in range(12):
+        cmd = stack.act(obs)
+        assert cmd.shape == (4,)
+        assert cmd[CMD["steer"]] == pytest.approx(0.0, abs=1e-6)
+        assert cmd[CMD["throttle"]] == pytest.approx(np.tanh(0.2), abs=1e-5)
+        obs, _, term, trunc, info = env.step(cmd)
+        if term or trunc:
+            break
+    assert stack.planner.last_action is not None
+    np.testing.assert_allclose(stack.planner.last_action, np.tanh([0.0, 0.2]), atol=1e-6)
+    with pytest.raises(hrl.HRLWeightsError):
+        hrl.GatHrlStack(scenario="fiveway", context="mlp", planner_weights=cw, controller_weights=cw)
+
+
+def _shipped(*names):
+    return all((hrl.WEIGHTS_DIR / n).is_file() for n in names)
+
+
+@pytest.mark.skipif(not _shipped("hrl_planner_stgat_both.pt", "hrl_planner_mlp_both.pt", "hrl_flat_mlp_both.pt",
+                                 "hrl_controller_none_both.pt"), reason="trained weights not present")
+@pytest.mark.parametrize("policy", ["gat-hrl", "hrl-mlp", "flat-sac"])
+def test_committed_weights_drive(policy):
+    """The shipped weights load through their manifests (sha256) and produce valid commands."""
+    from stgat_hrl_ros.sim import make_env
+
+    if policy == "flat-sac":
+        drv = hrl.FlatSacDriver(scenario="roundabout")
+    else:
+        drv = hrl.GatHrlStack(scenario="roundabout", context="stgat" if policy == "gat-hrl" else "mlp")
+        assert drv.name == policy
+        assert drv.controller.obs_dim == len(hrl.CONTROLLER_FIELDS)
+    env = make_env("roundabout", vehicles=6)
+    obs, info = env.reset(seed=100000)
+    drv.reset(info["route"], 100000)
+    for _ in range(20):
+        cmd = drv.act(obs)
+        assert cmd.shape == (4,) and np.all(np.isfinite(cmd))
+        assert -1 <= cmd[CMD["steer"]] <= 1 and 0 <= cmd[CMD["throttle"]] <= 1 and 0 <= cmd[CMD["brake"]] <= 1
+        obs, _, term, trunc, info = env.step(cmd)
+        if term or trunc:
+            break
+    assert obs.ego[EGO["speed"]] > 1.0       # it drives off
+
+
+@pytest.mark.skipif(not _shipped("hrl_planner_stgat_both.pt"), reason="trained weights not present")
+def test_gat_hrl_refuses_foreign_stgat_weights(tmp_path):
+    """c_t of other ST-GAT weights means nothing to the planner: refused with a clear error."""
+    from stgat_hrl_ros.core.stgat import STGAT, save_weights
+
+    foreign = tmp_path / "other.pt"
+    sha = save_weights(STGAT(), foreign)
+    (tmp_path / "other.json").write_text(json.dumps({"sha256": sha}))
+    with pytest.raises(hrl.HRLWeightsError, match="retrain the planner"):
+        hrl.GatHrlStack(scenario="fiveway", context="stgat", stgat_weights=foreign)

@@ -1,0 +1,63 @@
+"""The smoke training configuration end to end (CI budget < 2 minutes): demo -> BC -> RL phases,
+logs, learning-curve PNG, checkpoint, exported weights + manifest, and resume after a stop."""
+import csv
+import hashlib
+import json
+
+import pytest
+
+from stgat_hrl_ros.core import hrl
+from stgat_hrl_ros.training.loop import train
+
+
+def _rows(p):
+    with open(p) as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_controller_smoke_outputs_and_resume(tmp_path):
+    out = tmp_path / "ctrl"
+    # killed (here: stopped by a wall-time budget) part-way ...
+    man = train("controller", "both", 60, str(out), config="smoke", progress=False, max_wall_s=1.0)
+    st = json.loads((out / "ckpt" / "state.json").read_text())
+    assert man["complete"] is False and 0 < st["env_steps"] < 150 + 60
+    # ... resumed to completion from the checkpoint ...
+    man = train("controller", "both", 60, str(out), resume=True, config="smoke", progress=False)
+    st1 = json.loads((out / "ckpt" / "state.json").read_text())
+    assert man["complete"] is True and st1["rl_steps"] == 60 and st1["demo_steps"] == 150
+    # ... and extended with more RL steps (optimizer, buffers and counters carry on)
+    man = train("controller", "both", 120, str(out), resume=True, config="smoke", progress=False)
+    st2 = json.loads((out / "ckpt" / "state.json").read_text())
+    assert man["complete"] is True
+    assert st2["rl_steps"] == 120 and st2["demo_steps"] == 150
+    assert st2["env_steps"] == st2["demo_steps"] + st2["rl_steps"]
+    assert st2["updates"] == 120 // 4 and st2["episodes"] >= st1["episodes"] >= st["episodes"]
+    seeds = [int(r["seed"]) for r in _rows(out / "train.csv")]
+    assert len(seeds) == len(set(seeds)) and all(1000 <= s < 100000 for s in seeds)
+    for f in ("train.csv", "updates.csv", "eval.csv", "curves.png", "ckpt/agent.pt", "ckpt/replay.npz"):
+        assert (out / f).is_file(), f
+    ev = _rows(out / "eval.csv")
+    assert [r["phase"] for r in ev][0] == "bc" and len(ev) >= 2
+    assert all(0.0 <= float(r["success_rate"]) <= 1.0 for r in ev)
+    w = out / "weights" / "hrl_controller_none_both.pt"
+    m = json.loads(w.with_suffix(".json").read_text())
+    assert m["sha256"] == hashlib.sha256(w.read_bytes()).hexdigest()
+    assert m["stage"] == "controller" and m["context"] == "none" and m["obs_dim"] == len(hrl.CONTROLLER_FIELDS)
+    assert m["val_seeds"] == [50000] and m["train_seeds"][0] == 1000
+    net = hrl.PolicyNet(w, expect={"stage": "controller"})
+    assert net.obs_dim == len(hrl.CONTROLLER_FIELDS) and net.act_dim == 3
+
+
+@pytest.mark.parametrize("stage", ["planner", "flat"])
+def test_planner_and_flat_smoke(tmp_path, stage):
+    out = tmp_path / stage
+    steps = 20 if stage == "planner" else 60
+    man = train(stage, "fiveway", steps, str(out), config="smoke", progress=False,
+                overrides={"demo_steps": 40 if stage == "planner" else 100, "eval_every": 1000})
+    assert man["complete"] is True
+    w = out / "weights" / man["file"]
+    assert w.is_file() and man["sha256"] == hashlib.sha256(w.read_bytes()).hexdigest()
+    rows = _rows(out / "eval.csv")
+    assert [r["phase"] for r in rows] == ["bc", "final"]
+    net = hrl.PolicyNet(w, expect={"stage": stage})
+    assert net.act_dim == (2 if stage == "planner" else 3)
