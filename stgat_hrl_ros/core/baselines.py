@@ -133,12 +133,16 @@ class IDMDriver:
         throttle, brake = self.speed_ctrl.pedals(a_des, ego[EGO["speed"]], v_ref)
         return make_command(steer, throttle, brake, self.route.turn)
 
-    def act(self, obs: Observation) -> np.ndarray:
+    def _follow(self, obs: Observation):
+        """Perceive, then IDM car following. Returns (ego, objs, s_obj, d_obj, v, v0, gap, a)."""
         ego, objs, s_obj, d_obj, v_obj = self._perceive(obs)
         v = float(ego[EGO["speed"]])
         v0 = min(self.route.speed_limit, self._curve_speed(self.s))
         gap, v_lead = self._leader_gap(ego, objs, s_obj, d_obj, v_obj, self.s)
-        a = self._idm_accel(v, v0, gap, v - v_lead)
+        return ego, objs, s_obj, d_obj, v, v0, gap, self._idm_accel(v, v0, gap, v - v_lead)
+
+    def act(self, obs: Observation) -> np.ndarray:
+        ego, _, _, _, _, v0, _, a = self._follow(obs)
         return self._command(ego, a, v0)
 
 
@@ -214,11 +218,7 @@ class FSMTTCDriver(IDMDriver):
         return bool(np.any(gap < self.fsm.ttc_radius))
 
     def act(self, obs: Observation) -> np.ndarray:
-        ego, objs, s_obj, d_obj, v_obj = self._perceive(obs)
-        v = float(ego[EGO["speed"]])
-        v0 = min(self.route.speed_limit, self._curve_speed(self.s))
-        gap, v_lead = self._leader_gap(ego, objs, s_obj, d_obj, v_obj, self.s)
-        a = self._idm_accel(v, v0, gap, v - v_lead)
+        ego, objs, s_obj, d_obj, v, v0, gap, a = self._follow(obs)
         state = "FOLLOW" if np.isfinite(gap) and gap < 40.0 else "CRUISE"
         preds = ctrv_rollout(objs[:, OBJ["x"]], objs[:, OBJ["y"]], objs[:, OBJ["yaw"]],
                              np.hypot(objs[:, OBJ["vx"]], objs[:, OBJ["vy"]]), objs[:, OBJ["yaw_rate"]],

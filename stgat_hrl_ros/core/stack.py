@@ -99,6 +99,7 @@ class RulePlannerParams:
     lat_accel_max: float = 2.5    # [m/s^2] curve speed limit
     preview: float = 25.0         # [m] curvature preview
     d_end: float = 0.0            # [m] lateral end point: the route lane centre
+    replan_tolerance: float = 1.5 # [m] replan from the previous plan if the ego is this close to it
 
 
 class PlannerStage:
@@ -139,8 +140,20 @@ class PlannerStage:
         self._s = float(s)
         heading_err = float(wrap_angle(ego[EGO["yaw"]] - self.frame.heading_at(self._s)))
         v = float(ego[EGO["speed"]])
+        d0, d_dot0 = float(d), v * np.sin(heading_err)
+        prev = self._plan
+        if prev is not None and prev.d is not None:
+            # Consistent replanning (Werling et al. 2010): start the lateral profile from where the
+            # previous plan says we should be now, not from the measured offset. Restarting from
+            # the measured state every 0.5 s re-anchors the reference on the tracking error, so the
+            # error is never corrected (2-5 m drifts on the ring); the tracker removes it instead.
+            tau = t - prev.t0
+            d_ref = float(np.interp(tau, prev.times, prev.d))
+            if abs(d_ref - d0) < self.p.replan_tolerance:
+                d_dot_ref = float(np.interp(tau, prev.times, np.gradient(prev.d, prev.times)))
+                d0, d_dot0 = d_ref, d_dot_ref
         self._plan = generate_trajectory(
-            self.frame, t0=t, s0=self._s, d0=float(d), d_dot0=v * np.sin(heading_err), v0=v,
+            self.frame, t0=t, s0=self._s, d0=d0, d_dot0=d_dot0, v0=v,
             d_end=self.p.d_end, v_target=self.target_speed(self._s), horizon=self.p.horizon, dt=self.dt)
         return self._plan
 
