@@ -374,6 +374,28 @@ class PipelineNode(Node):
 
 
 # ============================================================================ main()
+class RoutedPipelineNode(PipelineNode):
+    """A stage node that also needs the episode's route (planner, controller): the latched
+    /sim/ego/route + /sim/ego/route_info pair, kept per episode in a RouteBook."""
+
+    def subscribe_routes(self) -> None:
+        self.routes = RouteBook()
+        self.subscribe("/sim/ego/route", lambda m: m, lambda m, v: self._route(self.routes.put_path(m)))
+        self.subscribe("/sim/ego/route_info", codec.decode_route_info,
+                       lambda m, v: self._route(self.routes.put_info(m)))
+
+    def _route_for(self, ego):
+        return self.routes.for_episode(ego.episode, ego.stamp_ns)
+
+    def _rewind(self) -> None:
+        self.episode = None
+        self.get_logger().warning("frame stamps went back (the bridge restarted): stage reset at the next frame")
+
+    def _route(self, rm) -> None:
+        if rm is not None:        # a complete route arrived: frames waiting for it may fire now
+            self.sync.retry()
+
+
 def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None, spin: Optional[Callable] = None) -> int:
     """ros2/examples pattern; parameter errors exit 2 with a message naming the parameter."""
     node = None

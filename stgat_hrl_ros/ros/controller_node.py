@@ -15,10 +15,10 @@ from rclpy.clock import Clock, ClockType
 
 from ..core.types import safe_command
 from . import codec
-from .common import FrameSync, PipelineNode, PlanCache, RouteBook, build_stage, declare, declare_dataclass, run_node
+from .common import FrameSync, PlanCache, RoutedPipelineNode, build_stage, declare, declare_dataclass, run_node
 
 
-class ControllerNode(PipelineNode):
+class ControllerNode(RoutedPipelineNode):
     NODE_NAME = "controller_node"
 
     def warn_keys(self):
@@ -40,14 +40,11 @@ class ControllerNode(PipelineNode):
                                                                        speed=speed))
         self.diag.counters["stale_brakes"] = 0
         self.episode = None
-        self.routes = RouteBook()
         self.pub = self.publisher("/control/command")
         self.sync = FrameSync(("ego", "plan", "latent", "risk"), self.on_frame,
                               extra_ready=lambda slot: self._route_for(slot["ego"]) is not None,
                               on_rewind=self._rewind)
-        self.subscribe("/sim/ego/route", lambda m: m, lambda m, v: self._route(self.routes.put_path(m)))
-        self.subscribe("/sim/ego/route_info", codec.decode_route_info,
-                       lambda m, v: self._route(self.routes.put_info(m)))
+        self.subscribe_routes()
         self.subscribe("/sim/ego/state", codec.decode_ego_state, lambda m, v: self.sync.put("ego", v.stamp_ns, v))
         self.subscribe("/planning/trajectory/points", PlanCache().decode,
                        lambda m, v: self.sync.put("plan", codec.header_ns(m), v))
@@ -57,17 +54,6 @@ class ControllerNode(PipelineNode):
                        lambda m, v: self.sync.put("risk", codec.header_ns(m), codec.decode_risk(m, t=0.0)))
         self.watchdog = self.create_timer(min(0.05, self.stale_timeout / 4), self._watchdog,
                                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-
-    def _route_for(self, ego):
-        return self.routes.for_episode(ego.episode, ego.stamp_ns)
-
-    def _rewind(self) -> None:
-        self.episode = None
-        self.get_logger().warning("frame stamps went back (the bridge restarted): stage reset at the next frame")
-
-    def _route(self, rm) -> None:
-        if rm is not None:
-            self.sync.retry()
 
     def on_frame(self, stamp_ns: int, slot) -> None:
         ego = slot["ego"]

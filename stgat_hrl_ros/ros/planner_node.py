@@ -9,10 +9,10 @@ from __future__ import annotations
 import sys
 
 from . import codec
-from .common import FrameSync, PipelineNode, RouteBook, build_stage, declare, declare_dataclass, run_node
+from .common import FrameSync, RoutedPipelineNode, build_stage, declare, declare_dataclass, run_node
 
 
-class PlannerNode(PipelineNode):
+class PlannerNode(RoutedPipelineNode):
     NODE_NAME = "planner_node"
 
     def __init__(self):
@@ -25,30 +25,16 @@ class PlannerNode(PipelineNode):
                                    positive=("horizon", "lat_accel_max", "preview"))
         self.stage = build_stage("kind", lambda: stack.PlannerStage(kind, period=period, params=params))
         self.episode = None
-        self.routes = RouteBook()
         self.path_cache: dict = {}
         self.pub_points = self.publisher("/planning/trajectory/points")
         self.pub_path = self.publisher("/planning/trajectory", data=False)
         self.sync = FrameSync(("ego", "latent"), self.on_frame,
                               extra_ready=lambda slot: self._route_for(slot["ego"]) is not None,
                               on_rewind=self._rewind)
-        self.subscribe("/sim/ego/route", lambda m: m, lambda m, v: self._route(self.routes.put_path(m)))
-        self.subscribe("/sim/ego/route_info", codec.decode_route_info,
-                       lambda m, v: self._route(self.routes.put_info(m)))
+        self.subscribe_routes()
         self.subscribe("/sim/ego/state", codec.decode_ego_state, lambda m, v: self.sync.put("ego", v.stamp_ns, v))
         self.subscribe("/prediction/latent", codec.decode_latent,
                        lambda m, v: self.sync.put("latent", codec.header_ns(m), v))
-
-    def _route_for(self, ego):
-        return self.routes.for_episode(ego.episode, ego.stamp_ns)
-
-    def _rewind(self) -> None:
-        self.episode = None
-        self.get_logger().warning("frame stamps went back (the bridge restarted): stage reset at the next frame")
-
-    def _route(self, rm) -> None:
-        if rm is not None:
-            self.sync.retry()
 
     def on_frame(self, stamp_ns: int, slot) -> None:
         ego = slot["ego"]
