@@ -19,25 +19,32 @@ class EpisodeSpec:
     sensor: str = "front"
 
 
-def run_episode(spec: EpisodeSpec) -> Dict:
-    """Drive one seeded episode to its outcome. Returns {seed, outcome, sim_time_s, steps}."""
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    from .policies import make_driver
-    from .sim import make_env
-
-    env = make_env(spec.scenario, vehicles=spec.vehicles)
-    driver = make_driver(spec.policy, scenario=spec.scenario, sensor=spec.sensor)
-    obs, info = env.reset(seed=spec.seed)
-    driver.reset(info["route"], spec.seed)
+def drive_episode(env, driver, seed: int) -> Dict:
+    """Reset `env` and `driver` with `seed` and drive to the outcome.
+    Returns {seed, outcome, sim_time_s, steps} (one entry of episodes_detail)."""
+    obs, info = env.reset(seed=seed)
+    driver.reset(info["route"], seed)
     steps = 0
     while True:
         obs, _, terminated, truncated, info = env.step(driver.act(obs))
         steps += 1
         if terminated or truncated:
             break
-    env.close()
-    return {"seed": spec.seed, "outcome": info["outcome"], "sim_time_s": round(float(info["sim_time_s"]), 3),
+    return {"seed": seed, "outcome": info["outcome"], "sim_time_s": round(float(info["sim_time_s"]), 3),
             "steps": steps}
+
+
+def run_episode(spec: EpisodeSpec) -> Dict:
+    """Drive one seeded episode (fresh env and driver) to its outcome; see drive_episode."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from .policies import make_driver
+    from .sim import make_env
+
+    env = make_env(spec.scenario, vehicles=spec.vehicles)
+    driver = make_driver(spec.policy, scenario=spec.scenario, sensor=spec.sensor)
+    result = drive_episode(env, driver, spec.seed)
+    env.close()
+    return result
 
 
 def summarise(scenario: str, policy: str, seed_start: int, details: List[Dict], **extra) -> Dict:

@@ -36,7 +36,7 @@ def build_driver(policy: str, scenario: str, sensor: str = "front", planner_weig
 def run(policy: str, scenario: str, episodes: int, seed_start: int, progress: bool = True, **kw):
     from tqdm import tqdm
 
-    from ..evaluation import summarise
+    from ..evaluation import drive_episode, summarise
     from ..sim import make_env
 
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -49,17 +49,7 @@ def run(policy: str, scenario: str, episodes: int, seed_start: int, progress: bo
     t0 = time.time()
     bar = tqdm(range(episodes), desc=f"{policy}@{scenario}", disable=not progress)
     for i in bar:
-        seed = seed_start + i
-        obs, info = env.reset(seed=seed)
-        drv.reset(info["route"], seed)
-        steps = 0
-        while True:
-            obs, _, te, tr, info = env.step(drv.act(obs))
-            steps += 1
-            if te or tr:
-                break
-        details.append({"seed": seed, "outcome": info["outcome"], "sim_time_s": round(float(info["sim_time_s"]), 3),
-                        "steps": steps})
+        details.append(drive_episode(env, drv, seed_start + i))
         bar.set_postfix(success=f"{sum(d['outcome'] == 'success' for d in details) / len(details):.3f}")
     weights = {}
     for name, obj in (("planner", getattr(getattr(drv, "planner", None), "policy", None)),
