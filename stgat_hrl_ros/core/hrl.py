@@ -49,10 +49,10 @@ from .control import tracking_errors
 from .features import FEAT, Graph, to_ego_frame
 from .frenet import FrenetFrame, wrap_angle
 from .risk import RiskAssessment
-from .stack import (DT, T_F, PerceptionStage, PlannerStage, Prediction, PredictionStage,
+from .stack import (DT, ClassicalStack, PerceptionStage, PlannerStage, Prediction, PredictionStage,
                     RiskStage, RulePlannerParams)
 from .trajectory import PlannedTrajectory, generate_trajectory
-from .types import CMD, EGO, MAX_ACCEL, MAX_BRAKE, MAX_STEER, Observation, Route
+from .types import CMD, EGO, MAX_STEER, Observation, Route
 
 HRL_FORMAT = "stgat_hrl_ros.hrl/1"
 WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
@@ -496,7 +496,7 @@ FLAT_OBS_DIM = len(FLAT_FIELDS) + MLP_K * MLP_OBJ_FEATS
 
 
 # ------------------------------------------------------------------------------------ in-process
-class GatHrlStack:
+class GatHrlStack(ClassicalStack):
     """`gat-hrl` (context "stgat") and `hrl-mlp` (context "mlp") in-process policies: Perception ->
     Prediction -> SACPlanner -> Risk -> WCSACController, chained exactly like ClassicalStack.
 
@@ -562,12 +562,7 @@ class GatHrlStack:
                 f"--context stgat --prediction stgat) or pass the matching stgat_weights")
         return given
 
-    def reset(self, route: Route, seed: int = 0) -> None:
-        self.perception.reset()
-        self.prediction.reset()
-        self.planner.reset(route)
-        self.risk.reset()
-        self.controller.reset(route)
+    # reset(): ClassicalStack's, the same five stages in the same order (own __init__ builds them)
 
     def act(self, obs: Observation) -> np.ndarray:
         graph = self.perception.step(obs)
