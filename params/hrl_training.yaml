@@ -77,3 +77,11 @@ configs:
     bc_weight_final: 0.5
     planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
     path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}
+  controller_v2:               # controller, second recipe (session 2): c_t from ST-GAT (eq. 7 for s^c),
+    demo_steps: 8000           # risk boxes from ST-GAT as deployed, density 28, twice the demonstrations,
+    bc_updates: 4000           # a BC pull that stays (0.3 at the end): v1's BC-then-free-RL controller
+    critic_warmup_updates: 1000  # collided 3x as often as the Stanley expert it was cloned from
+    bc_weight: 1.0
+    bc_weight_final: 0.3
+    eval_every: 6000
+    eval_episodes: 6

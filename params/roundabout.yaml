@@ -40,6 +40,10 @@ planner_node:
     use_sim_time: true
     kind: rule                     # rule | sac
     period: 5                      # [frames] replanning period (2 Hz)
+    scenario: roundabout
+    sac:
+      weights: ""                  # "" = weights/hrl_planner_<context>_<scenario|both>.pt
+      context: stgat               # stgat | none (c_t of eq. 7: /prediction/latent)
 risk_node:
   ros__parameters:
     use_sim_time: true
@@ -49,3 +53,7 @@ controller_node:
     use_sim_time: true
     kind: stanley                  # stanley | wcsac
     stale_timeout_s: 1.0           # [s] wall time before braking on missing inputs
+    scenario: roundabout
+    wcsac:
+      weights: ""                  # "" = weights/hrl_controller_<context>_<scenario|both>.pt
+      context: none                # none | stgat

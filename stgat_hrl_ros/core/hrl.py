@@ -495,6 +495,83 @@ def flat_state(frame: FrenetFrame, route: Route, scenario: str, ego: np.ndarray,
 FLAT_OBS_DIM = len(FLAT_FIELDS) + MLP_K * MLP_OBJ_FEATS
 
 
+# ------------------------------------------------------------------------------------ loading
+@dataclass
+class HrlConfig:
+    """The files one learned stack runs on, resolved once for the in-process stack and the graph."""
+    planner_weights: Path
+    controller_weights: Path
+    controller_context: str
+    stgat_weights: Optional[Path]   # None: no ST-GAT in this stack
+
+
+def matching_stgat_weights(want: Optional[str], given=None) -> Optional[Path]:
+    """The ST-GAT weights whose c_t a policy was trained on (sha256 `want`): `given` if passed, else
+    weights/hrl_stgat_context.pt (shipped with the planner) when its sha256 matches, else the
+    committed default; raises when the chosen file's sha256 differs from the policy's record."""
+    from ..utils import sha256_file
+    from .stgat import DEFAULT_WEIGHTS
+
+    if want is None:
+        return Path(given) if given else None
+    if given is None:
+        own = WEIGHTS_DIR / "hrl_stgat_context.pt"
+        given = own if own.is_file() and sha256_file(own) == want else None
+    have = sha256_file(given or DEFAULT_WEIGHTS) if Path(given or DEFAULT_WEIGHTS).is_file() else None
+    if have != want:
+        raise HRLWeightsError(
+            f"the policy was trained on the c_t of ST-GAT weights {want[:12]}..., but the available "
+            f"ST-GAT weights are {str(have)[:12]}...: retrain it (stgat-hrl train ... --context stgat "
+            f"--prediction stgat) or pass the matching stgat_weights")
+    return Path(given or DEFAULT_WEIGHTS)
+
+
+def resolve_hrl(scenario: str, context: str = "stgat", prediction: Optional[str] = None, planner_weights=None,
+                controller_weights=None, stgat_weights=None, controller_context: Optional[str] = None) -> HrlConfig:
+    """Which planner / controller / ST-GAT files a `context` stack uses in `scenario`: the planner
+    defaults to weights/hrl_planner_<context>_<scenario|both>.pt; the controller is the one the
+    planner was trained against (its manifest's controller_context); the ST-GAT file is the one
+    whose sha256 the planner (or, failing that, the controller) records. One resolution for
+    GatHrlStack and the launcher, so the graph runs the same files as the in-process stack."""
+    if context not in CONTEXTS:
+        raise ValueError(f"context must be one of {CONTEXTS}, got {context!r}")
+    prediction = prediction or ("stgat" if context == "stgat" else "cv")
+    pw = Path(planner_weights or default_weights("planner", context, scenario))
+    pmeta = PolicyNet(pw, check_manifest=False).meta
+    cctx = controller_context or pmeta.get("controller_context") or context
+    cw = Path(controller_weights or default_weights("controller", cctx, scenario))
+    sw = None
+    if prediction == "stgat" or "stgat" in (context, cctx):
+        want = pmeta.get("stgat_sha256") or PolicyNet(cw, check_manifest=False).meta.get("stgat_sha256")
+        sw = matching_stgat_weights(want, stgat_weights)
+    return HrlConfig(pw, cw, cctx, sw)
+
+
+def _latent_dim(net: PolicyNet, fields: Sequence[str], context: str) -> int:
+    return net.obs_dim - len(fields) if context == "stgat" else 32
+
+
+def load_sac_planner(scenario: str, context: str = "stgat", weights=None, period: int = 5) -> SACPlanner:
+    """A SACPlanner on trained weights (default weights/hrl_planner_<context>_<scenario|both>.pt)."""
+    net = PolicyNet(weights or default_weights("planner", context, scenario),
+                    expect={"stage": "planner", "context": context})
+    planner = SACPlanner(net, context=context, scenario=scenario, period=period,
+                         latent_dim=_latent_dim(net, PLANNER_FIELDS, context))
+    if net.obs_dim != planner.obs_dim:
+        raise HRLWeightsError(f"planner weights expect obs {net.obs_dim}, this planner builds {planner.obs_dim}")
+    return planner
+
+
+def load_wcsac_controller(context: str = "none", weights=None, scenario: str = "both") -> WCSACController:
+    """A WCSACController on trained weights (default weights/hrl_controller_<context>_<scenario|both>.pt)."""
+    net = PolicyNet(weights or default_weights("controller", context, scenario),
+                    expect={"stage": "controller", "context": context})
+    ctrl = WCSACController(net, context=context, latent_dim=_latent_dim(net, CONTROLLER_FIELDS, context))
+    if net.obs_dim != ctrl.obs_dim:
+        raise HRLWeightsError(f"controller weights expect obs {net.obs_dim}, this controller builds {ctrl.obs_dim}")
+    return ctrl
+
+
 # ------------------------------------------------------------------------------------ in-process
 class GatHrlStack(ClassicalStack):
     """`gat-hrl` (context "stgat") and `hrl-mlp` (context "mlp") in-process policies: Perception ->
@@ -510,57 +587,24 @@ class GatHrlStack(ClassicalStack):
                  prediction: Optional[str] = None, planner_period: int = 5, planner_weights=None,
                  controller_weights=None, stgat_weights=None, controller_context: Optional[str] = None,
                  risk_prediction: Optional[str] = None):
-        if context not in CONTEXTS:
-            raise ValueError(f"context must be one of {CONTEXTS}, got {context!r}")
         prediction = prediction or ("stgat" if context == "stgat" else "cv")
         self.name = {"stgat": "gat-hrl", "mlp": "hrl-mlp"}.get(context, f"hrl-{context}")
         self.scenario = scenario
+        cfg = resolve_hrl(scenario, context, prediction=prediction, planner_weights=planner_weights,
+                          controller_weights=controller_weights, stgat_weights=stgat_weights,
+                          controller_context=controller_context)
+        self.stgat_weights = cfg.stgat_weights
         self.perception = PerceptionStage(sensor=sensor)
-        pw = PolicyNet(planner_weights or default_weights("planner", context, scenario),
-                       expect={"stage": "planner", "context": context})
-        if prediction == "stgat":
-            stgat_weights = self._matching_stgat(pw.meta.get("stgat_sha256"), stgat_weights)
-        self.stgat_weights = stgat_weights
-        self.prediction = PredictionStage(prediction, weights=stgat_weights)
+        self.prediction = PredictionStage(prediction, weights=cfg.stgat_weights)
         # the risk module's predictor (default: the same one); "cv" with prediction "stgat" keeps c_t
-        # from ST-GAT but checks the plan against constant-velocity boxes, as the controller was trained
+        # from ST-GAT but checks the plan against constant-velocity boxes
         self.risk_prediction = risk_prediction or prediction
         self._risk_pred = (None if self.risk_prediction == prediction
-                           else PredictionStage(self.risk_prediction, weights=stgat_weights))
-        latent_dim = int(self.prediction.model.latent_dim) if prediction == "stgat" else 32
-        cctx = controller_context or pw.meta.get("controller_context", context)
-        cw = PolicyNet(controller_weights or default_weights("controller", cctx, scenario),
-                       expect={"stage": "controller", "context": cctx})
-        self.context, self.controller_context = context, cctx
-        self.planner = SACPlanner(pw, context=context, scenario=scenario, period=planner_period,
-                                  latent_dim=latent_dim)
+                           else PredictionStage(self.risk_prediction, weights=cfg.stgat_weights))
+        self.context, self.controller_context = context, cfg.controller_context
+        self.planner = load_sac_planner(scenario, context, cfg.planner_weights, period=planner_period)
         self.risk = RiskStage()
-        self.controller = WCSACController(cw, context=cctx, latent_dim=latent_dim)
-        for stage, net in (("planner", pw), ("controller", cw)):
-            want = getattr(self, stage).obs_dim
-            if net.obs_dim != want:
-                raise HRLWeightsError(f"{stage} weights expect obs {net.obs_dim}, this stack builds {want}")
-
-    @staticmethod
-    def _matching_stgat(want: Optional[str], given):
-        """The ST-GAT weights whose c_t the planner was trained on: `given` if passed, else
-        weights/hrl_stgat_context.pt (shipped with the planner) when its sha256 matches, else the
-        committed default; raises when the chosen file's sha256 differs from the planner's record."""
-        from ..utils import sha256_file
-        from .stgat import DEFAULT_WEIGHTS
-
-        if want is None:
-            return given
-        if given is None:
-            own = WEIGHTS_DIR / "hrl_stgat_context.pt"
-            given = own if own.is_file() and sha256_file(own) == want else None
-        have = sha256_file(given or DEFAULT_WEIGHTS) if Path(given or DEFAULT_WEIGHTS).is_file() else None
-        if have != want:
-            raise HRLWeightsError(
-                f"the planner was trained on the c_t of ST-GAT weights {want[:12]}..., but the available "
-                f"ST-GAT weights are {str(have)[:12]}...: retrain the planner (stgat-hrl train --stage planner "
-                f"--context stgat --prediction stgat) or pass the matching stgat_weights")
-        return given
+        self.controller = load_wcsac_controller(cfg.controller_context, cfg.controller_weights, scenario)
 
     # reset(): ClassicalStack's, the same five stages in the same order (own __init__ builds them)
 

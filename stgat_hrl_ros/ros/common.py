@@ -107,6 +107,21 @@ def build_stage(param: str, factory: Callable[[], Any]) -> Any:
         raise ParameterError(param, str(e)) from None
     except FileNotFoundError as e:
         raise ParameterError(param, f"model weights not found: {e}") from None
+    except RuntimeError as e:  # core's WeightsError / HRLWeightsError: missing, corrupt or mismatched file
+        raise ParameterError(param, f"{type(e).__name__}: {e}") from None
+
+
+def declare_learned(node: Node, prefix: str, default_context: str) -> Dict[str, str]:
+    """The parameters of a trained stage (planner `sac.*`, controller `wcsac.*`) and the scenario:
+    {"scenario", "weights" ('' = packaged for scenario + context), "context"}."""
+    return {
+        "scenario": declare(node, "scenario", "roundabout", "scenario (state one-hot, packaged weights)",
+                            choices=("roundabout", "fiveway")),
+        "weights": declare(node, f"{prefix}.weights", "", f"{prefix} weights file ('' = packaged for "
+                           f"scenario and {prefix}.context)"),
+        "context": declare(node, f"{prefix}.context", default_context, "c_t of eq. 7 the weights were trained on",
+                           choices=("stgat", "none")),
+    }
 
 
 # ============================================================================ diagnostics

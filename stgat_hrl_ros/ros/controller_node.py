@@ -1,7 +1,8 @@
 """controller_node: /planning/trajectory/points + /prediction/latent + /risk/assessment + /sim/ego/state
 -> /control/command (steer, throttle, brake, turn_signal), stamped with the frame it answers.
 
-kind: stanley (Stanley lateral + PI speed, brakes for predicted conflicts) | wcsac (issue 5).
+kind: stanley (Stanley lateral + PI speed, brakes for predicted conflicts) | wcsac (the trained WCSAC
+controller of core/hrl.py: `wcsac.weights`, '' = the packaged weights for `wcsac.context`).
 Stale inputs: when frame k's ego state has waited `stale_timeout_s` (wall clock) without the
 plan / risk / latent of frame k, the node answers frame k with core.types.safe_command() (full
 brake) and counts it (`stale_brakes` on /diagnostics).
@@ -15,7 +16,7 @@ from rclpy.clock import Clock, ClockType
 
 from ..core.types import safe_command
 from . import codec
-from .common import FrameSync, PlanCache, RoutedPipelineNode, build_stage, declare, declare_dataclass, run_node
+from .common import FrameSync, PlanCache, RoutedPipelineNode, build_stage, declare, declare_dataclass, declare_learned, run_node
 
 
 class ControllerNode(RoutedPipelineNode):
@@ -36,8 +37,15 @@ class ControllerNode(RoutedPipelineNode):
         tracker = declare_dataclass(self, "tracker", stack.TrackerParams, "tracker")
         stanley = declare_dataclass(self, "stanley", StanleyParams, "Stanley lateral law")
         speed = declare_dataclass(self, "speed", SpeedParams, "PI speed controller")
-        self.stage = build_stage("kind", lambda: stack.ControllerStage(kind, params=tracker, stanley=stanley,
-                                                                       speed=speed))
+        learned = declare_learned(self, "wcsac", "none")
+        if kind == "wcsac":
+            from ..core import hrl
+
+            self.stage = build_stage("wcsac.weights", lambda: hrl.load_wcsac_controller(
+                learned["context"], learned["weights"] or None, learned["scenario"]))
+        else:
+            self.stage = build_stage("kind", lambda: stack.ControllerStage(kind, params=tracker, stanley=stanley,
+                                                                           speed=speed))
         self.diag.counters["stale_brakes"] = 0
         self.episode = None
         self.pub = self.publisher("/control/command")

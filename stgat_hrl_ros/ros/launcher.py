@@ -41,6 +41,26 @@ POLICY_PARAMS: Dict[str, Dict[str, Dict[str, object]]] = {
 }
 
 
+def policy_params(policy: str, scenario: str) -> Dict[str, Dict[str, object]]:
+    """Node parameters that make the graph run the in-process policy `policy`: the stage kinds,
+    and for the learned stack the weight files core.hrl.resolve_hrl picks for GatHrlStack (so the
+    graph can never run other files than the in-process evaluation)."""
+    if policy not in POLICY_PARAMS:
+        raise ValueError(f"policy {policy!r} has no node graph; available: {sorted(POLICY_PARAMS)}")
+    out = {n: dict(kv) for n, kv in POLICY_PARAMS[policy].items()}
+    for n in ("planner_node", "controller_node"):
+        out[n]["scenario"] = scenario
+    if policy == "gat-hrl":
+        from ..core.hrl import resolve_hrl
+
+        cfg = resolve_hrl(scenario, "stgat")
+        out["prediction_node"]["weights"] = str(cfg.stgat_weights)
+        out["planner_node"]["sac"] = {"weights": str(cfg.planner_weights), "context": "stgat"}
+        out["controller_node"]["wcsac"] = {"weights": str(cfg.controller_weights),
+                                           "context": cfg.controller_context}
+    return out
+
+
 def params_dir() -> Path:
     """params/ of the installed package (ament index) when present, else of this source tree."""
     try:
@@ -119,7 +139,7 @@ class GraphLauncher:
     # ---------------------------------------------------------------- parameters
     def _override_file(self) -> str:
         node_params: Dict[str, Dict[str, object]] = {n: {} for n in NODES}
-        for node, kv in POLICY_PARAMS[self.policy].items():
+        for node, kv in policy_params(self.policy, self.scenario).items():
             node_params[node].update(kv)
         node_params[BRIDGE].update(scenario=self.scenario, episodes=self.episodes, seed_start=self.seed_start,
                                    results_json=self.json_path, policy=self.policy, sensor=self.sensor)

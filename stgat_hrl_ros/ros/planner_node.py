@@ -1,15 +1,16 @@
 """planner_node: /sim/ego/state + /sim/ego/route(+_info) + /prediction/latent -> /planning/trajectory/points
 (exact record, consumed by risk + controller) and /planning/trajectory (nav_msgs/Path, time-stamped poses).
 
-kind: rule (rule-based Frenet planner) | sac (issue 5). Replans every `period` frames; the held
-plan is re-published each frame with that frame's stamp.
+kind: rule (rule-based Frenet planner) | sac (the trained SAC planner of core/hrl.py: `sac.weights`,
+'' = the packaged weights for `scenario` and `sac.context`; c_t is /prediction/latent). Replans every
+`period` frames; the held plan is re-published each frame with that frame's stamp.
 """
 from __future__ import annotations
 
 import sys
 
 from . import codec
-from .common import FrameSync, RoutedPipelineNode, build_stage, declare, declare_dataclass, run_node
+from .common import FrameSync, RoutedPipelineNode, build_stage, declare, declare_dataclass, declare_learned, run_node
 
 
 class PlannerNode(RoutedPipelineNode):
@@ -23,7 +24,14 @@ class PlannerNode(RoutedPipelineNode):
         period = declare(self, "period", 5, "[frames] replanning period", lo=1, hi=1000)
         params = declare_dataclass(self, "rule", stack.RulePlannerParams, "rule-based planner",
                                    positive=("horizon", "lat_accel_max", "preview"))
-        self.stage = build_stage("kind", lambda: stack.PlannerStage(kind, period=period, params=params))
+        learned = declare_learned(self, "sac", "stgat")
+        if kind == "sac":
+            from ..core import hrl
+
+            self.stage = build_stage("sac.weights", lambda: hrl.load_sac_planner(
+                learned["scenario"], learned["context"], learned["weights"] or None, period=period))
+        else:
+            self.stage = build_stage("kind", lambda: stack.PlannerStage(kind, period=period, params=params))
         self.episode = None
         self.path_cache: dict = {}
         self.pub_points = self.publisher("/planning/trajectory/points")

@@ -210,5 +210,5 @@ def test_gat_hrl_refuses_foreign_stgat_weights(tmp_path):
     foreign = tmp_path / "other.pt"
     sha = save_weights(STGAT(), foreign)
     (tmp_path / "other.json").write_text(json.dumps({"sha256": sha}))
-    with pytest.raises(hrl.HRLWeightsError, match="retrain the planner"):
+    with pytest.raises(hrl.HRLWeightsError, match="trained on the c_t of ST-GAT weights"):
         hrl.GatHrlStack(scenario="fiveway", context="stgat", stgat_weights=foreign)

@@ -18,3 +18,22 @@ def spin_until(node, pred, timeout: float, step: float = 0.02) -> bool:
         if pred():
             return True
     return pred()
+
+
+def command_digest(env, driver, seed: int):
+    """Drive one seeded episode in-process: (sha256 of the applied float64 commands, outcome,
+    sim time [s] rounded to 1 ms, steps) -- what the bridge records per seed."""
+    import hashlib
+
+    import numpy as np
+
+    obs, info = env.reset(seed=seed)
+    driver.reset(info["route"], seed)
+    h, steps = hashlib.sha256(), 0
+    while True:
+        cmd = driver.act(obs)
+        h.update(np.ascontiguousarray(cmd, dtype=np.float64).tobytes())
+        obs, _, term, trunc, info = env.step(cmd)
+        steps += 1
+        if term or trunc:
+            return h.hexdigest(), info["outcome"], round(float(info["sim_time_s"]), 3), steps

@@ -5,7 +5,6 @@
   applied commands per seed) and the evaluation record has the in-process fields;
 * use_sim_time works (stage nodes' diagnostics are stamped on the bridge's /clock).
 """
-import hashlib
 import json
 import subprocess
 import sys
@@ -16,7 +15,7 @@ import pytest
 
 from stgat_hrl_ros.ros import codec
 
-from ros_helpers import spin_until  # noqa: E402
+from ros_helpers import command_digest, spin_until  # noqa: E402
 
 SCENARIO, SEEDS, VEHICLES, TIME_LIMIT = "roundabout", (3, 4), 20, 8.0
 PER_FRAME = ("/sim/ego/state", "/sim/objects", "/sim/ego/odometry", "/perception/graph",
@@ -29,21 +28,7 @@ def _in_process_digests():
     from stgat_hrl_ros.sim import make_env
 
     env = make_env(SCENARIO, vehicles=VEHICLES, time_limit_s=TIME_LIMIT)
-    out = {}
-    for seed in SEEDS:
-        drv = ClassicalStack(scenario=SCENARIO, sensor="front")
-        obs, info = env.reset(seed=seed)
-        drv.reset(info["route"], seed)
-        h, steps = hashlib.sha256(), 0
-        while True:
-            cmd = drv.act(obs)
-            h.update(np.ascontiguousarray(cmd, dtype=np.float64).tobytes())
-            obs, _, term, trunc, info = env.step(cmd)
-            steps += 1
-            if term or trunc:
-                break
-        out[seed] = (h.hexdigest(), info["outcome"], round(float(info["sim_time_s"]), 3), steps)
-    return out
+    return {seed: command_digest(env, ClassicalStack(scenario=SCENARIO, sensor="front"), seed) for seed in SEEDS}
 
 
 @pytest.fixture(scope="module")

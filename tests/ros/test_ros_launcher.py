@@ -12,7 +12,7 @@ import time
 from stgat_hrl_ros.ros import codec
 from stgat_hrl_ros.ros.launcher import stop_process
 
-from ros_helpers import spin_until  # noqa: E402
+from ros_helpers import command_digest, spin_until  # noqa: E402
 
 
 def _launch(tmp_path, episodes, time_limit):
@@ -88,10 +88,6 @@ def test_ctrl_c_stops_every_node(tmp_path):
 
 def test_container_layout_reproduces_the_in_process_episode(tmp_path):
     """--container: the five stage nodes in one process, same results bit for bit."""
-    import hashlib
-
-    import numpy as np
-
     from stgat_hrl_ros.core.stack import ClassicalStack
     from stgat_hrl_ros.sim import make_env
 
@@ -108,16 +104,6 @@ def test_container_layout_reproduces_the_in_process_episode(tmp_path):
     assert p.returncode == 0, out[-3000:]
     assert "stage_container (pid" in out
     rec = json.loads((tmp_path / "c.json").read_text())
-    env = make_env("fiveway", time_limit_s=6.0)
-    drv = ClassicalStack(scenario="fiveway")
-    obs, info = env.reset(seed=11)
-    drv.reset(info["route"], 11)
-    h = hashlib.sha256()
-    while True:
-        cmd = drv.act(obs)
-        h.update(np.ascontiguousarray(cmd, dtype=np.float64).tobytes())
-        obs, _, term, trunc, info = env.step(cmd)
-        if term or trunc:
-            break
-    assert rec["graph"]["command_sha256"]["11"] == h.hexdigest()
-    assert rec["episodes_detail"][0]["outcome"] == info["outcome"]
+    digest, outcome, _, _ = command_digest(make_env("fiveway", time_limit_s=6.0), ClassicalStack(scenario="fiveway"), 11)
+    assert rec["graph"]["command_sha256"]["11"] == digest
+    assert rec["episodes_detail"][0]["outcome"] == outcome

@@ -1,0 +1,58 @@
+"""The learned stack (`gat-hrl`: ST-GAT prediction + SAC planner + WCSAC controller) hosted by the
+graph's nodes reproduces the in-process GatHrlStack bit for bit, and a bad weights parameter is
+refused at start naming it."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from stgat_hrl_ros.core.hrl import WEIGHTS_DIR
+from stgat_hrl_ros.ros.launcher import stop_process
+
+from ros_helpers import command_digest  # noqa: E402
+
+SCENARIO, SEED, TIME_LIMIT = "fiveway", 21, 6.0
+pytestmark = pytest.mark.skipif(not (WEIGHTS_DIR / "hrl_planner_stgat_both.pt").is_file(),
+                                reason="trained gat-hrl weights not present")
+
+
+def _in_process_digest():
+    from stgat_hrl_ros.core.hrl import GatHrlStack
+    from stgat_hrl_ros.sim import make_env
+
+    env = make_env(SCENARIO, time_limit_s=TIME_LIMIT)
+    return command_digest(env, GatHrlStack(scenario=SCENARIO, context="stgat"), SEED)
+
+
+def test_gat_hrl_graph_reproduces_the_in_process_episode(tmp_path):
+    over = tmp_path / "over.yaml"
+    over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {TIME_LIMIT}\n")
+    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", SCENARIO, "--policy", "gat-hrl",
+           "--episodes", "1", "--seed-start", str(SEED), "--json", str(tmp_path / "g.json"),
+           "--params-file", str(over), "--no-camera", "--log-dir", str(tmp_path / "logs")]
+    p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        out, _ = p.communicate(timeout=240)
+    finally:
+        stop_process(p)
+    logs = {f.name: f.read_text()[-2000:] for f in (tmp_path / "logs").glob("*.log")}
+    assert p.returncode == 0, (out[-3000:], logs)
+    rec = json.loads((tmp_path / "g.json").read_text())
+    assert rec["policy"] == "gat-hrl"
+    assert rec["graph"]["sync_timeouts"] == 0 and rec["graph"]["nodes"]["controller_node"]["stale_brakes"] == 0
+    digest, outcome, _, steps = _in_process_digest()
+    d = rec["episodes_detail"][0]
+    assert (d["outcome"], d["steps"]) == (outcome, steps)
+    assert rec["graph"]["command_sha256"][str(SEED)] == digest
+
+
+@pytest.mark.parametrize("node,kind,param", [("planner_node", "sac", "sac.weights"),
+                                             ("controller_node", "wcsac", "wcsac.weights")])
+def test_learned_node_refuses_corrupt_weights_naming_the_parameter(tmp_path, node, kind, param):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a torch file")
+    r = subprocess.run([sys.executable, "-m", f"stgat_hrl_ros.ros.{node}", "--ros-args", "-p", f"kind:={kind}",
+                        "-p", f"{param}:={bad}"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert param in r.stderr and "not a loadable weights file" in r.stderr
