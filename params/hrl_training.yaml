@@ -85,3 +85,22 @@ configs:
     bc_weight_final: 0.3
     eval_every: 6000
     eval_episodes: 6
+  planner_v3:                  # planner against the controller_v2 controller (session 2): planner_v2's
+    demo_steps: 1500           # rewards with 2.5x the demonstrations, twice the RL decisions and a
+    bc_updates: 3000           # larger validation set (12 episodes) for model selection
+    critic_warmup_updates: 1000
+    update_every: 2
+    eval_every: 2000
+    eval_episodes: 6
+    bc_weight: 1.0
+    bc_weight_final: 0.5
+    planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
+    path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}
+  flat_v2:                     # flat-sac ablation with controller_v2's recipe (session 2)
+    demo_steps: 8000
+    bc_updates: 4000
+    critic_warmup_updates: 1000
+    bc_weight: 1.0
+    bc_weight_final: 0.3
+    eval_every: 6000
+    eval_episodes: 6

@@ -336,6 +336,94 @@ class PlanCache:
         return plan
 
 
+# ============================================================================ intra-process
+class LocalBus:
+    """In-process delivery between the nodes of one container (ros/container.py).
+
+    rclcpp has intra-process communication; rclpy does not, so in a container every hop would
+    still serialize, go through DDS and wake the executor (~1-2 ms per hop on this machine, five
+    hops per frame). With the bus, a topic published by a node of this process is handed to that
+    process's subscribers as the same message object, synchronously, and the DDS copies of the
+    intermediate topics are published when the frame's cascade has ended (LocalBus.publish), so
+    the command of frame k is computed and published before any of them is serialized. Every topic is still published on DDS for outside observers (RViz, Foxglove,
+    `ros2 topic echo`). Subscriptions to a topic some node of the process publishes are local
+    only (an outside publisher on such a topic is not heard in a container); a topic from
+    outside (the bridge's) has one DDS subscription per process, fanned out to the nodes, so
+    /sim/ego/state is taken and deserialized once, not four times."""
+
+    def __init__(self):
+        self.subs: Dict[str, List[Callable[[Any], None]]] = {}
+        self.published: Dict[str, int] = {}
+        self.external: Dict[str, Any] = {}   # topic -> the process's one DDS subscription
+        self.depth = 0                       # > 0 while a frame cascades through the local nodes
+        self.deferred: List = []             # (DDS publisher, msg) held until the cascade ends
+
+    def deliver(self, topic: str, msg) -> None:
+        self.depth += 1
+        try:
+            for cb in self.subs.get(topic, ()):
+                cb(msg)
+        finally:
+            self.depth -= 1
+        if self.depth == 0:
+            self.flush()
+
+    def publish(self, topic: str, pub, msg, data: bool) -> None:
+        """Local subscribers first. The DDS copy goes out at once when nobody in this process
+        consumes the topic and it is a data output (the container's output: /control/command);
+        every other DDS publish made during a cascade waits for its end, so serializing the
+        observability topics (Path, graph, markers, ...) never delays the command."""
+        local = self.subs.get(topic)
+        if local:
+            self.deliver(topic, msg)
+        if self.depth > 0 and (local or not data):
+            self.deferred.append((pub, msg))
+        else:
+            pub.publish(msg)
+
+    def flush(self) -> None:
+        while self.deferred:
+            pub, msg = self.deferred.pop(0)
+            pub.publish(msg)
+
+
+class _BusPublisher:
+    """A DDS publisher whose messages go to the process-local subscribers first."""
+
+    def __init__(self, bus: LocalBus, topic: str, pub, data: bool):
+        self.bus, self.topic, self.pub, self.data = bus, topic, pub, data
+        bus.published[topic] = bus.published.get(topic, 0) + 1
+
+    def publish(self, msg) -> None:
+        self.bus.publish(self.topic, self.pub, msg, self.data)
+
+    def get_subscription_count(self) -> int:
+        return self.pub.get_subscription_count() + len(self.bus.subs.get(self.topic, ()))
+
+    def __getattr__(self, name):
+        return getattr(self.pub, name)
+
+
+class _BusSubscription:
+    def __init__(self, bus: LocalBus, topic: str):
+        self.bus, self.topic = bus, topic
+
+    def get_publisher_count(self) -> int:
+        ext = self.bus.external.get(self.topic)
+        return ext.get_publisher_count() if ext is not None else self.bus.published.get(self.topic, 0)
+
+
+_BUS: Optional[LocalBus] = None
+
+
+def enable_local_bus() -> LocalBus:
+    """Process-wide: nodes created after this call deliver to each other in-process."""
+    global _BUS
+    if _BUS is None:
+        _BUS = LocalBus()
+    return _BUS
+
+
 # ============================================================================ node base
 class PipelineNode(Node):
     """A stage node: subscriptions that decode (rejects counted, never raised), a FrameSync, a
@@ -356,6 +444,8 @@ class PipelineNode(Node):
     def publisher(self, topic: str, data: bool = True):
         sch = codec.schema(topic)
         pub = self.create_publisher(sch.msg_class(), topic, sch.qos_profile())
+        if _BUS is not None:
+            pub = _BusPublisher(_BUS, topic, pub, data)
         if data:
             self._data_pubs.append(pub)
         return pub
@@ -375,7 +465,15 @@ class PipelineNode(Node):
             except CodecError as e:
                 self.diag.reject(_topic, e)
 
-        sub = self.create_subscription(sch.msg_class(), topic, cb, sch.qos_profile())
+        if _BUS is not None:
+            if not _BUS.published.get(topic) and topic not in _BUS.external:
+                # one DDS subscription per topic and process, fanned out to the local callbacks
+                _BUS.external[topic] = self.create_subscription(
+                    sch.msg_class(), topic, lambda m, _t=topic: _BUS.deliver(_t, m), sch.qos_profile())
+            _BUS.subs.setdefault(topic, []).append(cb)
+            sub = _BusSubscription(_BUS, topic)
+        else:
+            sub = self.create_subscription(sch.msg_class(), topic, cb, sch.qos_profile())
         self._data_subs.append(sub)
         return sub
 

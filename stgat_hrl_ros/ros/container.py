@@ -3,10 +3,12 @@
     python -m stgat_hrl_ros.ros.container perception_node prediction_node planner_node risk_node \
         controller_node --ros-args --params-file params/roundabout.yaml
 
-Each node is exactly the node its own console script runs (same parameters, topics, diagnostics);
-messages still travel through DDS, but a frame passes from stage to stage inside one thread
-instead of waking five processes, which removes most of the per-hop scheduling latency on a
-loaded machine. `stgat-hrl-launch --container` uses it for the five stage nodes.
+Each node is exactly the node its own console script runs (same parameters, topics, diagnostics).
+Between the nodes of the container, messages go over common.LocalBus (in-process delivery, what
+rclcpp's intra-process communication does; rclpy has none): a frame passes from stage to stage
+inside one thread, and only the bridge <-> container hops use DDS. Every topic is still
+published on DDS for outside tools. Nodes are built in pipeline order (a subscriber must find
+its in-process publisher). `stgat-hrl-launch --container` uses it for the five stage nodes.
 """
 from __future__ import annotations
 
@@ -16,7 +18,7 @@ from typing import Callable, Dict, List, Optional
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
-from .common import ParameterError, make_executor
+from .common import ParameterError, enable_local_bus, make_executor
 
 CONTAINABLE = ("perception_node", "prediction_node", "planner_node", "risk_node", "controller_node")
 
@@ -50,7 +52,8 @@ def main(args: Optional[List[str]] = None) -> int:
         rclpy.init(args=["container"] + ros_args)
         fac = _factories()
         executor = make_executor()
-        for n in names:
+        enable_local_bus()
+        for n in sorted(set(names), key=CONTAINABLE.index):
             try:
                 node = fac[n]()
             except ParameterError as e:

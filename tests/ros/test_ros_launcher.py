@@ -86,24 +86,38 @@ def test_ctrl_c_stops_every_node(tmp_path):
     assert not (tmp_path / "out.json").exists()
 
 
-def test_container_layout_reproduces_the_in_process_episode(tmp_path):
-    """--container: the five stage nodes in one process, same results bit for bit."""
+def test_container_layout_reproduces_the_in_process_episode(tmp_path, rclpy_node):
+    """--container: the five stage nodes in one process (LocalBus between them), same results bit
+    for bit, and an outside subscriber still receives the in-process topics on DDS."""
     from stgat_hrl_ros.core.stack import ClassicalStack
     from stgat_hrl_ros.sim import make_env
 
+    watched = ("/perception/graph", "/prediction/trajectories", "/planning/trajectory/points",
+               "/planning/trajectory", "/risk/assessment", "/control/command")
+    got = {t: set() for t in watched}
+    for t in watched:
+        sch = codec.schema(t)
+        rclpy_node.create_subscription(sch.msg_class(), t, lambda m, _t=t: got[_t].add(codec.header_ns(m)),
+                                       sch.qos_profile())
     over = tmp_path / "over.yaml"
     over.write_text("sim_bridge_node:\n  ros__parameters:\n    time_limit_s: 6.0\n")
     cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", "fiveway", "--episodes", "1",
            "--seed-start", "11", "--json", str(tmp_path / "c.json"), "--params-file", str(over), "--no-camera",
            "--container"]
     p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
+    threading.Thread(target=lambda: lines.extend(iter(p.stdout.readline, "")), daemon=True).start()
     try:
-        out, _ = p.communicate(timeout=180)
+        spin_until(rclpy_node, lambda: p.poll() is not None, 180)
+        spin_until(rclpy_node, lambda: False, 0.3)
     finally:
         stop_process(p)  # SIGINT to its group: the launcher stops its nodes
+    out = "".join(lines)
     assert p.returncode == 0, out[-3000:]
     assert "stage_container (pid" in out
     rec = json.loads((tmp_path / "c.json").read_text())
-    digest, outcome, _, _ = command_digest(make_env("fiveway", time_limit_s=6.0), ClassicalStack(scenario="fiveway"), 11)
+    digest, outcome, _, steps = command_digest(make_env("fiveway", time_limit_s=6.0), ClassicalStack(scenario="fiveway"), 11)
     assert rec["graph"]["command_sha256"]["11"] == digest
     assert rec["episodes_detail"][0]["outcome"] == outcome
+    for t in watched:   # every frame's message of every in-process topic reached the outside observer
+        assert len(got[t]) >= 0.95 * steps, (t, len(got[t]), steps)
