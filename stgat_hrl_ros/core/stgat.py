@@ -334,7 +334,10 @@ class FastSTGAT:
     for a small per-op count on one CPU thread (every aten op costs a few microseconds here, so
     the op count, not the FLOPs, sets the latency):
       * GAT scores folded into the projection: one matmul gives W z and a . W z for all heads;
-      * distance bias and key mask fused into one addcmul (masked distances are +inf);
+      * the key mask expressed as geometry (an unobserved node is moved so far away that its
+        distance bias underflows its attention weight to exactly 0), then distance bias and scores
+        in one addcmul -- no (N x N) boolean ops;
+      * contiguous score vectors before the (N x N) broadcast (4x cheaper in ATen);
       * GRU: input projections for all T_h frames in two matmuls (r|z and n gates), the r|z
         hidden bias folded in; each step is addmm, sigmoid, addmm, addcmul, tanh, lerp;
       * decoder inputs are learned constants, so their gate projections are precomputed.
@@ -374,7 +377,10 @@ class FastSTGAT:
             self.Wo_t = model.head.weight.t().contiguous()
             self.bo = model.head.bias.detach().clone()
             self.n_dec = model.n_dec
-            self.eye_cache: Dict[int, torch.Tensor] = {}
+            # distance [m] at which the weakest head's bias reaches -1e4 (see _run); far * 65 stays
+            # well inside float32
+            self.far = float(min(max(1e6, 1e4 / float(self.negbeta.abs().min())), 1e12))
+            self.far_cache: Dict[int, torch.Tensor] = {}
 
     def __call__(self, x: torch.Tensor, pos: torch.Tensor, mask: torch.Tensor):
         with torch.inference_mode():
@@ -388,19 +394,23 @@ class FastSTGAT:
         z = torch.relu(torch.addmm(self.be, xt, self.We_t))                 # (TBN, d)
         y = z @ self.Wcat                                                     # (TBN, d + 2H)
         y = y.view(T * B, N, d + 2 * H)
-        s = y[..., d:].transpose(1, 2)                                        # (TB, 2H, N)
+        # contiguous first: a broadcast add over a transposed view is ~4x slower in ATen
+        s = y[..., d:].transpose(1, 2).contiguous()                           # (TB, 2H, N)
         e = F.leaky_relu(s[:, :H].unsqueeze(-1) + s[:, H:].unsqueeze(-2), 0.2)   # (TB, H, N, N)
-        p = pos.transpose(0, 1).reshape(T * B, N, 2)
-        px, py = p[..., 0], p[..., 1]
+        # The key mask as geometry: an unobserved node k is moved to x = far * (k + 1), so its
+        # distance to every other node is >= far and its distance bias <= -1e4 (exp underflows to
+        # exactly 0): observed nodes never attend to it, it attends only to itself -- the same
+        # attention as the explicit mask of DenseGAT, with one `where` on (T, B, N, 2) instead of
+        # four ops on (T, B, N, N).
+        far = self.far_cache.get(N)
+        if far is None:
+            far = self.far_cache.setdefault(N, torch.stack(
+                [self.far * torch.arange(1, N + 1, dtype=torch.float32), torch.zeros(N)], dim=-1))
+        p = torch.where(mask.unsqueeze(-1), pos, far).transpose(0, 1).reshape(T * B, N, 2)
+        px, py = p[..., 0].contiguous(), p[..., 1].contiguous()
         # x and y separately: a broadcast over a trailing dim of 2 is ~7x slower in ATen
         dist = torch.hypot(px.unsqueeze(-1) - px.unsqueeze(-2), py.unsqueeze(-1) - py.unsqueeze(-2))
-        eye = self.eye_cache.get(N)
-        if eye is None:
-            eye = self.eye_cache.setdefault(N, torch.eye(N, dtype=torch.bool))
-        mt = mask.transpose(0, 1).reshape(T * B, N)
-        allowed = (mt.unsqueeze(-1) & mt.unsqueeze(-2)) | eye
-        dist = dist.masked_fill(~allowed, float("inf"))
-        e = torch.addcmul(e, self.negbeta, dist.unsqueeze(1))                # masked -> -inf
+        e = torch.addcmul(e, self.negbeta, dist.unsqueeze(1))
         att = torch.softmax(e, dim=-1)
         wh = y[..., :d].reshape(T * B, N, H, dh).transpose(1, 2)              # (TB, H, N, dh)
         g = (att @ wh).transpose(1, 2).reshape(T * B * N, d)
