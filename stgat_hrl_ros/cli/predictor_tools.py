@@ -11,7 +11,6 @@ bench predictor  ST-GAT ms/frame for 8/16/32/64 agents on one CPU thread, vs the
 """
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math

@@ -8,7 +8,6 @@ toy task, and the `stgat-hrl bench` targets that check the learners:
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import time
 from dataclasses import asdict, dataclass, field

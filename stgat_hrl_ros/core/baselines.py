@@ -7,7 +7,7 @@ same low-level command (steer, throttle, brake, turn signal) as the learned cont
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np

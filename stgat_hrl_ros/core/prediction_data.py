@@ -29,7 +29,6 @@ Training sample (`build_samples`, one per recorded frame t with a full T_h histo
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Dict, Iterable, List, Optional
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import time
 from pathlib import Path
 from typing import Dict, List, Optional
@@ -426,7 +425,7 @@ def train(stage: str, scenario: str, steps: int, out: str, resume: bool = False,
         if done and (st["rl_steps"] % int(cfg["eval_every"]) != 0):
             do_eval("final")
         save_ckpt()
-        final = export(out / "weights" / f"{name}.last.pt", st["best"] or {})
+        export(out / "weights" / f"{name}.last.pt", st["best"] or {})
         best = st["best"] or {}
         # the shipped file: the best validated actor (or the last one if none was evaluated)
         src = out / "weights" / (f"{name}.best.pt" if (out / "weights" / f"{name}.best.pt").is_file() else f"{name}.last.pt")

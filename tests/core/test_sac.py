@@ -1,5 +1,4 @@
 """SAC + replay buffer: math of the policy, target updates, checkpoints, and that it learns Pendulum."""
-import math
 import os
 
 import gymnasium as gym
