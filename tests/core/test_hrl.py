@@ -177,7 +177,7 @@ def _shipped(*names):
 
 
 @pytest.mark.skipif(not _shipped("hrl_planner_stgat_both.pt", "hrl_planner_mlp_both.pt", "hrl_flat_mlp_both.pt",
-                                 "hrl_controller_none_both.pt"), reason="trained weights not present")
+                                 "hrl_controller_mlp_both.pt", "hrl_controller_stgat_both.pt"), reason="trained weights not present")
 @pytest.mark.parametrize("policy", ["gat-hrl", "hrl-mlp", "flat-sac"])
 def test_committed_weights_drive(policy):
     """The shipped weights load through their manifests (sha256) and produce valid commands."""
@@ -188,7 +188,10 @@ def test_committed_weights_drive(policy):
     else:
         drv = hrl.GatHrlStack(scenario="roundabout", context="stgat" if policy == "gat-hrl" else "mlp")
         assert drv.name == policy
-        assert drv.controller.obs_dim == len(hrl.CONTROLLER_FIELDS)
+        # eq. 6 state + the ST-GAT latent (gat-hrl) / the nearest-neighbour features (hrl-mlp): eq. 7
+        want = len(hrl.CONTROLLER_FIELDS) + hrl.context_dim("stgat" if policy == "gat-hrl" else "mlp")
+        assert drv.controller.context == ("stgat" if policy == "gat-hrl" else "mlp")
+        assert drv.controller.obs_dim == want
     env = make_env("roundabout", vehicles=6)
     obs, info = env.reset(seed=100000)
     drv.reset(info["route"], 100000)
