@@ -19,3 +19,4 @@ fields:
   - {name: first_conflict_step, dtype: float64, unit: "1", integer: true, range: [-1, 1.0e6], doc: "k, -1 if none"}
   - {name: min_distance, dtype: float64, unit: m, allow_inf: true, range: [0, .inf], doc: "closest centre distance, inf if none"}
   - {name: min_gap, dtype: float64, unit: m, allow_inf: true, doc: "smallest SAT separation (<= 0 on overlap), inf if none"}
+  - {name: motion_conflict_time, dtype: float64, unit: s, allow_inf: true, range: [0, .inf], doc: "first overlap of the ego at its current yaw rate, speed, accel (AEB view); inf if none"}

@@ -57,3 +57,4 @@ controller_node:
     wcsac:
       weights: ""                  # "" = weights/hrl_controller_<context>_<scenario|both>.pt
       context: none                # none | stgat
+      aeb_time: 0.0                # [s] AEB shield (0 = off; the launcher's gat-hrl sets 1.0)

@@ -9,7 +9,11 @@ from typing import Callable, Dict
 
 from .core.sensor import SensorRig
 
-POLICIES = ("idm", "fsm-ttc", "classical", "gat-hrl", "flat-sac", "hrl-mlp")
+POLICIES = ("idm", "fsm-ttc", "classical", "gat-hrl", "flat-sac", "hrl-mlp", "gat-hrl-noaeb")
+# [s] AEB shield of the learned drivers (core.control.aeb_override): brake when the ego's current
+# motion meets a predicted / constant-velocity box sooner than this. `gat-hrl-noaeb` is the pure
+# learned stack, so the table shows what the shield adds.
+AEB_TIME_S = 1.0
 
 
 def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front"):
@@ -20,9 +24,10 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front"):
         "fsm-ttc": lambda: _baselines().FSMTTCDriver(sensor=rig),
         "classical": lambda: _stack().ClassicalStack(scenario=scenario, sensor=sensor),
         # the learned stacks (issue 5): SAC planner + WCSAC controller, and the two ablations
-        "gat-hrl": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat"),
-        "hrl-mlp": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="mlp"),
-        "flat-sac": lambda: _hrl().FlatSacDriver(scenario=scenario, sensor=sensor),
+        "gat-hrl": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat", aeb_time=AEB_TIME_S),
+        "gat-hrl-noaeb": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat"),
+        "hrl-mlp": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="mlp", aeb_time=AEB_TIME_S),
+        "flat-sac": lambda: _hrl().FlatSacDriver(scenario=scenario, sensor=sensor, aeb_time=AEB_TIME_S),
     }
     if name not in builders:
         known = ", ".join(sorted(builders))

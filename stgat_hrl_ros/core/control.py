@@ -103,6 +103,27 @@ class SpeedController:
         return 0.0, float(min(1.0, -a_des / MAX_BRAKE))
 
 
+def stop_short_accel(v: float, t_conflict: float, margin: float) -> float:
+    """Deceleration [m/s^2] (<= 0) that stops `margin` [m] short of where the plan, driven at the
+    current speed v [m/s], meets a predicted box in t_conflict [s]; full brake if that point is
+    already (almost) reached. The risk brake of the classical tracker and the AEB shield of the
+    learned controller (core/hrl.py)."""
+    dist = v * t_conflict - margin
+    return -MAX_BRAKE if dist <= 0.5 else -min(MAX_BRAKE, v * v / (2.0 * dist))
+
+
+def aeb_override(cmd: np.ndarray, v: float, t_hit: float, aeb_time: float, margin: float) -> bool:
+    """AEB shield for a learned driver (a safety layer, cf. Dalal et al. 2018 / shielding): when
+    the ego's current motion meets a predicted box in t_hit < aeb_time [s], the command's steering
+    is kept and its pedals become the stop-short brake (in place). Returns whether it acted."""
+    if not (aeb_time > 0 and t_hit < aeb_time):
+        return False
+    a = stop_short_accel(v, t_hit, margin)
+    cmd[CMD["throttle"]] = 0.0
+    cmd[CMD["brake"]] = max(float(cmd[CMD["brake"]]), min(1.0, -a / MAX_BRAKE))
+    return True
+
+
 def make_command(steer_rad: float, throttle: float, brake: float, turn_signal: int) -> np.ndarray:
     """Pack a (4,) CMD_FIELDS command; steer normalised by MAX_STEER."""
     cmd = np.zeros(4)

@@ -45,11 +45,11 @@ from typing import Dict, Optional, Sequence
 
 import numpy as np
 
-from .control import tracking_errors
+from .control import aeb_override, tracking_errors
 from .features import FEAT, Graph, to_ego_frame
 from .frenet import FrenetFrame, wrap_angle
 from .risk import RiskAssessment
-from .stack import (DT, ClassicalStack, PerceptionStage, PlannerStage, Prediction, PredictionStage,
+from .stack import (DT, ClassicalStack, aeb_conflict_time, PerceptionStage, PlannerStage, Prediction, PredictionStage,
                     RiskStage, RulePlannerParams)
 from .trajectory import PlannedTrajectory, generate_trajectory
 from .types import CMD, EGO, MAX_STEER, Observation, Route
@@ -350,6 +350,9 @@ class WCSACControllerParams:
     speed_preview: float = 0.5    # [s] plan speed reference read this far ahead
     min_path: float = 12.0        # [m] the tracked path is extended straight to at least this
     wheelbase: float = 5.0        # [m] curvature feed-forward scale
+    aeb_time: float = 0.0         # [s] AEB shield: brake (stop short) when the ego's current motion
+                                  #     meets a predicted box sooner than this; 0 = off
+    aeb_margin: float = 1.0       # [m] stop this far short of that point
 
 
 def plan_frame(plan: PlannedTrajectory, min_path: float = 12.0) -> FrenetFrame:
@@ -404,6 +407,7 @@ class WCSACController:
     def reset(self, route: Optional[Route] = None) -> None:
         self._plan_id, self._frame, self._plan_dv = None, None, None
         self.last_obs, self.last_errors = None, None
+        self.aeb_active = False
 
     def _path(self, plan: PlannedTrajectory) -> FrenetFrame:
         if self._plan_id is not plan:
@@ -449,7 +453,10 @@ class WCSACController:
             if self.policy is None:
                 raise RuntimeError("WCSACController has no policy (load weights or pass action=)")
             action = self.policy(obs)
-        return action_to_command(action)
+        cmd = action_to_command(action)
+        self.aeb_active = aeb_override(cmd, float(ego[EGO["speed"]]), float(risk.motion_conflict_time),
+                                       self.p.aeb_time, self.p.aeb_margin)
+        return cmd
 
     def brake(self) -> np.ndarray:
         """Full brake (stale inputs), as ControllerStage's node fallback."""
@@ -562,11 +569,13 @@ def load_sac_planner(scenario: str, context: str = "stgat", weights=None, period
     return planner
 
 
-def load_wcsac_controller(context: str = "none", weights=None, scenario: str = "both") -> WCSACController:
+def load_wcsac_controller(context: str = "none", weights=None, scenario: str = "both",
+                          params: Optional[WCSACControllerParams] = None) -> WCSACController:
     """A WCSACController on trained weights (default weights/hrl_controller_<context>_<scenario|both>.pt)."""
     net = PolicyNet(weights or default_weights("controller", context, scenario),
                     expect={"stage": "controller", "context": context})
-    ctrl = WCSACController(net, context=context, latent_dim=_latent_dim(net, CONTROLLER_FIELDS, context))
+    ctrl = WCSACController(net, context=context, params=params or WCSACControllerParams(),
+                           latent_dim=_latent_dim(net, CONTROLLER_FIELDS, context))
     if net.obs_dim != ctrl.obs_dim:
         raise HRLWeightsError(f"controller weights expect obs {net.obs_dim}, this controller builds {ctrl.obs_dim}")
     return ctrl
@@ -586,7 +595,7 @@ class GatHrlStack(ClassicalStack):
     def __init__(self, scenario: str = "roundabout", sensor: str = "front", context: str = "stgat",
                  prediction: Optional[str] = None, planner_period: int = 5, planner_weights=None,
                  controller_weights=None, stgat_weights=None, controller_context: Optional[str] = None,
-                 risk_prediction: Optional[str] = None):
+                 risk_prediction: Optional[str] = None, aeb_time: float = 0.0):
         prediction = prediction or ("stgat" if context == "stgat" else "cv")
         self.name = {"stgat": "gat-hrl", "mlp": "hrl-mlp"}.get(context, f"hrl-{context}")
         self.scenario = scenario
@@ -604,7 +613,8 @@ class GatHrlStack(ClassicalStack):
         self.context, self.controller_context = context, cfg.controller_context
         self.planner = load_sac_planner(scenario, context, cfg.planner_weights, period=planner_period)
         self.risk = RiskStage()
-        self.controller = load_wcsac_controller(cfg.controller_context, cfg.controller_weights, scenario)
+        self.controller = load_wcsac_controller(cfg.controller_context, cfg.controller_weights, scenario,
+                                                WCSACControllerParams(aeb_time=aeb_time))
 
     # reset(): ClassicalStack's, the same five stages in the same order (own __init__ builds them)
 
@@ -613,7 +623,7 @@ class GatHrlStack(ClassicalStack):
         pred = self.prediction.step(graph)
         c_p = context_vector(self.context, graph, pred)
         plan = self.planner.step(obs.t, obs.ego, c_p)
-        risk = self.risk.step(plan, pred if self._risk_pred is None else self._risk_pred.step(graph), obs.ego)
+        risk = self.risk.step(plan, pred if self._risk_pred is None else self._risk_pred.step(graph), obs.ego, graph)
         c_c = c_p if self.controller_context == self.context else context_vector(self.controller_context, graph, pred)
         return self.controller.step(obs.t, obs.ego, plan, c_c, risk)
 
@@ -624,8 +634,10 @@ class FlatSacDriver:
 
     name = "flat-sac"
 
-    def __init__(self, scenario: str = "roundabout", sensor: str = "front", weights=None):
+    def __init__(self, scenario: str = "roundabout", sensor: str = "front", weights=None, aeb_time: float = 0.0,
+                 aeb_margin: float = 1.0):
         self.scenario = scenario
+        self.aeb_time, self.aeb_margin = float(aeb_time), float(aeb_margin)
         self.perception = PerceptionStage(sensor=sensor)
         self.net = PolicyNet(weights or default_weights("flat", "mlp", scenario), expect={"stage": "flat"})
         if self.net.obs_dim != FLAT_OBS_DIM:
@@ -639,11 +651,15 @@ class FlatSacDriver:
         self._s = None
 
     def observe(self, obs: Observation) -> np.ndarray:
-        graph = self.perception.step(obs)
+        graph = self._graph = self.perception.step(obs)
         s_guess, _ = self.frame.to_frenet(obs.ego[[EGO["x"], EGO["y"]]], s_hint=self._s)
         o, self._s = flat_state(self.frame, self.route, self.scenario, obs.ego, graph,
                                 self._rule.target_speed(float(s_guess)), self._s)
         return o
 
     def act(self, obs: Observation) -> np.ndarray:
-        return action_to_command(self.net(self.observe(obs)))
+        cmd = action_to_command(self.net(self.observe(obs)))
+        if self.aeb_time > 0:
+            aeb_override(cmd, float(obs.ego[EGO["speed"]]), aeb_conflict_time(obs.ego, self._graph),
+                         self.aeb_time, self.aeb_margin)
+        return cmd

@@ -63,6 +63,9 @@ class RiskAssessment:
     min_distance: [m] smallest ego-agent centre distance over valid steps (inf if none).
     min_gap: [m] smallest SAT separation of the un-inflated boxes (a lower bound of the box
     distance, <= 0 on overlap).
+    motion_conflict_time: [s] first overlap of the ego *as it moves now* (current yaw rate, speed
+    and positive acceleration, core.stack.motion_poses) with the predicted boxes or their
+    constant-velocity extrapolation (inf if none): what an AEB checks, whatever the plan intends.
     """
     t: float = 0.0
     risk: float = 0.0
@@ -74,6 +77,7 @@ class RiskAssessment:
     first_conflict_step: int = -1
     min_distance: float = float("inf")
     min_gap: float = float("inf")
+    motion_conflict_time: float = float("inf")
 
     @property
     def conflict(self) -> bool:

@@ -18,13 +18,14 @@ from typing import Optional
 import numpy as np
 
 from . import predictors
-from .control import (SpeedController, SpeedParams, StanleyParams, make_command, stanley_steer)
+from .control import (SpeedController, SpeedParams, StanleyParams, make_command, stanley_steer,
+                      stop_short_accel)
 from .features import Graph, GraphHistory
 from .frenet import FrenetFrame, wrap_angle
 from .risk import RiskAssessment, RiskParams, assess_risk
 from .sensor import SensorRig
 from .trajectory import PlannedTrajectory, generate_trajectory
-from .types import EGO, MAX_BRAKE, Observation, Route
+from .types import EGO, Observation, Route
 
 DT = 0.1      # [s] frame period
 T_H = 10      # [frames] history
@@ -174,9 +175,31 @@ def resample_plan(plan: PlannedTrajectory, t: float, steps: int, dt: float = DT)
     return np.stack([x, y, wrap_angle(yaw)], axis=-1)
 
 
+def motion_poses(ego: np.ndarray, steps: int, dt: float = DT) -> np.ndarray:
+    """Poses (steps, 3) [x, y, yaw] of the ego at t + dt .. t + steps*dt if it keeps its current
+    yaw rate, speed and (positive) longitudinal acceleration: the AEB's view, where the car goes,
+    not where the plan wants it (a plan replanned from standstill barely moves, or swerves, while
+    the car accelerates straight ahead). Integrated in 10 sub-steps per frame."""
+    yaw = float(ego[EGO["yaw"]])
+    v = max(float(ego[EGO["speed"]]), 0.0)
+    a = max(float(ego[EGO["ax"]] * np.cos(yaw) + ego[EGO["ay"]] * np.sin(yaw)), 0.0)
+    w = float(ego[EGO["yaw_rate"]])
+    h = dt / 10.0
+    tau = h * np.arange(1, 10 * steps + 1)
+    th = yaw + w * tau
+    vel = v + a * tau
+    x = float(ego[EGO["x"]]) + np.cumsum(vel * np.cos(th)) * h
+    y = float(ego[EGO["y"]]) + np.cumsum(vel * np.sin(th)) * h
+    k = slice(9, None, 10)
+    return np.stack([x[k], y[k], wrap_angle(th[k])], axis=-1)
+
+
 # ---------------------------------------------------------------------------------- risk
 class RiskStage:
-    """Ego plan vs predicted neighbour boxes over the horizon (paper III-B)."""
+    """Ego plan vs predicted neighbour boxes over the horizon (paper III-B). Also, for an AEB
+    (RiskAssessment.motion_conflict_time): the ego's current motion (motion_poses) against the
+    same boxes and, given the graph, against constant-velocity boxes -- an AEB assumes the others
+    keep their current motion (a learned predictor may expect a queued car to pull away)."""
 
     def __init__(self, params: RiskParams = RiskParams(), T_f: int = T_F, dt: float = DT):
         self.params, self.T_f, self.dt = params, T_f, dt
@@ -184,12 +207,31 @@ class RiskStage:
     def reset(self) -> None:
         pass
 
-    def step(self, plan: PlannedTrajectory, pred: Prediction, ego: np.ndarray) -> RiskAssessment:
+    def step(self, plan: PlannedTrajectory, pred: Prediction, ego: np.ndarray,
+             graph: Optional[Graph] = None) -> RiskAssessment:
         ego_plan = resample_plan(plan, pred.t, self.T_f, self.dt)
         if len(pred.ids) == 0:
             return RiskAssessment(t=pred.t)
-        return assess_risk(ego_plan, ego[[EGO["length"], EGO["width"]]], pred.traj, pred.sizes,
-                           params=self.params, ids=pred.ids, t=pred.t)
+        out = assess_risk(ego_plan, ego[[EGO["length"], EGO["width"]]], pred.traj, pred.sizes, params=self.params,
+                          ids=pred.ids, t=pred.t)
+        out.motion_conflict_time = aeb_conflict_time(ego, graph, pred, self.params, self.T_f, self.dt)
+        return out
+
+
+def aeb_conflict_time(ego: np.ndarray, graph: Optional[Graph], pred: Optional[Prediction] = None,
+                      params: RiskParams = RiskParams(), T_f: int = T_F, dt: float = DT) -> float:
+    """[s] first overlap of the ego's current motion (motion_poses) with the predicted boxes and,
+    given the graph, with the constant-velocity boxes of the graph's objects; inf if none."""
+    motion = motion_poses(ego, T_f, dt)
+    size = ego[[EGO["length"], EGO["width"]]]
+    t_hit = float("inf")
+    if pred is not None and len(pred.ids):
+        t_hit = assess_risk(motion, size, pred.traj, pred.sizes, params=params).first_conflict_time
+    if graph is not None and graph.feats.shape[1] > 1:
+        cv = predictors.PREDICTORS["cv"](graph.feats, graph.mask, T_f=T_f, dt=dt)[1:]
+        t_hit = min(t_hit, assess_risk(motion, size, cv, graph.sizes[1:].astype(np.float64),
+                                       params=params).first_conflict_time)
+    return float(t_hit)
 
 
 # ---------------------------------------------------------------------------------- control
@@ -246,9 +288,7 @@ class ControllerStage:
         a = self.speed.accel_command(v, v_ref, a_ff)
         if risk.conflict and risk.first_conflict_time < self.p.risk_brake_time:
             # stop short of where the plan would meet the predicted box
-            dist = v * risk.first_conflict_time - self.p.stop_margin
-            a_stop = -MAX_BRAKE if dist <= 0.5 else -min(MAX_BRAKE, v * v / (2.0 * dist))
-            a = min(a, a_stop)
+            a = min(a, stop_short_accel(v, risk.first_conflict_time, self.p.stop_margin))
             v_ref = 0.0
         throttle, brake = self.speed.pedals(a, v, v_ref)
         return make_command(steer, throttle, brake, self.turn_signal(plan))
@@ -279,5 +319,5 @@ class ClassicalStack:
         graph = self.perception.step(obs)
         pred = self.prediction.step(graph)
         plan = self.planner.step(obs.t, obs.ego, pred.latent)
-        risk = self.risk.step(plan, pred, obs.ego)
+        risk = self.risk.step(plan, pred, obs.ego, graph)
         return self.controller.step(obs.t, obs.ego, plan, pred.latent, risk)

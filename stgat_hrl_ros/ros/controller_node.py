@@ -38,11 +38,13 @@ class ControllerNode(RoutedPipelineNode):
         stanley = declare_dataclass(self, "stanley", StanleyParams, "Stanley lateral law")
         speed = declare_dataclass(self, "speed", SpeedParams, "PI speed controller")
         learned = declare_learned(self, "wcsac", "none")
+        aeb = declare(self, "wcsac.aeb_time", 0.0, "[s] AEB shield of the WCSAC controller (0 = off)", lo=0.0, hi=10.0)
         if kind == "wcsac":
             from ..core import hrl
 
             self.stage = build_stage("wcsac.weights", lambda: hrl.load_wcsac_controller(
-                learned["context"], learned["weights"] or None, learned["scenario"]))
+                learned["context"], learned["weights"] or None, learned["scenario"],
+                hrl.WCSACControllerParams(aeb_time=aeb)))
         else:
             self.stage = build_stage("kind", lambda: stack.ControllerStage(kind, params=tracker, stanley=stanley,
                                                                            speed=speed))

@@ -38,6 +38,8 @@ POLICY_PARAMS: Dict[str, Dict[str, Dict[str, object]]] = {
                   "controller_node": {"kind": "stanley"}},
     "gat-hrl": {"prediction_node": {"kind": "stgat"}, "planner_node": {"kind": "sac"},
                 "controller_node": {"kind": "wcsac"}},
+    "gat-hrl-noaeb": {"prediction_node": {"kind": "stgat"}, "planner_node": {"kind": "sac"},
+                      "controller_node": {"kind": "wcsac"}},
 }
 
 
@@ -50,14 +52,16 @@ def policy_params(policy: str, scenario: str) -> Dict[str, Dict[str, object]]:
     out = {n: dict(kv) for n, kv in POLICY_PARAMS[policy].items()}
     for n in ("planner_node", "controller_node"):
         out[n]["scenario"] = scenario
-    if policy == "gat-hrl":
+    if policy in ("gat-hrl", "gat-hrl-noaeb"):
         from ..core.hrl import resolve_hrl
+        from ..policies import AEB_TIME_S
 
         cfg = resolve_hrl(scenario, "stgat")
         out["prediction_node"]["weights"] = str(cfg.stgat_weights)
         out["planner_node"]["sac"] = {"weights": str(cfg.planner_weights), "context": "stgat"}
         out["controller_node"]["wcsac"] = {"weights": str(cfg.controller_weights),
-                                           "context": cfg.controller_context}
+                                           "context": cfg.controller_context,
+                                           "aeb_time": AEB_TIME_S if policy == "gat-hrl" else 0.0}
     return out
 
 

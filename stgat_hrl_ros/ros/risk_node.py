@@ -1,6 +1,8 @@
-"""risk_node: /planning/trajectory/points + /prediction/trajectories + /sim/ego/state -> /risk/assessment.
+"""risk_node: /planning/trajectory/points + /prediction/trajectories + /sim/ego/state + /perception/graph
+-> /risk/assessment.
 
-Ego plan vs predicted neighbour boxes over the horizon (paper III-B, core.stack.RiskStage).
+Ego plan vs predicted neighbour boxes over the horizon (paper III-B, core.stack.RiskStage); the
+graph gives the constant-velocity boxes of the AEB check (RiskAssessment.motion_conflict_time).
 """
 from __future__ import annotations
 
@@ -23,13 +25,14 @@ class RiskNode(PipelineNode):
         self.stage = build_stage("risk.dt", lambda: stack.RiskStage(params=params, T_f=T_f))
         self.episode = None
         self.pub = self.publisher("/risk/assessment")
-        self.sync = FrameSync(("ego", "plan", "pred"), self.on_frame, on_rewind=self._rewind)
+        self.sync = FrameSync(("ego", "plan", "pred", "graph"), self.on_frame, on_rewind=self._rewind)
         self.subscribe("/sim/ego/state", codec.decode_ego_state, lambda m, v: self.sync.put("ego", v.stamp_ns, v))
         self.subscribe("/planning/trajectory/points", PlanCache().decode,
                        lambda m, v: self.sync.put("plan", codec.header_ns(m), v))
         # validated on arrival; Prediction.t is set to the frame's exact time when the frame fires
         self.subscribe("/prediction/trajectories", lambda m: codec.decode_prediction(m, t=0.0),
                        lambda m, v: self.sync.put("pred", codec.header_ns(m), v))
+        self.subscribe("/perception/graph", codec.decode_graph, lambda m, v: self.sync.put("graph", codec.header_ns(m), v))
 
     def _rewind(self) -> None:
         self.episode = None  # the bridge restarted: reset the stage at the next frame
@@ -41,7 +44,7 @@ class RiskNode(PipelineNode):
         if ego.episode != self.episode:
             self.stage.reset()
             self.episode = ego.episode
-        risk = self.guarded(lambda: self.stage.step(slot["plan"], pred, ego.ego))
+        risk = self.guarded(lambda: self.stage.step(slot["plan"], pred, ego.ego, slot["graph"]))
         if risk is None:
             return
         self.pub.publish(codec.encode_risk(stamp_ns, risk))

@@ -18,11 +18,11 @@ pytestmark = pytest.mark.skipif(not (WEIGHTS_DIR / "hrl_planner_stgat_both.pt").
 
 
 def _in_process_digest():
-    from stgat_hrl_ros.core.hrl import GatHrlStack
+    from stgat_hrl_ros.policies import make_driver
     from stgat_hrl_ros.sim import make_env
 
     env = make_env(SCENARIO, time_limit_s=TIME_LIMIT)
-    return command_digest(env, GatHrlStack(scenario=SCENARIO, context="stgat"), SEED)
+    return command_digest(env, make_driver("gat-hrl", scenario=SCENARIO), SEED)
 
 
 def test_gat_hrl_graph_reproduces_the_in_process_episode(tmp_path):
