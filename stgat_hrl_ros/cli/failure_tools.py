@@ -1,0 +1,103 @@
+"""`stgat-hrl collisions`: why did the collisions of an evaluation record happen?
+
+    stgat-hrl collisions --record results/eval-fiveway-gat-hrl.json [--json out.json]
+
+Replays every collision episode of the record (same policy, scenario, sensor and seed: episodes
+are deterministic) and classifies the crash from the last frame before it:
+
+    blind_spot   the partner (nearest vehicle) was in the front camera's view for at most half of
+                 the last second, or for less than 1 s in all (it appeared too late to react to)
+    creep        the ego moved at < 1 m/s into a partner standing still (< 0.2 m/s)
+    visible      anything else (the partner was seen and moving)
+
+with the partner's bearing in the ego frame [deg], both speeds [m/s] and the frames it was seen.
+The camera used for "in view" is the paper's front rig (90 deg, 50 m) whatever sensor the policy
+drove with, so the same question is asked of every record.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from collections import Counter
+from typing import Dict, List
+
+
+def classify(ego_speed: float, other_speed: float, seen_last_s: int, seen_frames: int) -> str:
+    """Crash class from the frame before the crash (seen_last_s: frames of the last 10 in view,
+    seen_frames: frames in view in the whole episode; 10 frames = 1 s)."""
+    if seen_last_s <= 5 or seen_frames < 10:
+        return "blind_spot"
+    if ego_speed < 1.0 and other_speed < 0.2:
+        return "creep"
+    return "visible"
+
+
+def replay(scenario: str, policy: str, sensor: str, seed: int, vehicles=None) -> Dict:
+    import numpy as np
+
+    from ..core.sensor import SensorRig
+    from ..core.types import EGO, OBJ
+    from ..policies import make_driver
+    from ..sim import make_env
+
+    env = make_env(scenario, vehicles=vehicles)
+    rig = SensorRig("front")
+    drv = make_driver(policy, scenario=scenario, sensor=sensor)
+    obs, info = env.reset(seed=seed)
+    drv.reset(info["route"], seed)
+    seen: Dict[int, List[bool]] = {}
+    while True:
+        vis = rig.visible(obs.ego, obs.objects) if len(obs.objects) else np.zeros(0, bool)
+        for i, o in enumerate(obs.objects):
+            seen.setdefault(int(o[OBJ["id"]]), []).append(bool(vis[i]))
+        prev = obs
+        obs, _, term, trunc, info = env.step(drv.act(obs))
+        if term or trunc:
+            break
+    env.close()
+    out = {"seed": seed, "outcome": info["outcome"]}
+    if info["outcome"] != "collision" or not len(prev.objects):
+        return out
+    e, o = prev.ego, prev.objects
+    d = np.hypot(o[:, OBJ["x"]] - e[EGO["x"]], o[:, OBJ["y"]] - e[EGO["y"]])
+    i = int(np.argmin(d))
+    bearing = np.arctan2(o[i, OBJ["y"]] - e[EGO["y"]], o[i, OBJ["x"]] - e[EGO["x"]]) - e[EGO["yaw"]]
+    s = seen.get(int(o[i, OBJ["id"]]), [])
+    v_other = float(np.hypot(o[i, OBJ["vx"]], o[i, OBJ["vy"]]))
+    out.update(t=round(float(prev.t), 2), ego_speed=round(float(e[EGO["speed"]]), 2), other_speed=round(v_other, 2),
+               bearing_deg=round(float(np.degrees((bearing + np.pi) % (2 * np.pi) - np.pi)), 1),
+               seen_last_s=int(sum(s[-10:])), seen_frames=int(sum(s)), tracked_frames=len(s))
+    out["kind"] = classify(out["ego_speed"], v_other, out["seen_last_s"], out["seen_frames"])
+    return out
+
+
+def _run(args: argparse.Namespace) -> int:
+    import os
+
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    rec = json.load(open(args.record))
+    seeds = [d["seed"] for d in rec["episodes_detail"] if d["outcome"] == "collision"]
+    rows = []
+    for seed in seeds:
+        r = replay(rec["scenario"], rec["policy"], rec.get("sensor", "front"), seed, rec.get("vehicles"))
+        if r["outcome"] != "collision":
+            raise RuntimeError(f"seed {seed} replayed as {r['outcome']}, the record says collision: the policy, "
+                               f"weights or simulator changed since the record was written")
+        rows.append(r)
+        print(f"{seed}  {r['kind']:10s} t={r['t']:5.1f} s  ego {r['ego_speed']:4.1f} m/s  other {r['other_speed']:4.1f} "
+              f"m/s  bearing {r['bearing_deg']:6.1f} deg  in view {r['seen_last_s']}/10 (ever {r['seen_frames']})")
+    counts = dict(Counter(r["kind"] for r in rows))
+    print(f"{rec['scenario']} {rec['policy']} ({rec.get('sensor', 'front')}): {len(rows)} collisions: {counts}")
+    if args.json:
+        from ..utils import atomic_write_json
+
+        atomic_write_json(args.json, {"record": args.record, "counts": counts, "collisions": rows})
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("collisions", help="replay and classify the collisions of an evaluation record",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--record", required=True, help="a results/eval-*.json written by stgat-hrl evaluate")
+    p.add_argument("--json", help="write the classification here")
+    p.set_defaults(func=_run)
