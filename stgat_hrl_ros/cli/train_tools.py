@@ -1,8 +1,8 @@
 """`stgat-hrl train`: train one level of the hierarchy (or the flat ablation) in-process.
 
-    stgat-hrl train --stage controller --scenario both --steps 20000 --out runs/ctrl [--resume] [--config smoke]
+    stgat-hrl train --stage controller --scenario both --steps 20000 --out runs/ctrl --context stgat --prediction stgat [--resume] [--config smoke]
     stgat-hrl train --stage planner --scenario both --steps 4000 --out runs/plan \
-        --controller-weights runs/ctrl/weights/hrl_controller_none_both.pt --context stgat --prediction stgat
+        --controller-weights runs/ctrl/weights/hrl_controller_stgat_both.pt --context stgat --prediction stgat
     stgat-hrl train --stage flat --scenario both --steps 20000 --out runs/flat
 
 `--steps` counts RL env steps after the demonstration phase (controller/flat: frames; planner:
