@@ -13,6 +13,7 @@ sim_bridge_node:
     real_time_factor: 1.0          # real_time: sim seconds per wall second
     command_timeout_s: 5.0         # [s] wall time the bridge waits for frame k's command
     startup_timeout_s: 60.0        # [s] wall time to wait for the five stage nodes
+    settle_s: 0.5                  # [s] wait between "graph ready" and frame 0 (outside tools discover topics)
     camera_enabled: true
     camera_period: 5               # [frames] -> 2 Hz sim time
     camera_downsample: 2           # 640x480 render -> 320x240 image

@@ -52,6 +52,8 @@ class SimBridgeNode(Node):
                                    hi=600.0)
         self.startup_timeout_s = p("startup_timeout_s", 60.0, "[s] wall time to wait for the stage nodes",
                                    lo=0.0, hi=3600.0)
+        self.settle_s = p("settle_s", 0.5, "[s] wall time between 'graph ready' and frame 0 (lets the writer side "
+                          "of every match settle and outside tools discover the topics)", lo=0.0, hi=600.0)
         self.require_nodes = p("require_nodes", list(STAGE_NODES),
                                "nodes that must report ready on /diagnostics before frame 0 ([''] = none)")
         self.camera_enabled = p("camera_enabled", True, "publish /sim/camera/image (env.render())")
@@ -143,7 +145,7 @@ class SimBridgeNode(Node):
             own = all_matched([self.sub_cmd], [self.pub_state, self.pub_objects])
             peers = all(self.peer_ready.get(n, False) for n in self.require_nodes)
             if own and peers:
-                self._spin_for(0.5)  # let the writer side of every match settle
+                self._spin_for(self.settle_s)  # let the writer side of every match settle
                 return True
             if time.monotonic() > deadline:
                 missing = [n for n in self.require_nodes if not self.peer_ready.get(n, False)]

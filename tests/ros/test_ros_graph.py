@@ -36,7 +36,7 @@ def graph_run(tmp_path_factory, rclpy_node):
     tmp = tmp_path_factory.mktemp("graph")
     over = tmp / "over.yaml"
     over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {TIME_LIMIT}\n"
-                    "    diagnostics_period_s: 0.5\n    camera_enabled: true\n")
+                    "    diagnostics_period_s: 0.5\n    camera_enabled: true\n    settle_s: 2.0\n")
     node = rclpy_node
     got = {t: [] for t in codec.load_schemas()}
     for t, sch in codec.load_schemas().items():

@@ -100,7 +100,8 @@ def test_container_layout_reproduces_the_in_process_episode(tmp_path, rclpy_node
         rclpy_node.create_subscription(sch.msg_class(), t, lambda m, _t=t: got[_t].add(codec.header_ns(m)),
                                        sch.qos_profile())
     over = tmp_path / "over.yaml"
-    over.write_text("sim_bridge_node:\n  ros__parameters:\n    time_limit_s: 6.0\n")
+    # settle_s: a synchronous 6 s episode takes < 1 s of wall time; give the observer's discovery time
+    over.write_text("sim_bridge_node:\n  ros__parameters:\n    time_limit_s: 6.0\n    settle_s: 3.0\n")
     cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", "fiveway", "--episodes", "1",
            "--seed-start", "11", "--json", str(tmp_path / "c.json"), "--params-file", str(over), "--no-camera",
            "--container"]
