@@ -148,6 +148,34 @@ def context_vector(kind: str, graph: Graph, prediction: Prediction) -> np.ndarra
     raise ValueError(f"context must be one of {CONTEXTS}, got {kind!r}")
 
 
+def with_context(stage: str, base: np.ndarray, latent: np.ndarray, context: str, obs_dim: int) -> np.ndarray:
+    """s-bar = s (+) c_t (eq. 7) as float32, checked against the policy's obs_dim. Context "none"
+    ignores whatever latent the caller has (a node may always pass /prediction/latent)."""
+    lat = np.zeros(0) if context == "none" else np.asarray(latent, np.float64).ravel()
+    obs = np.concatenate([base, lat]).astype(np.float32)
+    if obs.shape != (obs_dim,):
+        raise ValueError(f"{stage} state has {obs.shape[0]} dims, expected {obs_dim} "
+                         f"(context {context!r} got a latent of {lat.size})")
+    return obs
+
+
+def yield_zones(route: Route):
+    """[(s_start, s_end)] [m] of the route's conflict zones where the ego must yield."""
+    return [(z.s_start, z.s_end) for z in route.conflict_zones if not z.ego_has_priority]
+
+
+def yield_features(zones, s: float, scale: float):
+    """(distance to the next yield zone / scale, clipped at 1; 0 inside one, 1 if none ahead) and
+    (1 inside a yield zone else 0) at route position s [m]."""
+    yd, inside = 1.0, 0.0
+    for s0, s1 in zones:
+        if s0 <= s <= s1:
+            return 0.0, 1.0
+        if s < s0:
+            yd = min(yd, (s0 - s) / scale)
+    return yd, inside
+
+
 # ------------------------------------------------------------------------------------ weights
 def save_policy(path, actor_state: Dict, obs_dim: int, act_dim: int, hidden: Sequence[int], meta: Dict) -> str:
     """Write a policy weights file (actor only); returns its sha256."""
@@ -257,7 +285,7 @@ class SACPlanner:
     def reset(self, route: Route) -> None:
         self.route, self.frame = route, FrenetFrame(route.centerline)
         self._rule.reset(route)
-        self._yield = [(z.s_start, z.s_end) for z in route.conflict_zones if not z.ego_has_priority]
+        self._yield = yield_zones(route)
         self._plan, self._k, self._s = None, 0, None
         self.last_obs, self.last_action = None, None
 
@@ -274,13 +302,7 @@ class SACPlanner:
         phi = float(wrap_angle(yaw - self.frame.heading_at(s)))
         a_lon = float(ego[EGO["ax"]] * np.cos(yaw) + ego[EGO["ay"]] * np.sin(yaw))
         L = self.frame.length
-        yd, inside = 1.0, 0.0
-        for s0, s1 in self._yield:
-            if s0 <= s <= s1:
-                yd, inside = 0.0, 1.0
-                break
-            if s < s0:
-                yd = min(yd, (s0 - s) / self.p.yield_range)
+        yd, inside = yield_features(self._yield, s, self.p.yield_range)
         sc = np.zeros(2)
         sc[SCENARIO_INDEX[self.scenario]] = 1.0
         base = np.array([
@@ -288,13 +310,7 @@ class SACPlanner:
             np.clip(a_lon / A_SCALE, -3, 3), phi, float(self.route.turn > 0), float(self.route.turn < 0),
             self.route.route_id / 25.0, self._rule.target_speed(s) / V_SCALE, min(yd, 1.0), inside, *sc,
         ])
-        # context "none" ignores whatever latent the caller has (a node may always pass /prediction/latent)
-        lat = np.zeros(0) if self.context == "none" else np.asarray(latent, np.float64).ravel()
-        obs = np.concatenate([base, lat]).astype(np.float32)
-        if obs.shape != (self.obs_dim,):
-            raise ValueError(f"planner state has {obs.shape[0]} dims, expected {self.obs_dim} "
-                             f"(context {self.context!r} got a latent of {lat.size})")
-        return obs
+        return with_context("planner", base, latent, self.context, self.obs_dim)
 
     def action_to_targets(self, action: np.ndarray):
         """policy action in [-1, 1]^2 -> (d_end [m], v_target [m/s])."""
@@ -436,13 +452,7 @@ class WCSACController:
             np.clip(kap_pre, -2, 2), ego[EGO["steer"]] / MAX_STEER, min(float(risk.risk), 1.0), ttc, md,
             float(plan_turn_signal(plan)),
         ])
-        # context "none" ignores whatever latent the caller has (a node may always pass /prediction/latent)
-        lat = np.zeros(0) if self.context == "none" else np.asarray(latent, np.float64).ravel()
-        obs = np.concatenate([base, lat]).astype(np.float32)
-        if obs.shape != (self.obs_dim,):
-            raise ValueError(f"controller state has {obs.shape[0]} dims, expected {self.obs_dim} "
-                             f"(context {self.context!r} got a latent of {lat.size})")
-        return obs
+        return with_context("controller", base, latent, self.context, self.obs_dim)
 
     def step(self, t: float, ego: np.ndarray, plan: PlannedTrajectory, latent: np.ndarray,
              risk: RiskAssessment, action: Optional[np.ndarray] = None) -> np.ndarray:
@@ -478,15 +488,7 @@ def flat_state(frame: FrenetFrame, route: Route, scenario: str, ego: np.ndarray,
     x, y, yaw, v = (float(ego[EGO[k]]) for k in ("x", "y", "yaw", "speed"))
     s, d, phi, d_pre, phi_pre = tracking_errors(frame, x, y, yaw, v, preview_s=1.0, s_hint=s_hint)
     L = frame.length
-    yd, inside = 1.0, 0.0
-    for z in route.conflict_zones:
-        if z.ego_has_priority:
-            continue
-        if z.s_start <= s <= z.s_end:
-            yd, inside = 0.0, 1.0
-            break
-        if s < z.s_start:
-            yd = min(yd, (z.s_start - s) / 50.0)
+    yd, inside = yield_features(yield_zones(route), s, 50.0)
     sc = np.zeros(2)
     sc[SCENARIO_INDEX[scenario]] = 1.0
     base = np.array([
