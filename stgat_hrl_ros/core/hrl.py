@@ -637,7 +637,7 @@ class FlatSacDriver:
     name = "flat-sac"
 
     def __init__(self, scenario: str = "roundabout", sensor: str = "front", weights=None, aeb_time: float = 0.0,
-                 aeb_margin: float = 1.0):
+                 aeb_margin: float = WCSACControllerParams.aeb_margin):
         self.scenario = scenario
         self.aeb_time, self.aeb_margin = float(aeb_time), float(aeb_margin)
         self.perception = PerceptionStage(sensor=sensor)
