@@ -530,6 +530,11 @@ def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None, spin
         rc = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # rclpy's RCLError: SIGINT shut the context down while the executor was building its wait
+        # set (seen at the end of a launcher run); after a shutdown that is a clean stop
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

@@ -64,6 +64,11 @@ def main(args: Optional[List[str]] = None) -> int:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # rclpy's RCLError: SIGINT shut the context down while the executor was building its wait
+        # set (seen at the end of a launcher run); after a shutdown that is a clean stop
+        if rclpy.ok():
+            raise
     finally:
         for node in nodes:
             node.destroy_node()
