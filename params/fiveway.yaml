@@ -20,6 +20,7 @@ sim_bridge_node:
     results_json: ""
     policy: classical
     sensor: front
+    memory_s: 2.0                  # [s] recorded only (perception_node's memory_s drives)
     diagnostics_period_s: 1.0      # [s]
 perception_node:
   ros__parameters:
@@ -27,6 +28,7 @@ perception_node:
     sensor: front                  # front | surround
     fov_deg: 90.0                  # [deg]
     range_m: 50.0                  # [m]
+    memory_s: 2.0                  # [s] coast a lost track this long (0 = the paper's memoryless camera)
     T_h: 10                        # [frames]
     max_agents: 64
 prediction_node:

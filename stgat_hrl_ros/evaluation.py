@@ -7,6 +7,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Dict, Iterable, List, Optional
 
+from .core.sensor import TRACK_MEMORY_S
 from .core.types import OUTCOMES
 
 
@@ -17,6 +18,7 @@ class EpisodeSpec:
     seed: int
     vehicles: Optional[int] = None
     sensor: str = "front"
+    memory_s: float = TRACK_MEMORY_S
 
 
 def drive_episode(env, driver, seed: int) -> Dict:
@@ -41,7 +43,7 @@ def run_episode(spec: EpisodeSpec) -> Dict:
     from .sim import make_env
 
     env = make_env(spec.scenario, vehicles=spec.vehicles)
-    driver = make_driver(spec.policy, scenario=spec.scenario, sensor=spec.sensor)
+    driver = make_driver(spec.policy, scenario=spec.scenario, sensor=spec.sensor, memory_s=spec.memory_s)
     result = drive_episode(env, driver, spec.seed)
     env.close()
     return result
@@ -64,11 +66,12 @@ def summarise(scenario: str, policy: str, seed_start: int, details: List[Dict], 
 
 
 def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers: int = 1,
-             vehicles: Optional[int] = None, sensor: str = "front", progress: bool = True) -> Dict:
+             vehicles: Optional[int] = None, sensor: str = "front", progress: bool = True,
+             memory_s: float = TRACK_MEMORY_S) -> Dict:
     """Run `episodes` seeds starting at `seed_start`; `workers` > 1 uses separate processes."""
     from tqdm import tqdm
 
-    specs = [EpisodeSpec(scenario, policy, seed_start + i, vehicles, sensor) for i in range(episodes)]
+    specs = [EpisodeSpec(scenario, policy, seed_start + i, vehicles, sensor, memory_s) for i in range(episodes)]
     bar = tqdm(total=len(specs), desc=f"{policy}@{scenario}", disable=not progress, unit="ep")
     details: List[Dict] = []
 
@@ -84,7 +87,7 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
         with ProcessPoolExecutor(max_workers=workers) as pool:
             _tick(pool.map(run_episode, specs, chunksize=max(1, len(specs) // (workers * 8))))
     bar.close()
-    return summarise(scenario, policy, seed_start, details, sensor=sensor, vehicles=vehicles)
+    return summarise(scenario, policy, seed_start, details, sensor=sensor, vehicles=vehicles, memory_s=memory_s)
 
 
 def format_table(records: List[Dict]) -> str:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Callable, Dict
 
-from .core.sensor import SensorRig
+from .core.sensor import TRACK_MEMORY_S, SensorRig
 
 POLICIES = ("idm", "fsm-ttc", "classical", "gat-hrl", "flat-sac", "hrl-mlp", "gat-hrl-noaeb")
 # [s] AEB shield of the learned drivers (core.control.aeb_override): brake when the ego's current
@@ -16,18 +16,22 @@ POLICIES = ("idm", "fsm-ttc", "classical", "gat-hrl", "flat-sac", "hrl-mlp", "ga
 AEB_TIME_S = 1.0
 
 
-def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front"):
-    """Build the driver called `name` for `scenario` with a 'front' or 'surround' sensor rig."""
+def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", memory_s: float = TRACK_MEMORY_S):
+    """Build the driver called `name` for `scenario` with a 'front' or 'surround' sensor rig and
+    memory_s [s] of track coasting (core.sensor.TrackMemory; 0 = the paper's memoryless camera)."""
     rig = SensorRig(sensor)
+    m = float(memory_s)
     builders: Dict[str, Callable] = {
-        "idm": lambda: _baselines().IDMDriver(sensor=rig),
-        "fsm-ttc": lambda: _baselines().FSMTTCDriver(sensor=rig),
-        "classical": lambda: _stack().ClassicalStack(scenario=scenario, sensor=sensor),
+        "idm": lambda: _baselines().IDMDriver(sensor=rig, memory_s=m),
+        "fsm-ttc": lambda: _baselines().FSMTTCDriver(sensor=rig, memory_s=m),
+        "classical": lambda: _stack().ClassicalStack(scenario=scenario, sensor=sensor, memory_s=m),
         # the learned stacks (issue 5): SAC planner + WCSAC controller, and the two ablations
-        "gat-hrl": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat", aeb_time=AEB_TIME_S),
-        "gat-hrl-noaeb": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat"),
-        "hrl-mlp": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="mlp", aeb_time=AEB_TIME_S),
-        "flat-sac": lambda: _hrl().FlatSacDriver(scenario=scenario, sensor=sensor, aeb_time=AEB_TIME_S),
+        "gat-hrl": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat", aeb_time=AEB_TIME_S,
+                                              memory_s=m),
+        "gat-hrl-noaeb": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat", memory_s=m),
+        "hrl-mlp": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="mlp", aeb_time=AEB_TIME_S,
+                                              memory_s=m),
+        "flat-sac": lambda: _hrl().FlatSacDriver(scenario=scenario, sensor=sensor, aeb_time=AEB_TIME_S, memory_s=m),
     }
     if name not in builders:
         known = ", ".join(sorted(builders))

@@ -15,6 +15,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--vehicles", type=int, default=None, help="traffic density (concurrent vehicles)")
     p.add_argument("--sensor", choices=("front", "surround"), default="front")
+    p.add_argument("--memory-s", type=float, default=None,
+                   help="[s] track coasting of vehicles that left the view (default 2.0; 0 = the paper's camera)")
     p.add_argument("--graph", action="store_true", help="run through the ROS 2 node graph (launcher)")
     p.add_argument("--json", required=True, help="output path (written atomically)")
     p.set_defaults(func=run)
@@ -23,17 +25,22 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..evaluation import evaluate, format_table
 
+    from ..core.sensor import TRACK_MEMORY_S
+
     if args.episodes < 1:
         raise SystemExit("--episodes must be >= 1")
+    memory_s = TRACK_MEMORY_S if args.memory_s is None else args.memory_s
+    if not memory_s >= 0.0:
+        raise SystemExit(f"--memory-s must be >= 0 s, got {args.memory_s}")
     if args.graph:
         from ..ros.launcher import run_graph
 
         rec = run_graph(scenario=args.scenario, policy=args.policy, episodes=args.episodes,
                         seed_start=args.seed_start, json_path=args.json, vehicles=args.vehicles,
-                        sensor=args.sensor)
+                        sensor=args.sensor, memory_s=memory_s)
     else:
         rec = evaluate(args.scenario, args.policy, args.episodes, args.seed_start, workers=args.workers,
-                       vehicles=args.vehicles, sensor=args.sensor)
+                       vehicles=args.vehicles, sensor=args.sensor, memory_s=memory_s)
     atomic_write_json(args.json, rec)
     print(format_table([rec]))
     return 0

@@ -14,7 +14,7 @@ import numpy as np
 
 from .control import SpeedController, SpeedParams, StanleyParams, make_command, stanley_steer
 from .frenet import FrenetFrame
-from .sensor import SensorRig
+from .sensor import TRACK_MEMORY_S, SensorRig, TrackMemory
 from .types import EGO, OBJ, Observation, Route
 
 
@@ -68,8 +68,9 @@ class IDMDriver:
 
     def __init__(self, sensor: Optional[SensorRig] = None, idm: IDMParams = IDMParams(),
                  stanley: StanleyParams = StanleyParams(), speed: SpeedParams = SpeedParams(),
-                 dt: float = 0.1):
+                 dt: float = 0.1, memory_s: float = TRACK_MEMORY_S):
         self.sensor = sensor or SensorRig("front")
+        self.memory = TrackMemory(memory_s)
         self.idm = idm
         self.stanley = stanley
         self.speed_ctrl = SpeedController(speed, dt)
@@ -83,6 +84,7 @@ class IDMDriver:
         self.frame = FrenetFrame(route.centerline)
         self.s = None
         self.speed_ctrl.reset()
+        self.memory.reset()
 
     # -- helpers --------------------------------------------------------------------------
     def _curve_speed(self, s: float) -> float:
@@ -119,7 +121,7 @@ class IDMDriver:
 
     def _perceive(self, obs: Observation):
         ego = obs.ego
-        objs = obs.objects[self.sensor.visible(ego, obs.objects)] if len(obs.objects) else obs.objects
+        objs = self.memory.update(obs.t, self.sensor.filter(ego, obs.objects))
         s_ego, _ = self.frame.to_frenet(ego[[EGO["x"], EGO["y"]]], s_hint=self.s)
         self.s = float(s_ego)
         if len(objs):

@@ -49,6 +49,7 @@ from .control import aeb_override, tracking_errors
 from .features import FEAT, Graph, to_ego_frame
 from .frenet import FrenetFrame, wrap_angle
 from .risk import RiskAssessment
+from .sensor import TRACK_MEMORY_S
 from .stack import (DT, ClassicalStack, aeb_conflict_time, PerceptionStage, PlannerStage, Prediction, PredictionStage,
                     RiskStage, RulePlannerParams)
 from .trajectory import PlannedTrajectory, generate_trajectory
@@ -597,7 +598,8 @@ class GatHrlStack(ClassicalStack):
     def __init__(self, scenario: str = "roundabout", sensor: str = "front", context: str = "stgat",
                  prediction: Optional[str] = None, planner_period: int = 5, planner_weights=None,
                  controller_weights=None, stgat_weights=None, controller_context: Optional[str] = None,
-                 risk_prediction: Optional[str] = None, aeb_time: float = 0.0):
+                 risk_prediction: Optional[str] = None, aeb_time: float = 0.0,
+                 memory_s: float = TRACK_MEMORY_S):
         prediction = prediction or ("stgat" if context == "stgat" else "cv")
         self.name = {"stgat": "gat-hrl", "mlp": "hrl-mlp"}.get(context, f"hrl-{context}")
         self.scenario = scenario
@@ -605,7 +607,7 @@ class GatHrlStack(ClassicalStack):
                           controller_weights=controller_weights, stgat_weights=stgat_weights,
                           controller_context=controller_context)
         self.stgat_weights = cfg.stgat_weights
-        self.perception = PerceptionStage(sensor=sensor)
+        self.perception = PerceptionStage(sensor=sensor, memory_s=memory_s)
         self.prediction = PredictionStage(prediction, weights=cfg.stgat_weights)
         # the risk module's predictor (default: the same one); "cv" with prediction "stgat" keeps c_t
         # from ST-GAT but checks the plan against constant-velocity boxes
@@ -637,10 +639,10 @@ class FlatSacDriver:
     name = "flat-sac"
 
     def __init__(self, scenario: str = "roundabout", sensor: str = "front", weights=None, aeb_time: float = 0.0,
-                 aeb_margin: float = WCSACControllerParams.aeb_margin):
+                 aeb_margin: float = WCSACControllerParams.aeb_margin, memory_s: float = TRACK_MEMORY_S):
         self.scenario = scenario
         self.aeb_time, self.aeb_margin = float(aeb_time), float(aeb_margin)
-        self.perception = PerceptionStage(sensor=sensor)
+        self.perception = PerceptionStage(sensor=sensor, memory_s=memory_s)
         self.net = PolicyNet(weights or default_weights("flat", "mlp", scenario), expect={"stage": "flat"})
         if self.net.obs_dim != FLAT_OBS_DIM:
             raise HRLWeightsError(f"flat weights expect obs {self.net.obs_dim}, need {FLAT_OBS_DIM}")

@@ -10,6 +10,11 @@ the sensor's wedge (|bearing| <= fov/2 in the ego frame, measured from the mount
 still seen (highway-env has no renderer-level visibility to take it from). A box that only
 crosses the wedge with an edge (no corner/centre inside, e.g. a long vehicle straddling a narrow
 FOV at close range) is not detected; with 90 deg and car-sized boxes this is rare.
+
+TrackMemory goes past the paper: its front camera forgets a car the moment it drifts beside the
+ego, and that is where its (and our) blind-spot collisions come from. A tracker coasts a lost
+track instead; TrackMemory keeps every vehicle seen in the last `memory_s` seconds, moved on at
+its last seen speed and turn rate (`coast_objects`). Only the ego's own past detections are used.
 """
 from __future__ import annotations
 
@@ -20,6 +25,7 @@ import numpy as np
 from .types import EGO, EGO_FIELDS, OBJ, OBJ_FIELDS
 
 SENSOR_KINDS = ("front", "surround")
+TRACK_MEMORY_S = 2.0   # [s] default coasting time of a lost track (0 = the paper's memoryless camera)
 
 
 @dataclass(frozen=True)
@@ -91,3 +97,55 @@ class SensorRig:
 def make_sensor(kind: str = "front", fov_deg: float = 90.0, range_m: float = 50.0, mount_x_m: float = 0.0) -> SensorRig:
     """Factory used by drivers/stages that take a sensor name from a CLI flag or ROS parameter."""
     return SensorRig(kind=kind, fov_deg=fov_deg, range_m=range_m, mount_x_m=mount_x_m)
+
+
+class TrackMemory:
+    """Coasts lost tracks: update(t, detected) returns the detected rows plus, for every vehicle
+    seen within the last memory_s [s] but not now, its last detection advanced to t at constant
+    speed and yaw rate. memory_s = 0 returns the detections unchanged."""
+
+    def __init__(self, memory_s: float = TRACK_MEMORY_S):
+        if not (np.isfinite(memory_s) and memory_s >= 0.0):
+            raise ValueError(f"memory_s must be a finite number of seconds >= 0, got {memory_s}")
+        self.memory_s = float(memory_s)
+        self._tracks: dict = {}   # id -> (t last seen [s], OBJ_FIELDS row then)
+
+    def reset(self) -> None:
+        self._tracks.clear()
+
+    def update(self, t: float, detected: np.ndarray) -> np.ndarray:
+        if self.memory_s <= 0.0:
+            return detected
+        det = np.asarray(detected, dtype=np.float64).reshape(-1, len(OBJ_FIELDS))
+        ids = det[:, OBJ["id"]].astype(np.int64)
+        for i, row in zip(ids, det):
+            self._tracks[int(i)] = (t, row.copy())
+        now = set(ids.tolist())
+        stale = [i for i, (ts, _) in self._tracks.items() if t - ts > self.memory_s + 1e-9 or t < ts]
+        for i in stale:
+            del self._tracks[i]
+        lost = [(ts, row) for i, (ts, row) in self._tracks.items() if i not in now]
+        if not lost:
+            return det
+        age = np.array([t - ts for ts, _ in lost])
+        return np.concatenate([det, coast_objects(np.stack([row for _, row in lost]), age)], axis=0)
+
+
+def coast_objects(rows: np.ndarray, age: np.ndarray) -> np.ndarray:
+    """OBJ_FIELDS rows advanced by age [s] (per row) at constant speed and yaw rate, accelerations
+    zeroed: where a lost track is now if it kept its motion."""
+    out = np.array(rows, dtype=np.float64, copy=True)
+    age = np.asarray(age, dtype=np.float64)
+    w = out[:, OBJ["yaw_rate"]]
+    v = np.hypot(out[:, OBJ["vx"]], out[:, OBJ["vy"]])
+    th0 = np.arctan2(out[:, OBJ["vy"]], out[:, OBJ["vx"]])
+    dth = w * age
+    straight = np.abs(w) < 1e-4
+    w_safe = np.where(straight, 1.0, w)
+    out[:, OBJ["x"]] += np.where(straight, v * np.cos(th0) * age, v / w_safe * (np.sin(th0 + dth) - np.sin(th0)))
+    out[:, OBJ["y"]] += np.where(straight, v * np.sin(th0) * age, v / w_safe * (np.cos(th0) - np.cos(th0 + dth)))
+    out[:, OBJ["yaw"]] = (out[:, OBJ["yaw"]] + dth + np.pi) % (2.0 * np.pi) - np.pi
+    out[:, OBJ["vx"]], out[:, OBJ["vy"]] = v * np.cos(th0 + dth), v * np.sin(th0 + dth)
+    out[:, OBJ["ax"]] = 0.0
+    out[:, OBJ["ay"]] = 0.0
+    return out

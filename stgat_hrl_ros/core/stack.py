@@ -23,29 +23,36 @@ from .control import (SpeedController, SpeedParams, StanleyParams, make_command,
 from .features import Graph, GraphHistory
 from .frenet import FrenetFrame, wrap_angle
 from .risk import RiskAssessment, RiskParams, assess_risk
-from .sensor import SensorRig
+from .sensor import TRACK_MEMORY_S, SensorRig, TrackMemory
 from .trajectory import PlannedTrajectory, generate_trajectory
 from .types import EGO, Observation, Route
 
 DT = 0.1      # [s] frame period
 T_H = 10      # [frames] history
 T_F = 30      # [frames] prediction horizon
+A_LAUNCH = 1.0  # [m/s^2] least acceleration the AEB assumes (a car at rest may be about to pull away)
 
 
 # ---------------------------------------------------------------------------------- perception
 class PerceptionStage:
-    """Objects + ego odometry -> the spatial-temporal graph G_{t-T_h:t} (eq. 1), sensor-filtered."""
+    """Objects + ego odometry -> the spatial-temporal graph G_{t-T_h:t} (eq. 1), sensor-filtered.
+
+    memory_s [s]: track coasting (sensor.TrackMemory), past the paper: a vehicle that left the
+    camera's view stays in the graph this long, extrapolated from where it was last seen.
+    """
 
     def __init__(self, sensor: str = "front", T_h: int = T_H, fov_deg: float = 90.0,
-                 range_m: float = 50.0, max_agents: int = 64):
+                 range_m: float = 50.0, max_agents: int = 64, memory_s: float = TRACK_MEMORY_S):
         self.rig = SensorRig(sensor, fov_deg=fov_deg, range_m=range_m)
+        self.memory = TrackMemory(memory_s)
         self.history = GraphHistory(T_h=T_h, max_agents=max_agents, dtype=np.float64)
 
     def reset(self) -> None:
         self.history.reset()
+        self.memory.reset()
 
     def step(self, obs: Observation) -> Graph:
-        objs = obs.objects[self.rig.visible(obs.ego, obs.objects)] if len(obs.objects) else obs.objects
+        objs = self.memory.update(obs.t, self.rig.filter(obs.ego, obs.objects))
         self.history.push(obs.t, obs.ego, objs)
         return self.history.graph()
 
@@ -175,14 +182,16 @@ def resample_plan(plan: PlannedTrajectory, t: float, steps: int, dt: float = DT)
     return np.stack([x, y, wrap_angle(yaw)], axis=-1)
 
 
-def motion_poses(ego: np.ndarray, steps: int, dt: float = DT) -> np.ndarray:
+def motion_poses(ego: np.ndarray, steps: int, dt: float = DT, a_min: float = A_LAUNCH) -> np.ndarray:
     """Poses (steps, 3) [x, y, yaw] of the ego at t + dt .. t + steps*dt if it keeps its current
-    yaw rate, speed and (positive) longitudinal acceleration: the AEB's view, where the car goes,
-    not where the plan wants it (a plan replanned from standstill barely moves, or swerves, while
-    the car accelerates straight ahead). Integrated in 10 sub-steps per frame."""
+    yaw rate, speed and longitudinal acceleration, the latter at least a_min [m/s^2]: the AEB's
+    view, where the car goes, not where the plan wants it (a plan replanned from standstill barely
+    moves, or swerves, while the car accelerates straight ahead). The floor matters at rest: with
+    zero speed and acceleration the car "goes nowhere", the AEB never objects to the next throttle,
+    and a stop-go ratchet creeps the ego into a queued car. Integrated in 10 sub-steps per frame."""
     yaw = float(ego[EGO["yaw"]])
     v = max(float(ego[EGO["speed"]]), 0.0)
-    a = max(float(ego[EGO["ax"]] * np.cos(yaw) + ego[EGO["ay"]] * np.sin(yaw)), 0.0)
+    a = max(float(ego[EGO["ax"]] * np.cos(yaw) + ego[EGO["ay"]] * np.sin(yaw)), a_min)
     w = float(ego[EGO["yaw_rate"]])
     h = dt / 10.0
     tau = h * np.arange(1, 10 * steps + 1)
@@ -301,8 +310,8 @@ class ClassicalStack:
     name = "classical"
 
     def __init__(self, scenario: str = "roundabout", sensor: str = "front", prediction: str = "cv",
-                 planner_period: int = 5):
-        self.perception = PerceptionStage(sensor=sensor)
+                 planner_period: int = 5, memory_s: float = TRACK_MEMORY_S):
+        self.perception = PerceptionStage(sensor=sensor, memory_s=memory_s)
         self.prediction = PredictionStage(prediction)
         self.planner = PlannerStage("rule", period=planner_period)
         self.risk = RiskStage()

@@ -113,12 +113,13 @@ class GraphLauncher:
                  policy: str = "classical", params_files: Sequence[str] = (), vehicles: Optional[int] = None,
                  sensor: str = "front", overrides: Optional[Dict[str, Dict[str, object]]] = None,
                  max_restarts: int = 3, log_dir: Optional[str] = None, env: Optional[Dict[str, str]] = None,
-                 verbose: bool = True, stop_timeout: float = 5.0, container: bool = False):
+                 verbose: bool = True, stop_timeout: float = 5.0, container: bool = False,
+                 memory_s: Optional[float] = None):
         if policy not in POLICY_PARAMS:
             raise ValueError(f"policy {policy!r} has no node graph; available: {sorted(POLICY_PARAMS)}")
         self.scenario, self.episodes, self.seed_start = scenario, int(episodes), int(seed_start)
         self.json_path = str(Path(json_path).resolve()) if json_path else ""
-        self.policy, self.vehicles, self.sensor = policy, vehicles, sensor
+        self.policy, self.vehicles, self.sensor, self.memory_s = policy, vehicles, sensor, memory_s
         scen = params_dir() / f"{scenario}.yaml"
         if not scen.is_file():
             raise FileNotFoundError(f"no parameter file for scenario {scenario!r}: {scen}")
@@ -150,6 +151,9 @@ class GraphLauncher:
         if self.vehicles is not None:
             node_params[BRIDGE]["vehicles"] = int(self.vehicles)
         node_params["perception_node"]["sensor"] = self.sensor
+        if self.memory_s is not None:
+            node_params["perception_node"]["memory_s"] = float(self.memory_s)
+            node_params[BRIDGE]["memory_s"] = float(self.memory_s)
         for node, kv in self.overrides.items():
             node_params.setdefault(node, {}).update(kv)
         doc = {n: {"ros__parameters": kv} for n, kv in node_params.items() if kv}
@@ -246,7 +250,7 @@ def run_graph(scenario: str, policy: str, episodes: int, seed_start: int, json_p
               vehicles: Optional[int] = None, sensor: str = "front", params_files: Sequence[str] = (),
               overrides: Optional[Dict[str, Dict[str, object]]] = None, camera: bool = False,
               log_dir: Optional[str] = None, verbose: bool = True, max_restarts: int = 3,
-              container: bool = False) -> dict:
+              container: bool = False, memory_s: Optional[float] = None) -> dict:
     """Run the evaluation through the node graph; returns the record the bridge wrote to json_path
     (the same record as the in-process `stgat_hrl_ros.evaluation.evaluate`). The camera is off
     by default (nothing consumes it in an evaluation). container: the five stage nodes share one
@@ -256,7 +260,7 @@ def run_graph(scenario: str, policy: str, episodes: int, seed_start: int, json_p
         ov.setdefault(n, {}).update(kv)
     lau = GraphLauncher(scenario, episodes, seed_start, json_path, policy=policy, params_files=params_files,
                         vehicles=vehicles, sensor=sensor, overrides=ov, log_dir=log_dir, verbose=verbose,
-                        max_restarts=max_restarts, container=container)
+                        max_restarts=max_restarts, container=container, memory_s=memory_s)
     rc = lau.run()
     if rc != 0:
         raise RuntimeError(f"node graph run failed (exit {rc}); restarts: {lau.restarts}")
@@ -277,6 +281,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params-file", action="append", default=[], help="extra ROS parameter file(s), applied last")
     p.add_argument("--vehicles", type=int, default=None)
     p.add_argument("--sensor", default="front", choices=("front", "surround"))
+    p.add_argument("--memory-s", type=float, default=None,
+                   help="[s] perception track coasting (default: the parameter file's, 2.0; 0 = off)")
     p.add_argument("--mode", default=None, choices=("synchronous", "real_time"))
     p.add_argument("--no-camera", action="store_true", help="do not render /sim/camera/image")
     p.add_argument("--max-restarts", type=int, default=3)
@@ -299,7 +305,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     lau = GraphLauncher(args.scenario, args.episodes, args.seed_start, args.json or None, policy=args.policy,
                         params_files=args.params_file, vehicles=args.vehicles, sensor=args.sensor, overrides=ov,
-                        max_restarts=args.max_restarts, log_dir=args.log_dir, container=args.container)
+                        max_restarts=args.max_restarts, log_dir=args.log_dir, container=args.container,
+                        memory_s=args.memory_s)
     rc = lau.run()
     if rc == 0 and args.json:
         with open(args.json) as fh:

@@ -63,6 +63,8 @@ class SimBridgeNode(Node):
         self.results_json = p("results_json", "", "path of the evaluation record ('' = do not write)")
         self.policy = p("policy", "classical", "policy name recorded in the evaluation record")
         self.sensor = p("sensor", "front", "sensor name recorded in the evaluation record")
+        self.memory_s = p("memory_s", 2.0, "[s] perception track memory recorded in the evaluation record", lo=0.0,
+                          hi=60.0)
         self.latency_log = p("latency_log", "", "path: per-frame publish->command latencies [ms] as JSON ('' = off)")
         period = p("diagnostics_period_s", 1.0, "[s] wall-clock period of /diagnostics", lo=0.05, hi=60.0)
         self.require_nodes = [n for n in self.require_nodes if n]
@@ -260,7 +262,7 @@ class SimBridgeNode(Node):
                                                                   "stale_brakes") and v.lstrip("-").isdigit()}
                  for n, vals in sorted(self.peer_values.items())}
         rec = summarise(self.scenario, self.policy, self.seed_start, details, sensor=self.sensor,
-                        vehicles=None if self.vehicles < 0 else self.vehicles, mode=self.mode,
+                        memory_s=self.memory_s, vehicles=None if self.vehicles < 0 else self.vehicles, mode=self.mode,
                         graph={"sync_timeouts": self.diag.counters["sync_timeouts"],
                                "late_commands": self.diag.counters["late_commands"],
                                "rejected_commands": self.diag.counters["rejected_total"],

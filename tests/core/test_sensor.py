@@ -86,3 +86,53 @@ def test_bad_inputs():
         SensorRig().visible(ego(), np.zeros((2, 3)))
     with pytest.raises(ValueError, match="NaN"):
         SensorRig().visible(ego(), obj(np.nan, 0)[None])
+
+
+# ------------------------------------------------------------------ track memory (coasting)
+def moving(id_, x, y, yaw, v, yaw_rate=0.0):
+    r = obj(x, y, yaw=yaw, L=5.0, W=2.0, id_=id_)
+    r[OBJ["vx"]], r[OBJ["vy"]] = v * np.cos(yaw), v * np.sin(yaw)
+    r[OBJ["ax"]], r[OBJ["yaw_rate"]] = 1.0, yaw_rate
+    return r
+
+
+def test_track_memory_coasts_a_lost_track_and_forgets_it_after_memory_s():
+    from stgat_hrl_ros.core.sensor import TrackMemory
+
+    mem = TrackMemory(2.0)
+    a, b = moving(3, 10.0, 0.0, 0.0, 4.0), moving(5, 0.0, 10.0, np.pi / 2, 2.0)
+    out = mem.update(0.0, np.stack([a, b]))
+    assert out.shape == (2, len(OBJ_FIELDS))
+    out = mem.update(0.5, b[None])                       # car 3 left the view 0.5 s ago
+    assert sorted(out[:, OBJ["id"]]) == [3, 5]
+    c = out[out[:, OBJ["id"]] == 3][0]
+    assert c[OBJ["x"]] == pytest.approx(12.0) and c[OBJ["y"]] == pytest.approx(0.0)
+    assert c[OBJ["ax"]] == 0.0 and c[OBJ["vx"]] == pytest.approx(4.0)
+    assert sorted(mem.update(2.0, b[None])[:, OBJ["id"]]) == [3, 5]     # 2.0 s: still kept
+    assert list(mem.update(2.1, b[None])[:, OBJ["id"]]) == [5]          # > memory_s: gone
+    mem.reset()
+    assert len(mem.update(3.0, np.zeros((0, len(OBJ_FIELDS))))) == 0
+
+
+def test_coasting_follows_the_turn_rate():
+    from stgat_hrl_ros.core.sensor import coast_objects
+
+    r = np.stack([moving(1, 0.0, 0.0, 0.0, 5.0, yaw_rate=0.5)] * 2)   # circle, radius 10 m about (0, 10)
+    c = coast_objects(r, np.array([np.pi, 2 * np.pi]))     # a quarter and a half turn
+    assert c[0, OBJ["x"]] == pytest.approx(10.0) and c[0, OBJ["y"]] == pytest.approx(10.0)
+    assert c[0, OBJ["yaw"]] == pytest.approx(np.pi / 2)
+    assert c[0, OBJ["vx"]] == pytest.approx(0.0, abs=1e-9) and c[0, OBJ["vy"]] == pytest.approx(5.0)
+    assert c[1, OBJ["x"]] == pytest.approx(0.0, abs=1e-9) and c[1, OBJ["y"]] == pytest.approx(20.0)
+    assert abs(c[1, OBJ["yaw"]]) == pytest.approx(np.pi)
+
+
+def test_track_memory_off_and_bad_values():
+    from stgat_hrl_ros.core.sensor import TrackMemory
+
+    mem = TrackMemory(0.0)
+    a = moving(3, 10.0, 0.0, 0.0, 4.0)
+    mem.update(0.0, a[None])
+    assert len(mem.update(0.1, np.zeros((0, len(OBJ_FIELDS))))) == 0
+    for bad in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="memory_s"):
+            TrackMemory(bad)

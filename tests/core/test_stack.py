@@ -46,15 +46,35 @@ def test_motion_poses_follow_the_current_speed_yaw_rate_and_acceleration():
     from stgat_hrl_ros.core.stack import motion_poses
 
     e = ego(0.0, 0.0, 0.0, 5.0)
-    m = motion_poses(e, 10, dt=0.1)                        # straight, 5 m/s, 1 s
+    m = motion_poses(e, 10, dt=0.1, a_min=0.0)             # straight, 5 m/s, 1 s
     assert m[-1, 0] == pytest.approx(5.0, abs=1e-9) and m[-1, 1] == pytest.approx(0.0, abs=1e-9)
     e[EGO["ax"]] = 2.0                                     # + 0.5 a t^2 = 1 m
     assert motion_poses(e, 10)[-1, 0] == pytest.approx(6.0, abs=0.02)
     e[EGO["ax"]], e[EGO["yaw_rate"]] = 0.0, 0.5            # circle of radius 10 m
-    m = motion_poses(e, 10)
+    m = motion_poses(e, 10, a_min=0.0)
     assert m[-1, 2] == pytest.approx(0.5, abs=1e-6)
     assert m[-1, 0] == pytest.approx(10 * np.sin(0.5), abs=0.02)
     assert m[-1, 1] == pytest.approx(10 * (1 - np.cos(0.5)), abs=0.02)
+
+
+def test_motion_poses_assume_a_launch_at_rest():
+    """At rest with no acceleration the car would 'go nowhere' and the AEB would let every next
+    throttle pass (the stop-go creep into a queued car): A_LAUNCH is assumed instead."""
+    from stgat_hrl_ros.core.stack import A_LAUNCH, motion_poses
+
+    e = ego(0.0, 0.0, 0.0, 0.0)
+    assert motion_poses(e, 10)[-1, 0] == pytest.approx(0.5 * A_LAUNCH, abs=0.01)    # 0.5 a t^2 at 1 s
+    assert motion_poses(e, 10, a_min=0.0)[-1, 0] == 0.0
+    e[EGO["ax"]] = 3.0                                     # a measured launch is stronger: kept
+    assert motion_poses(e, 10)[-1, 0] == pytest.approx(1.5, abs=0.02)
+
+
+def test_aeb_conflict_at_rest_behind_a_queued_car_close_ahead():
+    from stgat_hrl_ros.core.stack import aeb_conflict_time
+
+    e = ego(0.0, 0.0, 0.0, 0.0)
+    assert aeb_conflict_time(e, _stopped_leader(0.3)) < 1.0      # throttle now would touch it within 1 s
+    assert 1.0 < aeb_conflict_time(e, _stopped_leader(3.0)) < 3.0   # 0.5 A_LAUNCH t^2 reaches it later
 
 
 def _stopped_leader(gap_m: float, T_h: int = 10):
@@ -85,7 +105,8 @@ def test_motion_conflict_sees_a_stopped_leader_that_a_slow_plan_and_a_departing_
     assert not r.conflict                                  # the paper's plan-based check: nothing
     assert 0.0 < r.motion_conflict_time <= 0.5             # 0.6 m at 1.5 m/s, against the CV box
     assert stage.step(slow, pred, e).motion_conflict_time == float("inf")   # without the graph: missed
-    assert stage.step(slow, pred, ego(0.0, 0.0, 0.0, 0.0), _stopped_leader(0.6)).motion_conflict_time == float("inf")
+    at_rest = stage.step(slow, pred, ego(0.0, 0.0, 0.0, 0.0), _stopped_leader(0.6)).motion_conflict_time
+    assert r.motion_conflict_time < at_rest < 1.5          # at rest: only the assumed launch (A_LAUNCH)
 
 
 def test_aeb_override_brakes_stop_short_and_keeps_the_steering():
