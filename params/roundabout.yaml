@@ -51,6 +51,7 @@ risk_node:
   ros__parameters:
     use_sim_time: true
     T_f: 30                        # [frames]
+    motion_check: false            # AEB time (motion_conflict_time); the launcher sets it for gat-hrl
 controller_node:
   ros__parameters:
     use_sim_time: true

@@ -616,7 +616,7 @@ class GatHrlStack(ClassicalStack):
                            else PredictionStage(self.risk_prediction, weights=cfg.stgat_weights))
         self.context, self.controller_context = context, cfg.controller_context
         self.planner = load_sac_planner(scenario, context, cfg.planner_weights, period=planner_period)
-        self.risk = RiskStage()
+        self.risk = RiskStage(motion_check=aeb_time > 0)
         self.controller = load_wcsac_controller(cfg.controller_context, cfg.controller_weights, scenario,
                                                 WCSACControllerParams(aeb_time=aeb_time))
 

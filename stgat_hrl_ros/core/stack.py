@@ -208,10 +208,14 @@ class RiskStage:
     """Ego plan vs predicted neighbour boxes over the horizon (paper III-B). Also, for an AEB
     (RiskAssessment.motion_conflict_time): the ego's current motion (motion_poses) against the
     same boxes and, given the graph, against constant-velocity boxes -- an AEB assumes the others
-    keep their current motion (a learned predictor may expect a queued car to pull away)."""
+    keep their current motion (a learned predictor may expect a queued car to pull away).
+    motion_check: compute that AEB time (two more box sweeps, the risk stage's main cost); off, it
+    stays inf -- for drivers without an AEB (the classical tracker brakes on the plan's conflict)."""
 
-    def __init__(self, params: RiskParams = RiskParams(), T_f: int = T_F, dt: float = DT):
+    def __init__(self, params: RiskParams = RiskParams(), T_f: int = T_F, dt: float = DT,
+                 motion_check: bool = False):
         self.params, self.T_f, self.dt = params, T_f, dt
+        self.motion_check = bool(motion_check)
 
     def reset(self) -> None:
         pass
@@ -223,7 +227,8 @@ class RiskStage:
             return RiskAssessment(t=pred.t)
         out = assess_risk(ego_plan, ego[[EGO["length"], EGO["width"]]], pred.traj, pred.sizes, params=self.params,
                           ids=pred.ids, t=pred.t)
-        out.motion_conflict_time = aeb_conflict_time(ego, graph, pred, self.params, self.T_f, self.dt)
+        if self.motion_check:
+            out.motion_conflict_time = aeb_conflict_time(ego, graph, pred, self.params, self.T_f, self.dt)
         return out
 
 

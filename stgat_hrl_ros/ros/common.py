@@ -40,6 +40,19 @@ _PTYPE = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEG
           float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
 
 
+def create_publisher(node: Node, topic: str, msg_class=None, qos=None):
+    """node.create_publisher with the schema's type and QoS and no QoS-event handlers. rclpy gives
+    every publisher two (incompatible QoS / type) that the executor puts in every wait set and
+    polls on every wake-up, the larger part of a wake-up's Python cost with a container's 30 or so
+    entities. The subscriber side keeps its handlers, so a tool attaching with incompatible QoS
+    still warns there, where the user is looking."""
+    from rclpy.event_handler import PublisherEventCallbacks
+
+    sch = codec.schema(topic) if msg_class is None or qos is None else None
+    return node.create_publisher(msg_class or sch.msg_class(), topic, qos or sch.qos_profile(),
+                                 event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+
+
 def declare(node: Node, name: str, default: Any, description: str, *, lo: Optional[float] = None,
             hi: Optional[float] = None, choices: Optional[Sequence[str]] = None, step: float = 0.0,
             read_only: bool = True) -> Any:
@@ -134,7 +147,7 @@ class Diagnostics:
 
         self.node = node
         sch = codec.schema("/diagnostics")
-        self.pub = node.create_publisher(DiagnosticArray, sch.topic, sch.qos_profile())
+        self.pub = create_publisher(node, sch.topic, DiagnosticArray, sch.qos_profile())
         self.counters: Dict[str, int] = {"frames": 0, "rejected_total": 0, "stage_errors": 0}
         self.values: Dict[str, str] = {}
         self.rejected: Dict[str, int] = {}
@@ -357,6 +370,24 @@ class LocalBus:
         self.external: Dict[str, Any] = {}   # topic -> the process's one DDS subscription
         self.depth = 0                       # > 0 while a frame cascades through the local nodes
         self.deferred: List = []             # (DDS publisher, msg) held until the cascade ends
+        self.time_source = None              # the one rclpy TimeSource that takes /clock here
+
+    def share_clock(self, node) -> None:
+        """One /clock subscription per process: rclpy gives every node with use_sim_time its own,
+        and the bridge's /clock of frame k then costs five executor wake-ups in a container
+        before the frame's data is taken. The first node's TimeSource keeps its subscription; a
+        later node's is dropped and its clock attached to the first (TimeSource.attach_clock,
+        rclpy's own mechanism for several clocks on one source). Node-private rclpy attributes:
+        if they are not there (another rclpy), the node keeps its own subscription."""
+        ts = getattr(node, "_time_source", None)
+        if ts is None or getattr(ts, "_clock_sub", None) is None:
+            return
+        if self.time_source is None:
+            self.time_source = ts
+            return
+        node.destroy_subscription(ts._clock_sub)
+        ts._clock_sub = None
+        self.time_source.attach_clock(node.get_clock())
 
     def deliver(self, topic: str, msg) -> None:
         self.depth += 1
@@ -431,6 +462,8 @@ class PipelineNode(Node):
 
     def __init__(self, name: str):
         super().__init__(name)
+        if _BUS is not None:
+            _BUS.share_clock(self)
         period = declare(self, "diagnostics_period_s", 1.0, "[s] wall-clock period of /diagnostics", lo=0.05, hi=60.0)
         self.diag = Diagnostics(self, period_s=period, warn_keys=self.warn_keys())
         self._data_subs: List = []
@@ -442,8 +475,7 @@ class PipelineNode(Node):
 
     # ---- helpers ---------------------------------------------------------------------------
     def publisher(self, topic: str, data: bool = True):
-        sch = codec.schema(topic)
-        pub = self.create_publisher(sch.msg_class(), topic, sch.qos_profile())
+        pub = create_publisher(self, topic)
         if _BUS is not None:
             pub = _BusPublisher(_BUS, topic, pub, data)
         if data:

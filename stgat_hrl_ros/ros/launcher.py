@@ -50,6 +50,7 @@ def policy_params(policy: str, scenario: str) -> Dict[str, Dict[str, object]]:
     if policy not in POLICY_PARAMS:
         raise ValueError(f"policy {policy!r} has no node graph; available: {sorted(POLICY_PARAMS)}")
     out = {n: dict(kv) for n, kv in POLICY_PARAMS[policy].items()}
+    out.setdefault("risk_node", {})
     for n in ("planner_node", "controller_node"):
         out[n]["scenario"] = scenario
     if policy in ("gat-hrl", "gat-hrl-noaeb"):
@@ -62,6 +63,7 @@ def policy_params(policy: str, scenario: str) -> Dict[str, Dict[str, object]]:
         out["controller_node"]["wcsac"] = {"weights": str(cfg.controller_weights),
                                            "context": cfg.controller_context,
                                            "aeb_time": AEB_TIME_S if policy == "gat-hrl" else 0.0}
+        out["risk_node"]["motion_check"] = policy == "gat-hrl"
     return out
 
 

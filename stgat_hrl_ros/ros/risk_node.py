@@ -22,7 +22,9 @@ class RiskNode(PipelineNode):
 
         T_f = declare(self, "T_f", stack.T_F, "[frames] horizon checked (= the predictor's T_f)", lo=1, hi=500)
         params = declare_dataclass(self, "risk", RiskParams, "risk penalty", positive=("d_floor_m", "dt"))
-        self.stage = build_stage("risk.dt", lambda: stack.RiskStage(params=params, T_f=T_f))
+        motion = declare(self, "motion_check", False, "compute motion_conflict_time (the AEB of controller_node's "
+                         "wcsac.aeb_time needs it)")
+        self.stage = build_stage("risk.dt", lambda: stack.RiskStage(params=params, T_f=T_f, motion_check=motion))
         self.episode = None
         self.pub = self.publisher("/risk/assessment")
         self.sync = FrameSync(("ego", "plan", "pred", "graph"), self.on_frame, on_rewind=self._rewind)

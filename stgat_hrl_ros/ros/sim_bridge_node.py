@@ -25,7 +25,7 @@ from rclpy.node import Node
 from ..core.types import safe_command
 from . import codec
 from .codec import CodecError
-from .common import STAGE_NODES, Diagnostics, all_matched, declare, make_executor, run_node
+from .common import STAGE_NODES, Diagnostics, all_matched, create_publisher, declare, make_executor, run_node
 
 
 class SimBridgeNode(Node):
@@ -83,7 +83,7 @@ class SimBridgeNode(Node):
 
         self.diag = Diagnostics(self, period_s=period, warn_keys=("sync_timeouts",))
         self.diag.counters.update(sync_timeouts=0, episodes_done=0, late_commands=0)
-        pub = lambda t: self.create_publisher(codec.schema(t).msg_class(), t, codec.schema(t).qos_profile())  # noqa
+        pub = lambda t: create_publisher(self, t)  # noqa: E731
         self.pub_clock = pub("/clock")
         self.pub_state = pub("/sim/ego/state")
         self.pub_objects = pub("/sim/objects")
@@ -157,12 +157,16 @@ class SimBridgeNode(Node):
             self._exec.spin_once(timeout_sec=0.05)
 
     def _publish_frame(self, stamp_ns: int, obs, episode: int, seed: int, done: int) -> None:
-        self.pub_clock.publish(codec.encode_clock(stamp_ns))
         m_obj = codec.encode_objects(stamp_ns, obs.objects)
         m_state = codec.encode_ego_state(stamp_ns, obs.t, obs.frame, episode, obs.ego)
         self.published_at[stamp_ns] = time.perf_counter()
         self.pub_objects.publish(m_obj)
         self.pub_state.publish(m_state)
+        # /clock after the two topics the pipeline starts from: every node's executor would
+        # otherwise wake for the clock first (one wait-set round, ~0.1-0.3 ms in rclpy) before
+        # it can take the frame. Nothing in the data path reads a node clock (stamps are copied
+        # from the inputs); the clock reaches k within the same frame.
+        self.pub_clock.publish(codec.encode_clock(stamp_ns))
         self.pub_odom.publish(codec.encode_odometry(stamp_ns, obs.ego))
         self.pub_status.publish(codec.encode_status(stamp_ns, episode, seed, obs.frame, obs.t, None, done,
                                                     self.episodes, self.diag.counters["sync_timeouts"]))

@@ -100,7 +100,8 @@ def test_motion_conflict_sees_a_stopped_leader_that_a_slow_plan_and_a_departing_
     away[0, :, 0] = 5.6 + 2.0 * (0.1 * np.arange(1, 31)) ** 2     # "it pulls away"
     pred = Prediction(t=1.0, ids=np.array([7]), traj=away, sizes=np.array([[5.0, 2.0]]))
     e = ego(0.0, 0.0, 0.0, 1.5)
-    stage = RiskStage()
+    stage = RiskStage(motion_check=True)
+    assert RiskStage().step(slow, pred, e, _stopped_leader(0.6)).motion_conflict_time == float("inf")  # off
     r = stage.step(slow, pred, e, _stopped_leader(0.6))
     assert not r.conflict                                  # the paper's plan-based check: nothing
     assert 0.0 < r.motion_conflict_time <= 0.5             # 0.6 m at 1.5 m/s, against the CV box

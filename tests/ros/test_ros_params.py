@@ -19,6 +19,7 @@ def _run(module, *ros_args, timeout=60):
     ("prediction_node", "kind:=lstm", "kind"),                 # not one of the choices
     ("controller_node", "stale_timeout_s:=-1.0", "stale_timeout_s"),
     ("perception_node", "fov_deg:=\"wide\"", "fov_deg"),       # wrong type
+    ("perception_node", "memory_s:=-0.5", "memory_s"),         # a negative track memory
     ("sim_bridge_node", "scenario:=highway", "scenario"),
 ])
 def test_bad_parameter_exits_nonzero_naming_it(module, arg, name):
@@ -50,3 +51,19 @@ def test_parameter_descriptors_have_ranges_and_descriptions():
         node.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+def test_policy_params_give_the_graph_the_in_process_policy():
+    """What the launcher sets per policy: the AEB's motion check only where the controller has an
+    AEB (gat-hrl), the same weight files as GatHrlStack, the stage kinds."""
+    from stgat_hrl_ros.core.hrl import resolve_hrl
+    from stgat_hrl_ros.policies import AEB_TIME_S
+    from stgat_hrl_ros.ros.launcher import policy_params
+
+    g = policy_params("gat-hrl", "fiveway")
+    assert g["risk_node"]["motion_check"] is True and g["controller_node"]["wcsac"]["aeb_time"] == AEB_TIME_S
+    assert g["planner_node"]["sac"]["weights"] == str(resolve_hrl("fiveway", "stgat").planner_weights)
+    n = policy_params("gat-hrl-noaeb", "fiveway")
+    assert n["risk_node"]["motion_check"] is False and n["controller_node"]["wcsac"]["aeb_time"] == 0.0
+    c = policy_params("classical", "roundabout")
+    assert c["risk_node"] == {} and c["controller_node"]["kind"] == "stanley"
