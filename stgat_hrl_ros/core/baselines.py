@@ -14,6 +14,7 @@ import numpy as np
 
 from .control import SpeedController, SpeedParams, StanleyParams, make_command, stanley_steer
 from .frenet import FrenetFrame
+from .predictors import ctrv_offset
 from .sensor import TRACK_MEMORY_S, SensorRig, TrackMemory
 from .types import EGO, OBJ, Observation, Route
 
@@ -50,12 +51,8 @@ def ctrv_rollout(x, y, yaw, v, yaw_rate, horizon: float, dt: float) -> np.ndarra
     """Closed-form constant turn-rate and velocity positions (N, K, 2) at t = dt..horizon."""
     t = np.arange(1, int(round(horizon / dt)) + 1) * dt
     x, y, yaw, v, w = (np.asarray(a, dtype=np.float64)[:, None] for a in (x, y, yaw, v, yaw_rate))
-    straight = np.abs(w) < 1e-3
-    w_safe = np.where(straight, 1.0, w)
-    th = yaw + w * t
-    px = np.where(straight, x + v * np.cos(yaw) * t, x + v / w_safe * (np.sin(th) - np.sin(yaw)))
-    py = np.where(straight, y + v * np.sin(yaw) * t, y + v / w_safe * (np.cos(yaw) - np.cos(th)))
-    return np.stack([px, py], axis=-1)
+    dx, dy, _ = ctrv_offset(v, yaw, w, t, straight_eps=1e-3)
+    return np.stack([x + dx, y + dy], axis=-1)
 
 
 class IDMDriver:

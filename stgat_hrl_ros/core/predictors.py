@@ -97,6 +97,19 @@ def estimate_yaw_rate(feats: np.ndarray, mask: np.ndarray, window: int = CTRV_WI
     return np.clip(w, -MAX_YAW_RATE, MAX_YAW_RATE)
 
 
+def ctrv_offset(v, th0, w, tau, straight_eps: float = 1e-4):
+    """Constant turn rate and velocity from heading th0 [rad] at speed v [m/s] and turn rate
+    w [rad/s] for tau [s] (arrays broadcast): displacement (dx, dy) [m] and final heading [rad]; a
+    straight line where |w| < straight_eps. The one CTRV arc of the package (predict_ctrv, the
+    baselines' rollouts, sensor.coast_objects)."""
+    th = th0 + w * tau
+    straight = np.abs(w) < straight_eps
+    w_safe = np.where(straight, 1.0, w)
+    dx = np.where(straight, v * np.cos(th0) * tau, v / w_safe * (np.sin(th) - np.sin(th0)))
+    dy = np.where(straight, v * np.sin(th0) * tau, v / w_safe * (np.cos(th0) - np.cos(th)))
+    return dx, dy, th
+
+
 def predict_ctrv(feats_hist, mask, T_f: int = 30, dt: float = 0.1) -> np.ndarray:
     """Constant turn rate and velocity: speed |v| and yaw rate omega held from the latest valid
     frame; the path is a circular arc (straight line when |omega| ~ 0)."""
@@ -109,18 +122,10 @@ def predict_ctrv(feats_hist, mask, T_f: int = 30, dt: float = 0.1) -> np.ndarray
     # direction of travel: velocity heading (includes slip); the body yaw when (nearly) stopped
     th0 = np.where(slow, last[:, 2], np.arctan2(last[:, 4], last[:, 3]))
     tau = (np.arange(1, T_f + 1)[None, :] + age[:, None]) * dt     # (N, T_f)
-    th = th0[:, None] + w[:, None] * tau
-    straight = np.abs(w) < 1e-4
-    w_safe = np.where(straight, 1.0, w)[:, None]
-    v = speed[:, None]
-    dx_arc = v / w_safe * (np.sin(th) - np.sin(th0)[:, None])
-    dy_arc = v / w_safe * (np.cos(th0)[:, None] - np.cos(th))
-    dx_lin = v * np.cos(th0)[:, None] * tau
-    dy_lin = v * np.sin(th0)[:, None] * tau
-    s = straight[:, None]
+    dx, dy, _ = ctrv_offset(speed[:, None], th0[:, None], w[:, None], tau)
     out = np.empty((feats.shape[1], T_f, 3))
-    out[:, :, 0] = last[:, None, 0] + np.where(s, dx_lin, dx_arc)
-    out[:, :, 1] = last[:, None, 1] + np.where(s, dy_lin, dy_arc)
+    out[:, :, 0] = last[:, None, 0] + dx
+    out[:, :, 1] = last[:, None, 1] + dy
     out[:, :, 2] = last[:, None, 2] + w[:, None] * tau
     out[~ok] = np.nan
     return out

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .predictors import ctrv_offset
 from .types import EGO, EGO_FIELDS, OBJ, OBJ_FIELDS
 
 SENSOR_KINDS = ("front", "surround")
@@ -138,14 +139,11 @@ def coast_objects(rows: np.ndarray, age: np.ndarray) -> np.ndarray:
     age = np.asarray(age, dtype=np.float64)
     w = out[:, OBJ["yaw_rate"]]
     v = np.hypot(out[:, OBJ["vx"]], out[:, OBJ["vy"]])
-    th0 = np.arctan2(out[:, OBJ["vy"]], out[:, OBJ["vx"]])
-    dth = w * age
-    straight = np.abs(w) < 1e-4
-    w_safe = np.where(straight, 1.0, w)
-    out[:, OBJ["x"]] += np.where(straight, v * np.cos(th0) * age, v / w_safe * (np.sin(th0 + dth) - np.sin(th0)))
-    out[:, OBJ["y"]] += np.where(straight, v * np.sin(th0) * age, v / w_safe * (np.cos(th0) - np.cos(th0 + dth)))
-    out[:, OBJ["yaw"]] = (out[:, OBJ["yaw"]] + dth + np.pi) % (2.0 * np.pi) - np.pi
-    out[:, OBJ["vx"]], out[:, OBJ["vy"]] = v * np.cos(th0 + dth), v * np.sin(th0 + dth)
+    dx, dy, th = ctrv_offset(v, np.arctan2(out[:, OBJ["vy"]], out[:, OBJ["vx"]]), w, age)
+    out[:, OBJ["x"]] += dx
+    out[:, OBJ["y"]] += dy
+    out[:, OBJ["yaw"]] = (out[:, OBJ["yaw"]] + w * age + np.pi) % (2.0 * np.pi) - np.pi
+    out[:, OBJ["vx"]], out[:, OBJ["vy"]] = v * np.cos(th), v * np.sin(th)
     out[:, OBJ["ax"]] = 0.0
     out[:, OBJ["ay"]] = 0.0
     return out
