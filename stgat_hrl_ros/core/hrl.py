@@ -168,13 +168,13 @@ def yield_zones(route: Route):
 def yield_features(zones, s: float, scale: float):
     """(distance to the next yield zone / scale, clipped at 1; 0 inside one, 1 if none ahead) and
     (1 inside a yield zone else 0) at route position s [m]."""
-    yd, inside = 1.0, 0.0
+    yd = 1.0
     for s0, s1 in zones:
         if s0 <= s <= s1:
             return 0.0, 1.0
         if s < s0:
             yd = min(yd, (s0 - s) / scale)
-    return yd, inside
+    return yd, 0.0
 
 
 # ------------------------------------------------------------------------------------ weights

@@ -1,8 +1,9 @@
 """risk_node: /planning/trajectory/points + /prediction/trajectories + /sim/ego/state + /perception/graph
 -> /risk/assessment.
 
-Ego plan vs predicted neighbour boxes over the horizon (paper III-B, core.stack.RiskStage); the
-graph gives the constant-velocity boxes of the AEB check (RiskAssessment.motion_conflict_time).
+Ego plan vs predicted neighbour boxes over the horizon (paper III-B, core.stack.RiskStage); with
+motion_check the graph gives the constant-velocity boxes of the AEB check
+(RiskAssessment.motion_conflict_time), and only then is /perception/graph subscribed.
 """
 from __future__ import annotations
 
@@ -27,14 +28,18 @@ class RiskNode(PipelineNode):
         self.stage = build_stage("risk.dt", lambda: stack.RiskStage(params=params, T_f=T_f, motion_check=motion))
         self.episode = None
         self.pub = self.publisher("/risk/assessment")
-        self.sync = FrameSync(("ego", "plan", "pred", "graph"), self.on_frame, on_rewind=self._rewind)
+        # the graph (its constant-velocity boxes) is only the AEB's: without it, not waited for
+        self.sync = FrameSync(("ego", "plan", "pred") + (("graph",) if motion else ()), self.on_frame,
+                              on_rewind=self._rewind)
         self.subscribe("/sim/ego/state", codec.decode_ego_state, lambda m, v: self.sync.put("ego", v.stamp_ns, v))
         self.subscribe("/planning/trajectory/points", PlanCache().decode,
                        lambda m, v: self.sync.put("plan", codec.header_ns(m), v))
         # validated on arrival; Prediction.t is set to the frame's exact time when the frame fires
         self.subscribe("/prediction/trajectories", lambda m: codec.decode_prediction(m, t=0.0),
                        lambda m, v: self.sync.put("pred", codec.header_ns(m), v))
-        self.subscribe("/perception/graph", codec.decode_graph, lambda m, v: self.sync.put("graph", codec.header_ns(m), v))
+        if motion:
+            self.subscribe("/perception/graph", codec.decode_graph,
+                           lambda m, v: self.sync.put("graph", codec.header_ns(m), v))
 
     def _rewind(self) -> None:
         self.episode = None  # the bridge restarted: reset the stage at the next frame
@@ -46,7 +51,7 @@ class RiskNode(PipelineNode):
         if ego.episode != self.episode:
             self.stage.reset()
             self.episode = ego.episode
-        risk = self.guarded(lambda: self.stage.step(slot["plan"], pred, ego.ego, slot["graph"]))
+        risk = self.guarded(lambda: self.stage.step(slot["plan"], pred, ego.ego, slot.get("graph")))
         if risk is None:
             return
         self.pub.publish(codec.encode_risk(stamp_ns, risk))

@@ -22,6 +22,7 @@ from typing import Dict, List, Optional
 import numpy as np
 from rclpy.node import Node
 
+from ..core.sensor import TRACK_MEMORY_S
 from ..core.types import safe_command
 from . import codec
 from .codec import CodecError
@@ -63,8 +64,8 @@ class SimBridgeNode(Node):
         self.results_json = p("results_json", "", "path of the evaluation record ('' = do not write)")
         self.policy = p("policy", "classical", "policy name recorded in the evaluation record")
         self.sensor = p("sensor", "front", "sensor name recorded in the evaluation record")
-        self.memory_s = p("memory_s", 2.0, "[s] perception track memory recorded in the evaluation record", lo=0.0,
-                          hi=60.0)
+        self.memory_s = p("memory_s", TRACK_MEMORY_S, "[s] perception track memory recorded in the evaluation record",
+                          lo=0.0, hi=60.0)
         self.latency_log = p("latency_log", "", "path: per-frame publish->command latencies [ms] as JSON ('' = off)")
         period = p("diagnostics_period_s", 1.0, "[s] wall-clock period of /diagnostics", lo=0.05, hi=60.0)
         self.require_nodes = [n for n in self.require_nodes if n]
