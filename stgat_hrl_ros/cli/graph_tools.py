@@ -2,7 +2,8 @@
 
 Graph latency = from the bridge publishing frame k (/sim/objects + /sim/ego/state) to the
 command stamped k arriving back in the bridge (both read from one process's perf_counter),
-through perception -> prediction -> planner -> risk -> controller, each a separate process.
+through perception -> prediction -> planner -> risk -> controller, each a separate process
+(`--layout processes`) or the five in one container process (`--layout container`).
 In-process latency = `ClassicalStack.act(obs)` on the same frames (same seeds, same vehicles; the
 graph reproduces those episodes bit for bit, so both sides see identical inputs).
 """
@@ -42,51 +43,71 @@ def _pct(a: List[float]) -> Dict[str, float]:
 
 
 _ECHO = """
+import sys
 import rclpy
 from std_msgs.msg import Header
 rclpy.init()
-n = rclpy.create_node('bench_graph_echo')
-pub = n.create_publisher(Header, '/bench_graph/pong', 10)
-n.create_subscription(Header, '/bench_graph/ping', pub.publish, 10)
+if sys.argv[1] == "loop":
+    from stgat_hrl_ros.ros.dataloop import LoopNode, data_loop
+    n = LoopNode('bench_graph_echo', start_parameter_services=False)
+    pub = n.create_publisher(Header, '/bench_graph/pong', 10)
+    data_loop().subscribe(n, Header, '/bench_graph/ping', pub.publish, 10)
+    spin = data_loop().spin
+else:
+    n = rclpy.create_node('bench_graph_echo')
+    pub = n.create_publisher(Header, '/bench_graph/pong', 10)
+    n.create_subscription(Header, '/bench_graph/ping', pub.publish, 10)
+    spin = lambda: rclpy.spin(n)
 try:
-    rclpy.spin(n)
+    spin()
 except BaseException:
     pass
 """
 
 
-def round_trip_baseline(n: int = 300) -> Dict[str, float]:
+def round_trip_baseline(n: int = 300, dataloop: bool = False) -> Dict[str, float]:
     """One rclpy round trip between two processes right now (header-only message): the machine's
-    floor for one hop, to read the graph numbers against (0.34 ms p50 on an idle machine)."""
+    floor for one hop, to read the graph numbers against (0.34 ms p50 on an idle machine).
+    dataloop: both ends on ros/dataloop.py's wait set instead of rclpy's executor -- the floor
+    the graph's nodes run on (the container layout makes two one-way trips per frame)."""
     import subprocess
     import sys
 
     import rclpy
     from std_msgs.msg import Header
 
+    from ..ros.dataloop import LoopNode, data_loop
     from ..ros.launcher import graph_env, stop_process
 
-    echo = subprocess.Popen([sys.executable, "-c", _ECHO], env=graph_env(), start_new_session=True)
+    echo = subprocess.Popen([sys.executable, "-c", _ECHO, "loop" if dataloop else "executor"], env=graph_env(),
+                            start_new_session=True)
     rclpy.init()
-    node = rclpy.create_node("bench_graph_ping")
     got: List[float] = []
+    lat: List[float] = []
+    on_pong = lambda m: got.append(time.perf_counter())  # noqa: E731
+    if dataloop:
+        node = LoopNode("bench_graph_ping", start_parameter_services=False)
+        data_loop().subscribe(node, Header, "/bench_graph/pong", on_pong, 10)
+        spin = data_loop().spin_once
+    else:
+        node = rclpy.create_node("bench_graph_ping")
+        node.create_subscription(Header, "/bench_graph/pong", on_pong, 10)
+        spin = lambda t: rclpy.spin_once(node, timeout_sec=t)  # noqa: E731
     try:
         pub = node.create_publisher(Header, "/bench_graph/ping", 10)
-        node.create_subscription(Header, "/bench_graph/pong", lambda m: got.append(time.perf_counter()), 10)
         end = time.monotonic() + 60
         while (pub.get_subscription_count() == 0 or node.count_publishers("/bench_graph/pong") == 0) \
                 and time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            spin(0.05)
         t_settle = time.monotonic() + 0.5
         while time.monotonic() < t_settle:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        lat = []
+            spin(0.05)
         for _ in range(n):
             k, t0 = len(got), time.perf_counter()
             pub.publish(Header())
             deadline = time.monotonic() + 2.0
             while len(got) == k and time.monotonic() < deadline:
-                rclpy.spin_once(node, timeout_sec=0.1)
+                spin(0.1)
             if len(got) > k:
                 lat.append((got[-1] - t0) * 1e3)
     finally:
@@ -142,11 +163,13 @@ def run(args: argparse.Namespace) -> int:
 
     os.environ["ROS_DOMAIN_ID"] = graph_env()["ROS_DOMAIN_ID"]  # one domain for the whole bench
     rtt = round_trip_baseline()
+    rtt_loop = round_trip_baseline(dataloop=True)
     t_in, seeds = in_process(args.scenario, args.vehicles, args.frames, args.seed_start)
     rin = _pct(t_in)
     layouts = ("processes", "container") if args.layout == "both" else (args.layout,)
     out = {"scenario": args.scenario, "vehicles": args.vehicles, "seeds": seeds, "in_process": rin,
-           "targets": TARGETS, "cpu_count": os.cpu_count(), "round_trip_baseline": rtt}
+           "targets": TARGETS, "cpu_count": os.cpu_count(), "round_trip_baseline": rtt,
+           "round_trip_baseline_dataloop": rtt_loop}
     print(f"bench graph: {args.scenario}, {args.vehicles} vehicles, seeds {seeds[0]}..{seeds[-1]} "
           f"({len(seeds)} episodes), cpu cores {os.cpu_count()}")
     print(f"  in-process ClassicalStack.act(obs):                  p50 {rin['p50_ms']:7.3f} ms  p99 "
@@ -164,7 +187,12 @@ def run(args: argparse.Namespace) -> int:
     load = os.getloadavg()
     out["loadavg"] = list(load)
     print(f"  machine now: one rclpy round trip p50 {rtt['p50_ms']:.3f} ms, p99 {rtt['p99_ms']:.3f} ms "
-          f"(0.34 ms idle); load average {load[0]:.1f} on {os.cpu_count()} cores")
+          f"(0.34 ms idle), with the nodes' DataLoop p50 {rtt_loop['p50_ms']:.3f} ms, p99 {rtt_loop['p99_ms']:.3f} ms; "
+          f"load average {load[0]:.1f} on {os.cpu_count()} cores")
+    # what no layout can beat: the pipeline itself plus one DDS round trip (bridge -> stages -> bridge)
+    floor = (rin["p50_ms"] + rtt_loop["p50_ms"]) / rin["p50_ms"]
+    out["ratio_floor_p50"] = floor
+    print(f"  floor: in-process + one DataLoop round trip = ratio p50 {floor:.2f}")
     if args.json:
         from ..utils import atomic_write_json
 

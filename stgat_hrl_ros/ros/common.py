@@ -12,7 +12,6 @@ import time
 from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence
 
 import rclpy
-from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterUninitializedException)
 from rclpy.executors import ExternalShutdownException
@@ -21,6 +20,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 
 from . import codec
 from .codec import CodecError
+from .dataloop import LoopNode, data_loop, spin_node
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
@@ -157,8 +157,11 @@ class Diagnostics:
         self.warn_keys = tuple(warn_keys)
         self._reported: Dict[str, int] = {}
         self._ready_fn: Optional[Callable[[], bool]] = None
-        self.timer = node.create_timer(period_s, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self._ready_timer = node.create_timer(0.1, self._check_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # steady-clock hooks of the data loop, not rclpy timers: an executor wake costs more than
+        # the report (ros/dataloop.py)
+        loop = data_loop()
+        self.timer = loop.every(period_s, self.publish, owner=node)
+        self._ready_timer = loop.every(0.1, self._check_ready, owner=node)
 
     def set_ready_fn(self, fn: Callable[[], bool]) -> None:
         self._ready_fn = fn
@@ -456,7 +459,7 @@ def enable_local_bus() -> LocalBus:
 
 
 # ============================================================================ node base
-class PipelineNode(Node):
+class PipelineNode(LoopNode):
     """A stage node: subscriptions that decode (rejects counted, never raised), a FrameSync, a
     Diagnostics reporter and readiness from matched publishers/subscribers."""
 
@@ -464,6 +467,7 @@ class PipelineNode(Node):
         super().__init__(name)
         if _BUS is not None:
             _BUS.share_clock(self)
+        self.adopt_clock()
         period = declare(self, "diagnostics_period_s", 1.0, "[s] wall-clock period of /diagnostics", lo=0.05, hi=60.0)
         self.diag = Diagnostics(self, period_s=period, warn_keys=self.warn_keys())
         self._data_subs: List = []
@@ -500,12 +504,12 @@ class PipelineNode(Node):
         if _BUS is not None:
             if not _BUS.published.get(topic) and topic not in _BUS.external:
                 # one DDS subscription per topic and process, fanned out to the local callbacks
-                _BUS.external[topic] = self.create_subscription(
-                    sch.msg_class(), topic, lambda m, _t=topic: _BUS.deliver(_t, m), sch.qos_profile())
+                _BUS.external[topic] = data_loop().subscribe(
+                    self, sch.msg_class(), topic, lambda m, _t=topic: _BUS.deliver(_t, m), sch.qos_profile())
             _BUS.subs.setdefault(topic, []).append(cb)
             sub = _BusSubscription(_BUS, topic)
         else:
-            sub = self.create_subscription(sch.msg_class(), topic, cb, sch.qos_profile())
+            sub = data_loop().subscribe(self, sch.msg_class(), topic, cb, sch.qos_profile())
         self._data_subs.append(sub)
         return sub
 
@@ -550,12 +554,7 @@ def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None, spin
     try:
         rclpy.init(args=args)
         node = factory()
-        if spin is not None:
-            rc = int(spin(node) or 0)
-        else:
-            executor = make_executor()
-            executor.add_node(node)
-            executor.spin()
+        rc = spin_node([node], body=None if spin is None else (lambda: spin(node)))
     except ParameterError as e:
         name = getattr(node, "get_name", lambda: factory.__name__)() if node else _node_name(factory)
         print(f"[{name}] {e}", file=sys.stderr, flush=True)
@@ -576,18 +575,3 @@ def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None, spin
 
 def _node_name(factory) -> str:
     return getattr(factory, "NODE_NAME", getattr(factory, "__name__", "node"))
-
-
-def make_executor(single: bool = False):
-    """EventsExecutor (rclpy.experimental, lower per-callback overhead) unless `single` or
-    STGAT_HRL_EXECUTOR=single; SingleThreadedExecutor otherwise."""
-    if not single and os.environ.get("STGAT_HRL_EXECUTOR", "single") == "events":
-        try:
-            from rclpy.experimental import EventsExecutor
-
-            return EventsExecutor()
-        except Exception:  # noqa: BLE001
-            pass
-    from rclpy.executors import SingleThreadedExecutor
-
-    return SingleThreadedExecutor()

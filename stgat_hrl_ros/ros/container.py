@@ -6,7 +6,9 @@
 Each node is exactly the node its own console script runs (same parameters, topics, diagnostics).
 Between the nodes of the container, messages go over common.LocalBus (in-process delivery, what
 rclcpp's intra-process communication does; rclpy has none): a frame passes from stage to stage
-inside one thread, and only the bridge <-> container hops use DDS. Every topic is still
+inside one thread, and only the bridge <-> container hops use DDS. The frame-carrying
+subscriptions of all nodes are taken by the process's one DataLoop (ros/dataloop.py); rclpy's
+executor serves the nodes' parameter services from a background thread. Every topic is still
 published on DDS for outside tools. Nodes are built in pipeline order (a subscriber must find
 its in-process publisher). `stgat-hrl-launch --container` uses it for the five stage nodes.
 """
@@ -18,7 +20,8 @@ from typing import Callable, Dict, List, Optional
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
-from .common import ParameterError, enable_local_bus, make_executor
+from .common import ParameterError, enable_local_bus
+from .dataloop import spin_node
 
 CONTAINABLE = ("perception_node", "prediction_node", "planner_node", "risk_node", "controller_node")
 
@@ -51,7 +54,6 @@ def main(args: Optional[List[str]] = None) -> int:
     try:
         rclpy.init(args=["container"] + ros_args)
         fac = _factories()
-        executor = make_executor()
         enable_local_bus()
         for n in sorted(set(names), key=CONTAINABLE.index):
             try:
@@ -60,8 +62,7 @@ def main(args: Optional[List[str]] = None) -> int:
                 print(f"[{n}] {e}", file=sys.stderr, flush=True)
                 return 2
             nodes.append(node)
-            executor.add_node(node)
-        executor.spin()
+        spin_node(nodes)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:

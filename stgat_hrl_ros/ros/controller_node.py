@@ -12,11 +12,10 @@ from __future__ import annotations
 import sys
 import time
 
-from rclpy.clock import Clock, ClockType
-
 from ..core.types import safe_command
 from . import codec
 from .common import FrameSync, PlanCache, RoutedPipelineNode, build_stage, declare, declare_dataclass, declare_learned, run_node
+from .dataloop import data_loop
 
 
 class ControllerNode(RoutedPipelineNode):
@@ -62,8 +61,8 @@ class ControllerNode(RoutedPipelineNode):
                        lambda m, v: self.sync.put("latent", codec.header_ns(m), v))
         self.subscribe("/risk/assessment", lambda m: m,  # validated with the frame's exact t below
                        lambda m, v: self.sync.put("risk", codec.header_ns(m), codec.decode_risk(m, t=0.0)))
-        self.watchdog = self.create_timer(min(0.05, self.stale_timeout / 4), self._watchdog,
-                                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # a data-loop hook: it runs between frames in the thread that assembles them
+        self.watchdog = data_loop().every(min(0.05, self.stale_timeout / 4), self._watchdog, owner=self)
 
     def on_frame(self, stamp_ns: int, slot) -> None:
         ego = slot["ego"]

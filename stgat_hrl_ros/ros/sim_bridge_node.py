@@ -20,16 +20,16 @@ import time
 from typing import Dict, List, Optional
 
 import numpy as np
-from rclpy.node import Node
 
 from ..core.sensor import TRACK_MEMORY_S
 from ..core.types import safe_command
 from . import codec
 from .codec import CodecError
-from .common import STAGE_NODES, Diagnostics, all_matched, create_publisher, declare, make_executor, run_node
+from .common import STAGE_NODES, Diagnostics, all_matched, create_publisher, declare, run_node
+from .dataloop import LoopNode, data_loop
 
 
-class SimBridgeNode(Node):
+class SimBridgeNode(LoopNode):
     NODE_NAME = "sim_bridge_node"
 
     def __init__(self):
@@ -94,11 +94,12 @@ class SimBridgeNode(Node):
         self.pub_status = pub("/sim/status")
         self.pub_image = pub("/sim/camera/image")
         sch = codec.schema("/control/command")
-        self.sub_cmd = self.create_subscription(sch.msg_class(), sch.topic, self._on_command, sch.qos_profile())
+        # frame path: taken by the data loop, not an executor (ros/dataloop.py)
+        self.sub_cmd = data_loop().subscribe(self, sch.msg_class(), sch.topic, self._on_command, sch.qos_profile())
         dsch = codec.schema("/diagnostics")
         self.peer_ready: Dict[str, bool] = {}
         self.peer_values: Dict[str, Dict[str, str]] = {}
-        self.sub_diag = self.create_subscription(dsch.msg_class(), dsch.topic, self._on_diag, dsch.qos_profile())
+        self.sub_diag = data_loop().subscribe(self, dsch.msg_class(), dsch.topic, self._on_diag, dsch.qos_profile())
         self.diag.set_ready_fn(lambda: all_matched([self.sub_cmd], [self.pub_state, self.pub_objects]))
 
         self.commands: Dict[int, np.ndarray] = {}
@@ -106,7 +107,6 @@ class SimBridgeNode(Node):
         self.latest_cmd: Optional[tuple] = None     # (stamp_ns, cmd, wall time)
         self.published_at: Dict[int, float] = {}
         self.latencies_ms: List[float] = []
-        self._exec = None
 
     # ---------------------------------------------------------------- callbacks
     def _on_command(self, msg) -> None:
@@ -138,7 +138,7 @@ class SimBridgeNode(Node):
             rem = end - time.monotonic()
             if rem <= 0:
                 return
-            self._exec.spin_once(timeout_sec=min(rem, 0.05))
+            data_loop().spin_once(timeout_sec=min(rem, 0.05))
 
     def _wait_ready(self) -> bool:
         deadline = time.monotonic() + self.startup_timeout_s
@@ -155,7 +155,7 @@ class SimBridgeNode(Node):
                 self.get_logger().error(f"stage nodes not ready after {self.startup_timeout_s} s: {missing}"
                                         f"{'' if own else ' (no /control/command publisher)'}")
                 return False
-            self._exec.spin_once(timeout_sec=0.05)
+            data_loop().spin_once(timeout_sec=0.05)
 
     def _publish_frame(self, stamp_ns: int, obs, episode: int, seed: int, done: int) -> None:
         m_obj = codec.encode_objects(stamp_ns, obs.objects)
@@ -187,7 +187,7 @@ class SimBridgeNode(Node):
                 self.get_logger().warning(f"no command for frame stamp {stamp_ns} within "
                                           f"{self.command_timeout_s} s: safe command", throttle_duration_sec=1.0)
                 return safe_command()
-            self._exec.spin_once(timeout_sec=min(rem, 0.05))
+            data_loop().spin_once(timeout_sec=min(rem, 0.05))
         return self.commands.pop(stamp_ns)
 
     def _command_real_time(self, stamp_ns: int, tick_end: float) -> np.ndarray:
@@ -204,15 +204,13 @@ class SimBridgeNode(Node):
             rem = t_end - time.monotonic()
             if rem <= 0:
                 return
-            self._exec.spin_once(timeout_sec=min(rem, 0.05))
+            data_loop().spin_once(timeout_sec=min(rem, 0.05))
 
     # ---------------------------------------------------------------- the run
     def run(self) -> int:
         from ..evaluation import summarise
         from ..utils import atomic_write_json
 
-        self._exec = make_executor(single=True)
-        self._exec.add_node(self)
         log = self.get_logger()
         if not self._wait_ready():
             return 1

@@ -1,4 +1,4 @@
-"""The whole graph in real processes (launcher), watched by an outside plain rclpy subscriber.
+"""The whole graph in real processes (launcher), watched by outside plain rclpy subscriptions.
 
 * every topic of msg_schemas/ arrives with its documented type, frame and rate;
 * synchronous mode reproduces the in-process `classical` episodes bit for bit (the sha256 of the
@@ -15,7 +15,7 @@ import pytest
 
 from stgat_hrl_ros.ros import codec
 
-from ros_helpers import command_digest, spin_until  # noqa: E402
+from ros_helpers import command_digest  # noqa: E402
 
 SCENARIO, SEEDS, VEHICLES, TIME_LIMIT = "roundabout", (3, 4), 20, 8.0
 PER_FRAME = ("/sim/ego/state", "/sim/objects", "/sim/ego/odometry", "/perception/graph",
@@ -37,24 +37,36 @@ def graph_run(tmp_path_factory, rclpy_node):
     over = tmp / "over.yaml"
     over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {TIME_LIMIT}\n"
                     "    diagnostics_period_s: 0.5\n    camera_enabled: true\n    settle_s: 2.0\n")
-    node = rclpy_node
+    from stgat_hrl_ros.ros.dataloop import LoopNode, data_loop
+
+    # plain rclpy subscriptions; taken from one wait set (like a C++ tool would) rather than by
+    # rclpy's executor, one callback per ~1 ms wake-up, which falls behind a synchronous-mode graph
+    # that runs faster than real time and loses samples beyond the writers' depth of 10
+    node = LoopNode(f"test_observer_{rclpy_node.get_name()}", start_parameter_services=False)
+    loop = data_loop()
     got = {t: [] for t in codec.load_schemas()}
     for t, sch in codec.load_schemas().items():
         qos = sch.qos_profile()
         qos.depth = max(qos.depth, 50)  # an observer keeps more than the writer's depth (best-effort topics)
-        node.create_subscription(sch.msg_class(), t, lambda m, _t=t: got[_t].append((time.monotonic(), m)), qos)
+        loop.subscribe(node, sch.msg_class(), t, lambda m, _t=t: got[_t].append((time.monotonic(), m)), qos)
+
+    def spin(pred, timeout):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not pred():
+            loop.spin_once(0.02)
     js = tmp / "graph.json"
     cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", SCENARIO, "--episodes", str(len(SEEDS)),
            "--seed-start", str(SEEDS[0]), "--json", str(js), "--vehicles", str(VEHICLES), "--params-file", str(over),
            "--log-dir", str(tmp / "logs")]
     p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        spin_until(node, lambda: p.poll() is not None, 150)
-        spin_until(node, lambda: False, 0.5)
+        spin(lambda: p.poll() is not None, 150)
+        spin(lambda: False, 0.5)
     finally:
         from stgat_hrl_ros.ros.launcher import stop_process
 
         stop_process(p)
+        node.destroy_node()
     out = p.stdout.read()
     logs = {f.name: f.read_text()[-3000:] for f in (tmp / "logs").glob("*.log")}
     assert p.returncode == 0, (out, logs)

@@ -128,28 +128,28 @@ _CLOCKS = """
 import rclpy
 from stgat_hrl_ros.ros.common import enable_local_bus
 from stgat_hrl_ros.ros.container import CONTAINABLE, _factories
+from stgat_hrl_ros.ros.dataloop import data_loop
 rclpy.init(args=["x", "--ros-args", "-p", "use_sim_time:=true"])
 enable_local_bus()
 nodes = [_factories()[n]() for n in CONTAINABLE]
-subs = [s for n in nodes for s in n.subscriptions if s.topic_name == "/clock"]
-from rclpy.executors import SingleThreadedExecutor
+loop = data_loop()
+subs = [s for s in loop.subscriptions if s.topic_name == "/clock"]
+hidden = [s for n in nodes for s in n.subscriptions if s.topic_name == "/clock"]   # left to an executor
 from rosgraph_msgs.msg import Clock
 src = rclpy.create_node("clock_src")
 pub = src.create_publisher(Clock, "/clock", 10)
-ex = SingleThreadedExecutor()
-for n in nodes + [src]:
-    ex.add_node(n)
 import time
 end = time.monotonic() + 20
 while time.monotonic() < end and any(n.get_clock().now().nanoseconds != 42_000_000_000 for n in nodes):
     pub.publish(Clock(clock=rclpy.time.Time(seconds=42).to_msg()))
-    ex.spin_once(timeout_sec=0.05)
-print("CLOCK_SUBS", len(subs), "AT_42", sum(n.get_clock().now().nanoseconds == 42_000_000_000 for n in nodes))
+    loop.spin_once(0.05)
+print("CLOCK_SUBS", len(subs), "EXECUTOR_SUBS", len(hidden),
+      "AT_42", sum(n.get_clock().now().nanoseconds == 42_000_000_000 for n in nodes))
 """
 
 
 def test_container_nodes_share_one_clock_subscription():
-    """Five sim-time nodes in one process take /clock once (LocalBus.share_clock), and every
-    node's clock follows it."""
+    """Five sim-time nodes in one process take /clock once (LocalBus.share_clock), in the data
+    loop (no executor sees a /clock subscription), and every node's clock follows it."""
     out = subprocess.run([sys.executable, "-c", _CLOCKS], capture_output=True, text=True, timeout=120)
-    assert "CLOCK_SUBS 1 AT_42 5" in out.stdout, out.stdout + out.stderr[-2000:]
+    assert "CLOCK_SUBS 1 EXECUTOR_SUBS 0 AT_42 5" in out.stdout, out.stdout + out.stderr[-2000:]
