@@ -16,6 +16,7 @@ from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterVal
                               ParameterUninitializedException)
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
 from . import codec
@@ -361,8 +362,9 @@ class LocalBus:
     hops per frame). With the bus, a topic published by a node of this process is handed to that
     process's subscribers as the same message object, synchronously, and the DDS copies of the
     intermediate topics are published when the frame's cascade has ended (LocalBus.publish), so
-    the command of frame k is computed and published before any of them is serialized. Every topic is still published on DDS for outside observers (RViz, Foxglove,
-    `ros2 topic echo`). Subscriptions to a topic some node of the process publishes are local
+    the command of frame k is computed and published before any of them is serialized. Every topic
+    still reaches DDS for outside observers (RViz, Foxglove, `ros2 topic echo`) -- when one
+    subscribes: with no DDS reader a volatile intermediate topic is not serialised at all. Subscriptions to a topic some node of the process publishes are local
     only (an outside publisher on such a topic is not heard in a container); a topic from
     outside (the bridge's) has one DDS subscription per process, fanned out to the nodes, so
     /sim/ego/state is taken and deserialized once, not four times."""
@@ -418,7 +420,10 @@ class LocalBus:
     def flush(self) -> None:
         while self.deferred:
             pub, msg = self.deferred.pop(0)
-            pub.publish(msg)
+            # like rclcpp's intra-process manager: no DDS copy (serialisation, ~0.1 ms each) when no
+            # other process listens; volatile topics only, where a late joiner would miss it anyway
+            if pub.get_subscription_count() > 0 or pub.qos_profile.durability != DurabilityPolicy.VOLATILE:
+                pub.publish(msg)
 
 
 class _BusPublisher:

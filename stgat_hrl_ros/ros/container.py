@@ -7,9 +7,9 @@ Each node is exactly the node its own console script runs (same parameters, topi
 Between the nodes of the container, messages go over common.LocalBus (in-process delivery, what
 rclcpp's intra-process communication does; rclpy has none): a frame passes from stage to stage
 inside one thread, and only the bridge <-> container hops use DDS. The frame-carrying
-subscriptions of all nodes are taken by the process's one DataLoop (ros/dataloop.py); rclpy's
-executor serves the nodes' parameter services from a background thread. Every topic is still
-published on DDS for outside tools. Nodes are built in pipeline order (a subscriber must find
+subscriptions of all nodes are taken by the process's one DataLoop (ros/dataloop.py), which also
+answers their parameter services. Every topic still reaches DDS for outside tools that subscribe
+(with no outside reader an intermediate topic is not serialised at all). Nodes are built in pipeline order (a subscriber must find
 its in-process publisher). `stgat-hrl-launch --container` uses it for the five stage nodes.
 """
 from __future__ import annotations

@@ -55,7 +55,8 @@ class PlannerNode(RoutedPipelineNode):
             return
         self.pub_points.publish(codec.encode_plan(stamp_ns, plan))
         self.diag.count("frames")
-        self.pub_path.publish(codec.encode_plan_path(stamp_ns, ego.t, plan, cache=self.path_cache))
+        if self.pub_path.get_subscription_count() > 0:  # RViz's Path: built only for a listener (~0.5 ms)
+            self.pub_path.publish(codec.encode_plan_path(stamp_ns, ego.t, plan, cache=self.path_cache))
 
 
 def main(args=None) -> int:

@@ -43,7 +43,7 @@ class PredictionNode(PipelineNode):
         self.pub_traj.publish(m_traj)
         self.pub_latent.publish(m_lat)
         self.diag.count("frames")
-        if self.marker_period and self.k % self.marker_period == 0:
+        if self.marker_period and self.k % self.marker_period == 0 and self.pub_markers.get_subscription_count() > 0:
             self.pub_markers.publish(codec.encode_markers(stamp_ns, pred))
         self.k += 1
 
