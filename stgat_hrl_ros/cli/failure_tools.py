@@ -10,7 +10,11 @@ are deterministic) and classifies the crash from the last frame before it:
     creep        the ego moved at < 1 m/s into a partner standing still (< 0.2 m/s)
     visible      anything else (the partner was seen and moving)
 
-with the partner's bearing in the ego frame [deg], both speeds [m/s] and the frames it was seen.
+with the partner's bearing in the ego frame [deg], both speeds [m/s] and the frames it was seen,
+and where it came from: both routes (entry -> exit arm), the partner's entry arm counted from the
+ego's in the map's arm order (`arm_offset`; five-way: +1/+2 lie to the right, +3/+4 to the
+left; +1 and +4 are the adjacent arms, about 108 deg off the ego's heading at its stop line)
+and whether the partner had right of way over the ego where their routes meet.
 The camera used for "in view" is the paper's front rig (90 deg, 50 m) whatever sensor the policy
 drove with, so the same question is asked of every record.
 """
@@ -32,6 +36,15 @@ def classify(ego_speed: float, other_speed: float, seen_last_s: int, seen_frames
     return "visible"
 
 
+def partner_origin(smap, ego_route: int, partner_route: int) -> Dict:
+    """Routes, arm offset and right of way of a crash partner (sim.network.ScenarioMap tables)."""
+    er, pr = smap.routes[ego_route], smap.routes[partner_route]
+    zones = smap.z_valid[partner_route, ego_route]
+    return {"ego_route": f"{er.entry}->{er.exit}", "partner_route": f"{pr.entry}->{pr.exit}",
+            "arm_offset": int((pr.entry_arm - er.entry_arm) % len(smap.arms)),
+            "partner_right_of_way": bool((zones & smap.z_prio[partner_route, ego_route]).any())}
+
+
 def replay(scenario: str, policy: str, sensor: str, seed: int, vehicles=None) -> Dict:
     import numpy as np
 
@@ -51,6 +64,8 @@ def replay(scenario: str, policy: str, sensor: str, seed: int, vehicles=None) ->
         for i, o in enumerate(obs.objects):
             seen.setdefault(int(o[OBJ["id"]]), []).append(bool(vis[i]))
         prev = obs
+        road = env.road
+        routes = dict(zip(road.ids.tolist(), road.r.tolist()))   # traffic id -> route, this frame
         obs, _, term, trunc, info = env.step(drv.act(obs))
         if term or trunc:
             break
@@ -68,6 +83,9 @@ def replay(scenario: str, policy: str, sensor: str, seed: int, vehicles=None) ->
                bearing_deg=round(float(np.degrees((bearing + np.pi) % (2 * np.pi) - np.pi)), 1),
                seen_last_s=int(sum(s[-10:])), seen_frames=int(sum(s)), tracked_frames=len(s))
     out["kind"] = classify(out["ego_speed"], v_other, out["seen_last_s"], out["seen_frames"])
+    pid = int(o[i, OBJ["id"]])
+    if pid in routes:
+        out.update(partner_origin(env.smap, env._ego_route_idx, routes[pid]))
     return out
 
 
@@ -85,13 +103,18 @@ def _run(args: argparse.Namespace) -> int:
                                f"weights or simulator changed since the record was written")
         rows.append(r)
         print(f"{seed}  {r['kind']:10s} t={r['t']:5.1f} s  ego {r['ego_speed']:4.1f} m/s  other {r['other_speed']:4.1f} "
-              f"m/s  bearing {r['bearing_deg']:6.1f} deg  in view {r['seen_last_s']}/10 (ever {r['seen_frames']})")
+              f"m/s  bearing {r['bearing_deg']:6.1f} deg  in view {r['seen_last_s']}/10 (ever {r['seen_frames']})  "
+              f"{r.get('ego_route')} hit by {r.get('partner_route')} (arm +{r.get('arm_offset')}, "
+              f"{'its' if r.get('partner_right_of_way') else 'not its'} right of way)")
     counts = dict(Counter(r["kind"] for r in rows))
-    print(f"{rec['scenario']} {rec['policy']} ({rec.get('sensor', 'front')}): {len(rows)} collisions: {counts}")
+    origins = {"arm_offset": dict(sorted(Counter(r.get("arm_offset") for r in rows).items(), key=str)),
+               "partner_right_of_way": sum(bool(r.get("partner_right_of_way")) for r in rows)}
+    print(f"{rec['scenario']} {rec['policy']} ({rec.get('sensor', 'front')}): {len(rows)} collisions: {counts}; "
+          f"partner's arm offset {origins['arm_offset']}, partner had right of way {origins['partner_right_of_way']}")
     if args.json:
         from ..utils import atomic_write_json
 
-        atomic_write_json(args.json, {"record": args.record, "counts": counts, "collisions": rows})
+        atomic_write_json(args.json, {"record": args.record, "counts": counts, "origins": origins, "collisions": rows})
     return 0
 
 

@@ -15,3 +15,19 @@ from stgat_hrl_ros.cli.failure_tools import classify
 ])
 def test_classify(ego, other, seen, ever, kind):
     assert classify(ego, other, seen, ever) == kind
+
+
+def test_partner_origin_on_the_fiveway_map():
+    """The crash partner's arm, counted from the ego's, and its right of way (five-way: the major
+    road east <-> west has priority over a minor-arm left turn; arm +4 is the adjacent left arm)."""
+    from stgat_hrl_ros.cli.failure_tools import partner_origin
+    from stgat_hrl_ros.sim.network import get_map
+
+    smap = get_map("fiveway")
+    idx = {(r.entry, r.exit): r.index for r in smap.routes}
+    minor_left, major_through = idx[("south", "west")], idx[("west", "east")]
+    o = partner_origin(smap, minor_left, major_through)
+    assert o == {"ego_route": "south->west", "partner_route": "west->east", "arm_offset": 4,
+                 "partner_right_of_way": True}
+    back = partner_origin(smap, major_through, minor_left)
+    assert back["arm_offset"] == 1 and back["partner_right_of_way"] is False
