@@ -19,6 +19,7 @@ class EpisodeSpec:
     vehicles: Optional[int] = None
     sensor: str = "front"
     memory_s: float = TRACK_MEMORY_S
+    time_limit_s: Optional[float] = None     # [s] None = the scenario's
 
 
 def drive_episode(env, driver, seed: int) -> Dict:
@@ -42,7 +43,7 @@ def run_episode(spec: EpisodeSpec) -> Dict:
     from .policies import make_driver
     from .sim import make_env
 
-    env = make_env(spec.scenario, vehicles=spec.vehicles)
+    env = make_env(spec.scenario, vehicles=spec.vehicles, time_limit_s=spec.time_limit_s)
     driver = make_driver(spec.policy, scenario=spec.scenario, sensor=spec.sensor, memory_s=spec.memory_s)
     result = drive_episode(env, driver, spec.seed)
     env.close()
@@ -67,11 +68,13 @@ def summarise(scenario: str, policy: str, seed_start: int, details: List[Dict], 
 
 def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers: int = 1,
              vehicles: Optional[int] = None, sensor: str = "front", progress: bool = True,
-             memory_s: float = TRACK_MEMORY_S) -> Dict:
-    """Run `episodes` seeds starting at `seed_start`; `workers` > 1 uses separate processes."""
+             memory_s: float = TRACK_MEMORY_S, time_limit_s: Optional[float] = None) -> Dict:
+    """Run `episodes` seeds starting at `seed_start`; `workers` > 1 uses separate processes.
+    time_limit_s: [s] episode limit, None = the scenario's (recorded only when given)."""
     from tqdm import tqdm
 
-    specs = [EpisodeSpec(scenario, policy, seed_start + i, vehicles, sensor, memory_s) for i in range(episodes)]
+    specs = [EpisodeSpec(scenario, policy, seed_start + i, vehicles, sensor, memory_s, time_limit_s)
+             for i in range(episodes)]
     bar = tqdm(total=len(specs), desc=f"{policy}@{scenario}", disable=not progress, unit="ep")
     details: List[Dict] = []
 
@@ -87,7 +90,9 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
         with ProcessPoolExecutor(max_workers=workers) as pool:
             _tick(pool.map(run_episode, specs, chunksize=max(1, len(specs) // (workers * 8))))
     bar.close()
-    return summarise(scenario, policy, seed_start, details, sensor=sensor, vehicles=vehicles, memory_s=memory_s)
+    extra = {} if time_limit_s is None else {"time_limit_s": time_limit_s}
+    return summarise(scenario, policy, seed_start, details, sensor=sensor, vehicles=vehicles, memory_s=memory_s,
+                     **extra)
 
 
 def format_table(records: List[Dict]) -> str:

@@ -19,3 +19,22 @@ def test_rates_sum_to_one_and_detail_sorted():
 def test_unknown_outcome_refused():
     with pytest.raises(ValueError, match="unknown outcome"):
         summarise("fiveway", "idm", 0, [{"seed": 0, "outcome": "crashed", "sim_time_s": 1.0}])
+
+
+def test_time_limit_is_applied_and_recorded():
+    from stgat_hrl_ros.evaluation import evaluate
+
+    rec = evaluate("fiveway", "idm", 1, 100047, progress=False, time_limit_s=3.0)
+    d = rec["episodes_detail"][0]
+    assert (d["outcome"], d["sim_time_s"], d["steps"]) == ("timeout", 3.0, 30)
+    assert rec["time_limit_s"] == 3.0
+
+
+def test_cli_refuses_a_non_positive_time_limit(tmp_path):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "stgat_hrl_ros", "evaluate", "--scenario", "fiveway", "--policy", "idm",
+                        "--episodes", "1", "--time-limit-s", "0", "--json", str(tmp_path / "x.json")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "--time-limit-s must be > 0 s" in r.stderr

@@ -17,6 +17,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sensor", choices=("front", "surround"), default="front")
     p.add_argument("--memory-s", type=float, default=None,
                    help="[s] track coasting of vehicles that left the view (default 2.0; 0 = the paper's camera)")
+    p.add_argument("--time-limit-s", type=float, default=None,
+                   help="[s] episode time limit (default: the scenario's, 60 s roundabout / 45 s five-way)")
     p.add_argument("--graph", action="store_true", help="run through the ROS 2 node graph (launcher)")
     p.add_argument("--json", required=True, help="output path (written atomically)")
     p.set_defaults(func=run)
@@ -32,15 +34,19 @@ def run(args: argparse.Namespace) -> int:
     memory_s = TRACK_MEMORY_S if args.memory_s is None else args.memory_s
     if not memory_s >= 0.0:
         raise SystemExit(f"--memory-s must be >= 0 s, got {args.memory_s}")
+    if args.time_limit_s is not None and not args.time_limit_s > 0.0:
+        raise SystemExit(f"--time-limit-s must be > 0 s, got {args.time_limit_s}")
     if args.graph:
         from ..ros.launcher import run_graph
 
+        over = {} if args.time_limit_s is None else {"sim_bridge_node": {"time_limit_s": args.time_limit_s}}
         rec = run_graph(scenario=args.scenario, policy=args.policy, episodes=args.episodes,
                         seed_start=args.seed_start, json_path=args.json, vehicles=args.vehicles,
-                        sensor=args.sensor, memory_s=memory_s)
+                        sensor=args.sensor, memory_s=memory_s, overrides=over)
     else:
         rec = evaluate(args.scenario, args.policy, args.episodes, args.seed_start, workers=args.workers,
-                       vehicles=args.vehicles, sensor=args.sensor, memory_s=memory_s)
+                       vehicles=args.vehicles, sensor=args.sensor, memory_s=memory_s,
+                       time_limit_s=args.time_limit_s)
     atomic_write_json(args.json, rec)
     print(format_table([rec]))
     return 0
