@@ -567,7 +567,7 @@ def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None, spin
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
-        # rclpy's RCLError: SIGINT shut the context down while the executor was building its wait
+        # rclpy's RCLError: SIGINT shut the context down while the event loop was building its wait
         # set (seen at the end of a launcher run); after a shutdown that is a clean stop
         if rclpy.ok():
             raise

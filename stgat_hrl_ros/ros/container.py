@@ -1,4 +1,4 @@
-"""Several stage nodes in one process (like a ROS 2 component container), one executor.
+"""Several stage nodes in one process (like a ROS 2 component container), one event loop.
 
     python -m stgat_hrl_ros.ros.container perception_node prediction_node planner_node risk_node \
         controller_node --ros-args --params-file params/roundabout.yaml
@@ -9,8 +9,9 @@ rclcpp's intra-process communication does; rclpy has none): a frame passes from 
 inside one thread, and only the bridge <-> container hops use DDS. The frame-carrying
 subscriptions of all nodes are taken by the process's one DataLoop (ros/dataloop.py), which also
 answers their parameter services. Every topic still reaches DDS for outside tools that subscribe
-(with no outside reader an intermediate topic is not serialised at all). Nodes are built in pipeline order (a subscriber must find
-its in-process publisher). `stgat-hrl-launch --container` uses it for the five stage nodes.
+(with no outside reader an intermediate topic is not serialised at all). Nodes are built in
+pipeline order (a subscriber must find its in-process publisher). `stgat-hrl-launch --container`
+uses it for the five stage nodes.
 """
 from __future__ import annotations
 
@@ -66,7 +67,7 @@ def main(args: Optional[List[str]] = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
-        # rclpy's RCLError: SIGINT shut the context down while the executor was building its wait
+        # rclpy's RCLError: SIGINT shut the context down while the event loop was building its wait
         # set (seen at the end of a launcher run); after a shutdown that is a clean stop
         if rclpy.ok():
             raise

@@ -163,9 +163,8 @@ class SimBridgeNode(LoopNode):
         self.published_at[stamp_ns] = time.perf_counter()
         self.pub_objects.publish(m_obj)
         self.pub_state.publish(m_state)
-        # /clock after the two topics the pipeline starts from: every node's executor would
-        # otherwise wake for the clock first (one wait-set round, ~0.1-0.3 ms in rclpy) before
-        # it can take the frame. Nothing in the data path reads a node clock (stamps are copied
+        # /clock after the two topics the pipeline starts from: every node's loop would
+        # otherwise wake for the clock first (one wait-set round) before it can take the frame. Nothing in the data path reads a node clock (stamps are copied
         # from the inputs); the clock reaches k within the same frame.
         self.pub_clock.publish(codec.encode_clock(stamp_ns))
         self.pub_odom.publish(codec.encode_odometry(stamp_ns, obs.ego))
