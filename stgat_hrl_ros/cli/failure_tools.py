@@ -23,7 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 from collections import Counter
-from typing import Dict, List
+from typing import Dict, List, Sequence
 
 
 def classify(ego_speed: float, other_speed: float, seen_last_s: int, seen_frames: int) -> str:
@@ -118,9 +118,63 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def entry_arms(scenario: str, seeds) -> Dict[int, str]:
+    """The ego's entry arm per seed (the route is fixed by the reset, no driving needed)."""
+    from ..sim import make_env
+
+    env = make_env(scenario)
+    out = {int(s): env.reset(seed=int(s))[1]["route"].entry for s in seeds}
+    env.close()
+    return out
+
+
+def outcomes_by_entry(records: List[Dict], entries: Dict[int, str], major: Sequence[str] = ()) -> List[Dict]:
+    """Per record and entry group (the arm, or 'major road' / 'minor arms' when `major` names the
+    major road's arms): successes / episodes."""
+    rows = []
+    for rec in records:
+        groups: Dict[str, List[int]] = {}
+        for d in rec["episodes_detail"]:
+            arm = entries[d["seed"]]
+            g = ("major road" if arm in major else "minor arms") if major else arm
+            groups.setdefault(g, [0, 0])
+            groups[g][0] += d["outcome"] == "success"
+            groups[g][1] += 1
+        rows.append({"policy": rec["policy"], "sensor": rec.get("sensor", "front"), "memory_s": rec.get("memory_s"),
+                     "groups": {g: {"success": v[0], "episodes": v[1], "rate": v[0] / v[1]}
+                                for g, v in sorted(groups.items())}})
+    return rows
+
+
+def _run_by_entry(args: argparse.Namespace) -> int:
+    recs = [json.load(open(r)) for r in args.record]
+    scen = {r["scenario"] for r in recs}
+    if len(scen) != 1:
+        raise SystemExit(f"records of one scenario please, got {sorted(scen)}")
+    scenario = scen.pop()
+    from ..sim.network import FIVEWAY_ARMS, FIVEWAY_MAJOR
+
+    major = [FIVEWAY_ARMS[k] for k in FIVEWAY_MAJOR] if scenario == "fiveway" else []
+    entries = entry_arms(scenario, sorted({d["seed"] for r in recs for d in r["episodes_detail"]}))
+    rows = outcomes_by_entry(recs, entries, major)
+    for path, r in zip(args.record, rows):
+        cells = "  ".join(f"{g}: {v['success']}/{v['episodes']} = {100 * v['rate']:.2f} %" for g, v in r["groups"].items())
+        print(f"{path}: {cells}")
+    if args.json:
+        from ..utils import atomic_write_json
+
+        atomic_write_json(args.json, {"scenario": scenario, "records": args.record, "rows": rows})
+    return 0
+
+
 def register(sub) -> None:
     p = sub.add_parser("collisions", help="replay and classify the collisions of an evaluation record",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--record", required=True, help="a results/eval-*.json written by stgat-hrl evaluate")
     p.add_argument("--json", help="write the classification here")
     p.set_defaults(func=_run)
+    q = sub.add_parser("outcomes-by-entry", help="success rate of evaluation records by the ego's entry arm "
+                                                  "(five-way: major road vs minor arms)")
+    q.add_argument("--record", required=True, action="append", help="results/eval-*.json (repeatable, one scenario)")
+    q.add_argument("--json", help="write the table here")
+    q.set_defaults(func=_run_by_entry)

@@ -31,3 +31,24 @@ def test_partner_origin_on_the_fiveway_map():
                  "partner_right_of_way": True}
     back = partner_origin(smap, major_through, minor_left)
     assert back["arm_offset"] == 1 and back["partner_right_of_way"] is False
+
+
+def test_outcomes_by_entry_groups_major_and_minor_arms():
+    from stgat_hrl_ros.cli.failure_tools import outcomes_by_entry
+
+    rec = {"policy": "p", "episodes_detail": [{"seed": 1, "outcome": "success"}, {"seed": 2, "outcome": "collision"},
+                                              {"seed": 3, "outcome": "success"}, {"seed": 4, "outcome": "timeout"}]}
+    entries = {1: "east", 2: "south", 3: "south", 4: "west"}
+    g = outcomes_by_entry([rec], entries, major=("east", "west"))[0]["groups"]
+    assert g["major road"] == {"success": 1, "episodes": 2, "rate": 0.5}
+    assert g["minor arms"] == {"success": 1, "episodes": 2, "rate": 0.5}
+    per_arm = outcomes_by_entry([rec], entries)[0]["groups"]
+    assert per_arm["south"]["success"] == 1 and per_arm["west"]["rate"] == 0.0 and set(per_arm) == {"east", "south", "west"}
+
+
+def test_entry_arms_are_fixed_by_the_reset():
+    from stgat_hrl_ros.cli.failure_tools import entry_arms
+
+    a = entry_arms("fiveway", [100000, 100001, 100047])
+    assert a == entry_arms("fiveway", [100047, 100001, 100000])
+    assert set(a.values()) <= {"south", "east", "northeast", "northwest", "west"}
