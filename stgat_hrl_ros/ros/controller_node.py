@@ -54,13 +54,14 @@ class ControllerNode(RoutedPipelineNode):
                               extra_ready=lambda slot: self._route_for(slot["ego"]) is not None,
                               on_rewind=self._rewind)
         self.subscribe_routes()
-        self.subscribe("/sim/ego/state", codec.decode_ego_state, lambda m, v: self.sync.put("ego", v.stamp_ns, v))
+        self.subscribe("/sim/ego/state", codec.decode_ego_state, lambda s, v: self.sync.put("ego", v.stamp_ns, v))
         self.subscribe("/planning/trajectory/points", PlanCache().decode,
-                       lambda m, v: self.sync.put("plan", codec.header_ns(m), v))
+                       lambda s, v: self.sync.put("plan", s, v))
         self.subscribe("/prediction/latent", codec.decode_latent,
-                       lambda m, v: self.sync.put("latent", codec.header_ns(m), v))
-        self.subscribe("/risk/assessment", lambda m: m,  # validated with the frame's exact t below
-                       lambda m, v: self.sync.put("risk", codec.header_ns(m), codec.decode_risk(m, t=0.0)))
+                       lambda s, v: self.sync.put("latent", s, v))
+        # RiskAssessment.t is set to the frame's exact time when the frame fires
+        self.subscribe("/risk/assessment", lambda m: codec.decode_risk(m, t=0.0),
+                       lambda s, v: self.sync.put("risk", s, v))
         # a data-loop hook: it runs between frames in the thread that assembles them
         self.watchdog = data_loop().every(min(0.05, self.stale_timeout / 4), self._watchdog, owner=self)
 
@@ -74,7 +75,7 @@ class ControllerNode(RoutedPipelineNode):
         cmd = self.guarded(lambda: self.stage.step(ego.t, ego.ego, slot["plan"], slot["latent"], risk))
         if cmd is None:
             cmd = safe_command()
-        self.pub.publish(codec.encode_command(stamp_ns, cmd))
+        self.pub.publish_value(stamp_ns, cmd, codec.encode_command)
         self.diag.count("frames")
 
     def _watchdog(self) -> None:

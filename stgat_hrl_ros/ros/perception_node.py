@@ -36,9 +36,9 @@ class PerceptionNode(PipelineNode):
 
         self.sync = FrameSync(("ego", "objects"), self.on_frame, on_rewind=self._rewind)
         self.subscribe("/sim/ego/state", codec.decode_ego_state,
-                       lambda m, v: self.sync.put("ego", v.stamp_ns, v))
+                       lambda s, v: self.sync.put("ego", v.stamp_ns, v))
         self.subscribe("/sim/objects", codec.decode_objects,
-                       lambda m, v: self.sync.put("objects", codec.header_ns(m), v))
+                       lambda s, v: self.sync.put("objects", s, v))
 
     def _rewind(self) -> None:
         self.episode = None  # the bridge restarted: reset the stage at the next frame
@@ -52,7 +52,7 @@ class PerceptionNode(PipelineNode):
         graph = self.guarded(lambda: self.stage.step(obs))
         if graph is None:
             return
-        self.pub.publish(codec.encode_graph(stamp_ns, graph))
+        self.pub.publish_value(stamp_ns, graph, codec.encode_graph)
         self.diag.count("frames")
 
 

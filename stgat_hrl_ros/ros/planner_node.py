@@ -40,9 +40,9 @@ class PlannerNode(RoutedPipelineNode):
                               extra_ready=lambda slot: self._route_for(slot["ego"]) is not None,
                               on_rewind=self._rewind)
         self.subscribe_routes()
-        self.subscribe("/sim/ego/state", codec.decode_ego_state, lambda m, v: self.sync.put("ego", v.stamp_ns, v))
+        self.subscribe("/sim/ego/state", codec.decode_ego_state, lambda s, v: self.sync.put("ego", v.stamp_ns, v))
         self.subscribe("/prediction/latent", codec.decode_latent,
-                       lambda m, v: self.sync.put("latent", codec.header_ns(m), v))
+                       lambda s, v: self.sync.put("latent", s, v))
 
     def on_frame(self, stamp_ns: int, slot) -> None:
         ego = slot["ego"]
@@ -53,7 +53,7 @@ class PlannerNode(RoutedPipelineNode):
         plan = self.guarded(lambda: self.stage.step(ego.t, ego.ego, slot["latent"]))
         if plan is None:
             return
-        self.pub_points.publish(codec.encode_plan(stamp_ns, plan))
+        self.pub_points.publish_value(stamp_ns, plan, codec.encode_plan)
         self.diag.count("frames")
         if self.pub_path.get_subscription_count() > 0:  # RViz's Path: built only for a listener (~0.5 ms)
             self.pub_path.publish(codec.encode_plan_path(stamp_ns, ego.t, plan, cache=self.path_cache))

@@ -31,17 +31,17 @@ class PredictionNode(PipelineNode):
         self.pub_markers = self.publisher("/prediction/markers", data=False)
         self.subscribe("/perception/graph", codec.decode_graph, self.on_graph)
 
-    def on_graph(self, msg, graph) -> None:
-        stamp_ns = codec.header_ns(msg)
+    def on_graph(self, stamp_ns: int, graph) -> None:
         if self.last_t is not None and graph.t <= self.last_t:  # episode-local time restarted: new episode
             self.stage.reset()
         self.last_t = graph.t
         pred = self.guarded(lambda: self.stage.step(graph))
         if pred is None:
             return
-        m_traj, m_lat = codec.encode_prediction(stamp_ns, pred)
-        self.pub_traj.publish(m_traj)
-        self.pub_latent.publish(m_lat)
+        self.pub_traj.publish_value(stamp_ns, pred, lambda s, p: codec.encode_prediction(s, p)[0])
+        # the latent is what its subscribers get (as in-process: pred.latent); the message is
+        # encoded from the whole prediction, only when it goes to DDS
+        self.pub_latent.publish_value(stamp_ns, pred.latent, lambda s, _lat: codec.encode_prediction(s, pred)[1])
         self.diag.count("frames")
         if self.marker_period and self.k % self.marker_period == 0 and self.pub_markers.get_subscription_count() > 0:
             self.pub_markers.publish(codec.encode_markers(stamp_ns, pred))

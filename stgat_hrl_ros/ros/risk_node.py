@@ -31,15 +31,15 @@ class RiskNode(PipelineNode):
         # the graph (its constant-velocity boxes) is only the AEB's: without it, not waited for
         self.sync = FrameSync(("ego", "plan", "pred") + (("graph",) if motion else ()), self.on_frame,
                               on_rewind=self._rewind)
-        self.subscribe("/sim/ego/state", codec.decode_ego_state, lambda m, v: self.sync.put("ego", v.stamp_ns, v))
+        self.subscribe("/sim/ego/state", codec.decode_ego_state, lambda s, v: self.sync.put("ego", v.stamp_ns, v))
         self.subscribe("/planning/trajectory/points", PlanCache().decode,
-                       lambda m, v: self.sync.put("plan", codec.header_ns(m), v))
+                       lambda s, v: self.sync.put("plan", s, v))
         # validated on arrival; Prediction.t is set to the frame's exact time when the frame fires
         self.subscribe("/prediction/trajectories", lambda m: codec.decode_prediction(m, t=0.0),
-                       lambda m, v: self.sync.put("pred", codec.header_ns(m), v))
+                       lambda s, v: self.sync.put("pred", s, v))
         if motion:
             self.subscribe("/perception/graph", codec.decode_graph,
-                           lambda m, v: self.sync.put("graph", codec.header_ns(m), v))
+                           lambda s, v: self.sync.put("graph", s, v))
 
     def _rewind(self) -> None:
         self.episode = None  # the bridge restarted: reset the stage at the next frame
@@ -54,7 +54,7 @@ class RiskNode(PipelineNode):
         risk = self.guarded(lambda: self.stage.step(slot["plan"], pred, ego.ego, slot.get("graph")))
         if risk is None:
             return
-        self.pub.publish(codec.encode_risk(stamp_ns, risk))
+        self.pub.publish_value(stamp_ns, risk, codec.encode_risk)
         self.diag.count("frames")
 
 
