@@ -368,7 +368,8 @@ class LocalBus:
     publishes are local only (an outside publisher on such a topic is not heard in a container);
     a topic from outside (the bridge's) has one DDS subscription per process, fanned out to the
     nodes and decoded once per decoder: /sim/ego/state is taken and decoded once, not four times.
-    Measured (interleaved A/B, container p50): value passing 3.01 / 3.65 -> 2.42 / 2.78 ms."""
+    Measured (four interleaved A/B pairs, container p50): 3.0-3.7 ms with messages, 2.4-2.8 ms
+    with values."""
 
     def __init__(self):
         self.subs: Dict[str, List[Callable[[Any], None]]] = {}
