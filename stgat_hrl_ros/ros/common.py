@@ -398,29 +398,26 @@ class LocalBus:
         ts._clock_sub = None
         self.time_source.attach_clock(node.get_clock())
 
-    def deliver(self, topic: str, msg) -> None:
+    def _cascade(self, callbacks, *args) -> None:
+        """Run local callbacks (a frame cascades through the nodes inside them); when the
+        outermost cascade ends, drop its decode memo and publish the DDS copies it deferred."""
         self.depth += 1
         try:
-            for cb in self.subs.get(topic, ()):
-                cb(msg)
+            for cb in callbacks:
+                cb(*args)
         finally:
             self.depth -= 1
         if self.depth == 0:
             self.decoded.clear()
             self.flush()
 
+    def deliver(self, topic: str, msg) -> None:
+        self._cascade(self.subs.get(topic, ()), msg)
+
     def deliver_value(self, topic: str, stamp_ns: int, value) -> None:
         """A local topic's value to its local subscribers, as the in-process stack hands it on
         (the same object: no encode, no decode)."""
-        self.depth += 1
-        try:
-            for cb in self.vsubs.get(topic, ()):
-                cb(stamp_ns, value)
-        finally:
-            self.depth -= 1
-        if self.depth == 0:
-            self.decoded.clear()
-            self.flush()
+        self._cascade(self.vsubs.get(topic, ()), stamp_ns, value)
 
     def decode_once(self, msg, decode):
         """A bridge message fanned out to several nodes is decoded once per decoder (the same
@@ -430,42 +427,46 @@ class LocalBus:
             self.decoded[key] = (msg, decode(msg))   # msg kept: its id stays unique meanwhile
         return self.decoded[key][1]
 
+    @staticmethod
+    def _wanted_on_dds(pub) -> bool:
+        """Another process listens, or the topic is latched. Like rclcpp's intra-process manager,
+        no DDS copy (serialisation, ~0.1 ms each) otherwise: a late joiner of a volatile topic
+        would miss it anyway."""
+        return pub.get_subscription_count() > 0 or pub.qos_profile.durability != DurabilityPolicy.VOLATILE
+
+    def _send(self, pub, msg, local, data: bool) -> None:
+        """The DDS copy goes out at once when nobody in this process consumes the topic and it is a
+        data output (the container's output: /control/command); every other DDS publish made
+        during a cascade waits for its end, so serializing the observability topics (Path, graph,
+        markers, ...) never delays the command."""
+        if self.depth > 0 and (local or not data):
+            self.deferred.append((pub, msg))
+        else:
+            pub.publish(msg)
+
     def publish_value(self, topic: str, pub, stamp_ns: int, value, encode, data: bool) -> None:
         """Like publish(), for a stage's output value: the local subscribers get the value itself;
         the message is encoded only when it goes to DDS -- always for a topic nobody in this
         process consumes (the command), else only while another process subscribes."""
         local = self.vsubs.get(topic)
-        to_dds = (not local) or pub.get_subscription_count() > 0 or \
-            pub.qos_profile.durability != DurabilityPolicy.VOLATILE
-        msg = encode(stamp_ns, value) if to_dds else None     # encoded before anyone can touch the value
+        # encoded before the local subscribers can touch the value
+        msg = encode(stamp_ns, value) if (not local or self._wanted_on_dds(pub)) else None
         if local:
             self.deliver_value(topic, stamp_ns, value)
-        if msg is None:
-            return
-        if self.depth > 0 and (local or not data):
-            self.deferred.append((pub, msg))
-        else:
-            pub.publish(msg)
+        if msg is not None:
+            self._send(pub, msg, local, data)
 
     def publish(self, topic: str, pub, msg, data: bool) -> None:
-        """Local subscribers first. The DDS copy goes out at once when nobody in this process
-        consumes the topic and it is a data output (the container's output: /control/command);
-        every other DDS publish made during a cascade waits for its end, so serializing the
-        observability topics (Path, graph, markers, ...) never delays the command."""
+        """A ready message: local subscribers first, then the DDS copy (_send)."""
         local = self.subs.get(topic)
         if local:
             self.deliver(topic, msg)
-        if self.depth > 0 and (local or not data):
-            self.deferred.append((pub, msg))
-        else:
-            pub.publish(msg)
+        self._send(pub, msg, local, data)
 
     def flush(self) -> None:
         while self.deferred:
             pub, msg = self.deferred.pop(0)
-            # like rclcpp's intra-process manager: no DDS copy (serialisation, ~0.1 ms each) when no
-            # other process listens; volatile topics only, where a late joiner would miss it anyway
-            if pub.get_subscription_count() > 0 or pub.qos_profile.durability != DurabilityPolicy.VOLATILE:
+            if self._wanted_on_dds(pub):
                 pub.publish(msg)
 
 

@@ -59,7 +59,6 @@ class DataLoop:
         self._gc: Optional[SignalHandlerGuardCondition] = None
         self._served: List[Node] = []         # nodes whose services this loop answers
         self._service_hook: Optional[_Hook] = None
-        self.taken = 0                        # messages taken (diagnostics, tests)
 
     def stale(self) -> bool:
         """The rclpy context this loop was made for is gone (shut down / re-initialised)."""
@@ -94,7 +93,7 @@ class DataLoop:
             self._served = [n for n in self._served if n is not node]
             for h in self._hooks:
                 if h.owner is node:
-                    h.active = False
+                    h.cancel()
         self._hooks = [h for h in self._hooks if h.active]
 
     def serve(self, node: Node, period_s: float = SERVICE_PERIOD_S) -> None:
@@ -156,7 +155,6 @@ class DataLoop:
                     if got is not None:
                         n += 1
                         cb(got[0])
-        self.taken += n
         if self._hooks:
             now = time.monotonic()
             for h in list(self._hooks):

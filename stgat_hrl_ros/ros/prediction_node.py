@@ -38,10 +38,17 @@ class PredictionNode(PipelineNode):
         pred = self.guarded(lambda: self.stage.step(graph))
         if pred is None:
             return
-        self.pub_traj.publish_value(stamp_ns, pred, lambda s, p: codec.encode_prediction(s, p)[0])
-        # the latent is what its subscribers get (as in-process: pred.latent); the message is
-        # encoded from the whole prediction, only when it goes to DDS
-        self.pub_latent.publish_value(stamp_ns, pred.latent, lambda s, _lat: codec.encode_prediction(s, pred)[1])
+        # both messages come from one encode_prediction call, made only if one of them goes to
+        # DDS; the latent's subscribers get pred.latent (as in-process)
+        msgs: list = []
+
+        def encoded(i: int):
+            if not msgs:
+                msgs.extend(codec.encode_prediction(stamp_ns, pred))
+            return msgs[i]
+
+        self.pub_traj.publish_value(stamp_ns, pred, lambda s, _p: encoded(0))
+        self.pub_latent.publish_value(stamp_ns, pred.latent, lambda s, _lat: encoded(1))
         self.diag.count("frames")
         if self.marker_period and self.k % self.marker_period == 0 and self.pub_markers.get_subscription_count() > 0:
             self.pub_markers.publish(codec.encode_markers(stamp_ns, pred))
