@@ -23,6 +23,7 @@ from __future__ import annotations
 import importlib
 import math
 import os
+import struct
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -127,6 +128,10 @@ class TopicSchema:
         self._has_range = bool(np.any(np.isfinite(self._lo)) or np.any(np.isfinite(self._hi)))
         self._int_idx = np.array([self.col[f.name] for f in self.fields if f.integer], dtype=np.intp)
 
+    def from_cdr(self, buf):
+        """cloud_from_cdr(self, buf)."""
+        return cloud_from_cdr(self, buf)
+
     def pointfield_msgs(self):
         """The PointField list of this layout, built once and shared by every encoded message
         (message construction dominates encode time otherwise). Treat as read-only."""
@@ -224,9 +229,10 @@ def _header(stamp_ns: int, frame: Optional[str]):
 
 # ============================================================================ records (PointCloud2)
 def encode_records(sch: TopicSchema, stamp_ns: int, table: np.ndarray, height: int = 1,
-                   width: Optional[int] = None):
+                   width: Optional[int] = None, cdr: bool = False):
     """table: (height * width, n_fields) float array in schema field order (all-float64 schemas),
-    or a structured array with dtype sch.np_dtype. Returns a PointCloud2."""
+    or a structured array with dtype sch.np_dtype. Returns a PointCloud2, or with cdr=True its
+    serialized bytes (what rclpy's serialize_message gives, ~10 times faster; publish(bytes))."""
     from sensor_msgs.msg import PointCloud2
 
     if table.dtype.names is None:
@@ -244,6 +250,8 @@ def encode_records(sch: TopicSchema, stamp_ns: int, table: np.ndarray, height: i
         width = n // height if height else 0
     if height * width != n:
         raise ValueError(f"{sch.topic}: {n} records do not fill {height} x {width}")
+    if cdr:
+        return cloud_to_cdr(sch, stamp_ns, table.tobytes(), int(height), int(width))
     msg = PointCloud2()
     msg.header = _header(stamp_ns, sch.frame)
     msg.height, msg.width = int(height), int(width)
@@ -254,6 +262,163 @@ def encode_records(sch: TopicSchema, stamp_ns: int, table: np.ndarray, height: i
     msg.is_dense = True
     msg.data = table.tobytes()
     return msg
+
+
+# ---------------------------------------------------------------------------- records from CDR bytes
+class CdrStamp(NamedTuple):
+    sec: int
+    nanosec: int
+
+
+class CdrHeader(NamedTuple):
+    stamp: CdrStamp
+    frame_id: str
+
+
+class CdrField(NamedTuple):
+    name: str
+    offset: int
+    datatype: int
+    count: int
+
+
+class CdrCloud(NamedTuple):
+    """A sensor_msgs/PointCloud2 read straight from its serialized (CDR) bytes, as a raw
+    subscription takes it: the attributes decode_records and header_ns read, `data` a memoryview
+    into the bytes. Why by hand: rclpy's deserialisation builds a Python message (one object per
+    PointField) and costs ~50 us per cloud here, 2-3 times this reader, on every frame of every
+    stage (nothing on PyPI reads a CDR sequence into a numpy view)."""
+    header: CdrHeader
+    height: int
+    width: int
+    fields: Tuple[CdrField, ...]
+    is_bigendian: bool
+    point_step: int
+    row_step: int
+    data: memoryview
+    is_dense: bool
+
+
+_U32 = struct.Struct("<I")
+_STAMP = struct.Struct("<iI")          # stamp.sec, stamp.nanosec
+_STAMP_LEN = struct.Struct("<iII")     # stamp, then len(frame_id) + 1
+_U32X2 = struct.Struct("<II")
+_U32X3 = struct.Struct("<III")
+_FIELD_TAIL = struct.Struct("<IB")     # offset, datatype (count follows 4-aligned)
+_CDR_LE = b"\x00\x01"                 # encapsulation: plain CDR, little endian (what Fast DDS writes)
+_FIELDS_SEEN: Dict[Tuple[int, bytes], Tuple[CdrField, ...]] = {}   # (alignment, field bytes) -> fields
+
+
+def _cdr_string(buf, pos: int) -> Tuple[str, int]:
+    pos += -pos % 4
+    (n,) = _U32.unpack_from(buf, pos)
+    if n == 0 or pos + 4 + n > len(buf) or buf[pos + 3 + n] != 0:
+        raise ValueError(f"bad string at byte {pos}")
+    return bytes(buf[pos + 4:pos + 3 + n]).decode("utf-8"), pos + 4 + n
+
+
+def _cdr_fields(buf, pos: int) -> Tuple[Tuple[CdrField, ...], int]:
+    """The PointField sequence starting at pos (its length word). Layouts repeat from message to
+    message, so a sequence already seen (same bytes at the same alignment) is not parsed again."""
+    (n,) = _U32.unpack_from(buf, pos)
+    # the bytes of a field list seen before: compare them instead of parsing
+    for (align, raw), fields in _FIELDS_SEEN.items():
+        if align == pos % 4 and len(fields) == n and buf[pos:pos + len(raw)] == raw:
+            return fields, pos + len(raw)
+    start, p, out = pos, pos + 4, []
+    if n > 65535:
+        raise ValueError(f"{n} fields")
+    for _ in range(n):
+        name, p = _cdr_string(buf, p)
+        p += -p % 4
+        offset, datatype = _FIELD_TAIL.unpack_from(buf, p)
+        p += 5
+        p += -p % 4
+        (count,) = _U32.unpack_from(buf, p)
+        p += 4
+        out.append(CdrField(name, offset, datatype, count))
+    fields = tuple(out)
+    if len(_FIELDS_SEEN) < 64:
+        _FIELDS_SEEN[(start % 4, bytes(buf[start:p]))] = fields
+    return fields, p
+
+
+def _cdr_layout_bytes(sch: TopicSchema) -> Tuple[bytes, bytes]:
+    """The constant parts of this schema's serialized clouds: frame_id (at body offset 8, so its
+    padding is fixed) and the PointField sequence (always 4-aligned after height and width)."""
+    cached = getattr(sch, "_cdr_layout", None)
+    if cached is None:
+        def string(x: str) -> bytes:
+            b = x.encode("utf-8") + b"\x00"
+            return _U32.pack(len(b)) + b + b"\x00" * (-len(b) % 4)
+
+        frame = string(sch.frame or "")
+        fields = [_U32.pack(len(sch.point_fields))]
+        for name, offset, datatype, count in sch.point_fields:
+            fields += [string(name), _FIELD_TAIL.pack(offset, datatype), b"\x00" * 3, _U32.pack(count)]
+        cached = sch._cdr_layout = (frame, b"".join(fields))
+    return cached
+
+
+def cloud_to_cdr(sch: TopicSchema, stamp_ns: int, data: bytes, height: int, width: int) -> bytes:
+    """The serialized PointCloud2 of encode_records (little-endian plain CDR, byte for byte what
+    rclpy's serialize_message writes for that message; checked by the tests)."""
+    frame, fields = _cdr_layout_bytes(sch)
+    ns = int(stamp_ns)
+    return b"".join((_CDR_LE, b"\x00\x00", _STAMP.pack(ns // NS_PER_S, ns % NS_PER_S), frame,
+                     _U32X2.pack(height, width), fields, b"\x00\x00\x00\x00",
+                     _U32X3.pack(sch.point_step, sch.point_step * width, len(data)), data, b"\x01"))
+
+
+@lru_cache(maxsize=None)
+def as_cdr(encode):
+    """encode(stamp_ns, value, cdr=True): a records encoder that returns the serialized bytes
+    (what the nodes publish; one cached object per encoder)."""
+    def run(stamp_ns: int, value):
+        return encode(stamp_ns, value, cdr=True)
+    run.__name__ = f"{encode.__name__}_cdr"
+    return run
+
+
+def takes_raw(sch: TopicSchema) -> bool:
+    """Subscribers of this topic take serialized bytes and read them with cloud_from_cdr."""
+    return sch.encoding == "records" and sch.type == "sensor_msgs/msg/PointCloud2"
+
+
+def cloud_from_cdr(sch: TopicSchema, buf):
+    """Serialized sensor_msgs/PointCloud2 -> CdrCloud (little-endian plain CDR, the encoding Fast DDS
+    and Cyclone write on this hardware), or the rclpy message for any other encapsulation.
+    Raises CodecError(kind='layout') on bytes that are not a PointCloud2."""
+    try:
+        if buf[:2] != _CDR_LE:
+            from rclpy.serialization import deserialize_message
+            from sensor_msgs.msg import PointCloud2
+
+            return deserialize_message(bytes(buf), PointCloud2)
+        # offsets count from the end of the 4-byte encapsulation header (CDR alignment origin)
+        body = memoryview(buf)[4:]
+        sec, nsec, n = _STAMP_LEN.unpack_from(body, 0)
+        if n == 0 or 12 + n > len(body) or body[11 + n] != 0:
+            raise ValueError("bad frame_id")
+        frame_id = bytes(body[12:11 + n]).decode("utf-8")
+        p = 12 + n
+        p += -p % 4
+        height, width = _U32X2.unpack_from(body, p)
+        fields, p = _cdr_fields(body, p + 8)
+        is_bigendian = body[p]
+        p += 1
+        p += -p % 4
+        point_step, row_step, ndata = _U32X3.unpack_from(body, p)
+        p += 12
+        if p + ndata + 1 > len(body):
+            raise ValueError(f"data of {ndata} bytes runs past the end ({len(body)} bytes)")
+        data = body[p:p + ndata]
+        is_dense = body[p + ndata]
+    except (ValueError, IndexError, struct.error, UnicodeDecodeError, RuntimeError) as e:
+        # RuntimeError: rclpy's RMWError from the fallback deserialisation
+        raise CodecError(sch.topic, "layout", f"not a serialized sensor_msgs/PointCloud2 ({e})") from None
+    return CdrCloud(CdrHeader(CdrStamp(sec, nsec), frame_id), height, width, fields, bool(is_bigendian),
+                    point_step, row_step, data, bool(is_dense))
 
 
 def check_frame(sch: TopicSchema, header) -> None:
@@ -267,10 +432,15 @@ def decode_records(sch: TopicSchema, msg, height: Optional[int] = None, width: O
     from sensor_msgs.msg import PointCloud2
 
     t = sch.topic
-    if not isinstance(msg, PointCloud2):
+    if isinstance(msg, (bytes, memoryview)):
+        msg = cloud_from_cdr(sch, msg)
+    if isinstance(msg, CdrCloud):
+        got = msg.fields          # CdrField tuples compare equal to plain tuples
+    elif isinstance(msg, PointCloud2):
+        got = tuple((f.name, f.offset, f.datatype, f.count) for f in msg.fields)
+    else:
         raise CodecError(t, "type", f"expected sensor_msgs/PointCloud2, got {type(msg).__name__}")
     check_frame(sch, msg.header)
-    got = tuple((f.name, f.offset, f.datatype, f.count) for f in msg.fields)
     if got != sch.point_fields:
         want = [p[0] for p in sch.point_fields]
         have = [g[0] for g in got]
@@ -361,12 +531,12 @@ class EgoState(NamedTuple):
 _EGO_STATE = "/sim/ego/state"
 
 
-def encode_ego_state(stamp_ns: int, t: float, frame: int, episode: int, ego: np.ndarray):
+def encode_ego_state(stamp_ns: int, t: float, frame: int, episode: int, ego: np.ndarray, cdr: bool = False):
     sch = schema(_EGO_STATE)
     row = np.empty((1, len(sch.names)))
     row[0, 0], row[0, 1], row[0, 2] = t, frame, episode
     row[0, 3:] = ego
-    return encode_records(sch, stamp_ns, row)
+    return encode_records(sch, stamp_ns, row, cdr=cdr)
 
 
 def decode_ego_state(msg) -> EgoState:
@@ -379,9 +549,9 @@ def decode_ego_state(msg) -> EgoState:
 _OBJECTS = "/sim/objects"
 
 
-def encode_objects(stamp_ns: int, objects: np.ndarray):
+def encode_objects(stamp_ns: int, objects: np.ndarray, cdr: bool = False):
     obj = np.asarray(objects, dtype=np.float64).reshape(-1, len(OBJ_FIELDS))
-    return encode_records(schema(_OBJECTS), stamp_ns, obj, height=1, width=obj.shape[0])
+    return encode_records(schema(_OBJECTS), stamp_ns, obj, height=1, width=obj.shape[0], cdr=cdr)
 
 
 def decode_objects(msg) -> np.ndarray:
@@ -636,7 +806,7 @@ def decode_status(msg) -> dict:
 _GRAPH = "/perception/graph"
 
 
-def encode_graph(stamp_ns: int, graph) -> "object":
+def encode_graph(stamp_ns: int, graph, cdr: bool = False) -> "object":
     sch = schema(_GRAPH)
     feats = np.asarray(graph.feats, dtype=np.float64)
     T_h, N, F = feats.shape
@@ -649,7 +819,7 @@ def encode_graph(stamp_ns: int, graph) -> "object":
     tab[..., 3] = graph.mask
     tab[..., 4:14] = feats
     tab[..., 14:16] = np.asarray(graph.sizes, dtype=np.float64)[None, :, :]
-    return encode_records(sch, stamp_ns, tab.reshape(T_h * N, len(sch.names)), height=T_h, width=N)
+    return encode_records(sch, stamp_ns, tab.reshape(T_h * N, len(sch.names)), height=T_h, width=N, cdr=cdr)
 
 
 def decode_graph(msg, T_h: Optional[int] = None):
@@ -680,8 +850,8 @@ def decode_graph(msg, T_h: Optional[int] = None):
 _TRAJ, _LATENT = "/prediction/trajectories", "/prediction/latent"
 
 
-def encode_prediction(stamp_ns: int, pred) -> Tuple[object, object]:
-    """-> (PointCloud2 /prediction/trajectories, PointCloud2 /prediction/latent)."""
+def encode_prediction(stamp_ns: int, pred, cdr: bool = False) -> Tuple[object, object]:
+    """-> (PointCloud2 /prediction/trajectories, PointCloud2 /prediction/latent), or their bytes."""
     st, sl = schema(_TRAJ), schema(_LATENT)
     traj = np.asarray(pred.traj, dtype=np.float64)
     n = len(pred.ids)
@@ -691,11 +861,11 @@ def encode_prediction(stamp_ns: int, pred) -> Tuple[object, object]:
     tab[..., 1] = np.arange(1, T_f + 1)[None, :]
     tab[..., 2:5] = traj.reshape(n, T_f, 3)
     tab[..., 5:7] = np.asarray(pred.sizes, dtype=np.float64).reshape(n, 1, 2)
-    m_traj = encode_records(st, stamp_ns, tab.reshape(n * T_f, len(st.names)), height=n, width=T_f)
+    m_traj = encode_records(st, stamp_ns, tab.reshape(n * T_f, len(st.names)), height=n, width=T_f, cdr=cdr)
     lat = np.asarray(pred.latent, dtype=np.float32).reshape(-1)
     rec = np.empty(lat.shape[0], dtype=sl.np_dtype)
     rec["c"] = lat
-    m_lat = encode_records(sl, stamp_ns, rec, height=1, width=lat.shape[0])
+    m_lat = encode_records(sl, stamp_ns, rec, height=1, width=lat.shape[0], cdr=cdr)
     return m_traj, m_lat
 
 
@@ -762,7 +932,7 @@ def encode_markers(stamp_ns: int, pred, lifetime_s: float = 1.0):
 _PLAN = "/planning/trajectory/points"
 
 
-def encode_plan(stamp_ns: int, plan):
+def encode_plan(stamp_ns: int, plan, cdr: bool = False):
     sch = schema(_PLAN)
     times = np.asarray(plan.times, dtype=np.float64)
     K = times.shape[0]
@@ -775,7 +945,7 @@ def encode_plan(stamp_ns: int, plan):
     for i, name in enumerate(("s", "d", "a"), start=6):
         val = getattr(plan, name, None)
         tab[:, i] = np.nan if val is None else val
-    return encode_records(sch, stamp_ns, tab, height=1, width=K)
+    return encode_records(sch, stamp_ns, tab, height=1, width=K, cdr=cdr)
 
 
 def decode_plan(msg):
@@ -833,10 +1003,10 @@ def decode_plan_path(msg) -> np.ndarray:
 _RISK = "/risk/assessment"
 
 
-def encode_risk(stamp_ns: int, risk):
+def encode_risk(stamp_ns: int, risk, cdr: bool = False):
     sch = schema(_RISK)
     row = np.array([[getattr(risk, n) for n in sch.names]], dtype=np.float64)
-    return encode_records(sch, stamp_ns, row)
+    return encode_records(sch, stamp_ns, row, cdr=cdr)
 
 
 def decode_risk(msg, t: float):
@@ -855,9 +1025,9 @@ def decode_risk(msg, t: float):
 _CMD = "/control/command"
 
 
-def encode_command(stamp_ns: int, cmd: np.ndarray):
+def encode_command(stamp_ns: int, cmd: np.ndarray, cdr: bool = False):
     c = np.asarray(cmd, dtype=np.float64).reshape(1, len(CMD_FIELDS))
-    return encode_records(schema(_CMD), stamp_ns, c)
+    return encode_records(schema(_CMD), stamp_ns, c, cdr=cdr)
 
 
 def decode_command(msg) -> np.ndarray:

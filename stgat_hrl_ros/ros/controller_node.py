@@ -75,7 +75,7 @@ class ControllerNode(RoutedPipelineNode):
         cmd = self.guarded(lambda: self.stage.step(ego.t, ego.ego, slot["plan"], slot["latent"], risk))
         if cmd is None:
             cmd = safe_command()
-        self.pub.publish_value(stamp_ns, cmd, codec.encode_command)
+        self.pub.publish_value(stamp_ns, cmd, codec.as_cdr(codec.encode_command))
         self.diag.count("frames")
 
     def _watchdog(self) -> None:
@@ -87,7 +87,7 @@ class ControllerNode(RoutedPipelineNode):
         newest = max(late)
         for s in late:
             self.sync.take(s)
-        self.pub.publish(codec.encode_command(newest, safe_command()))
+        self.pub.publish(codec.encode_command(newest, safe_command(), cdr=True))
         self.diag.count("stale_brakes")
         self.get_logger().warning(f"inputs stale for {len(late)} frame(s): safe command (full brake)",
                                   throttle_duration_sec=1.0)

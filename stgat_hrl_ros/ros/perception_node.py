@@ -52,7 +52,7 @@ class PerceptionNode(PipelineNode):
         graph = self.guarded(lambda: self.stage.step(obs))
         if graph is None:
             return
-        self.pub.publish_value(stamp_ns, graph, codec.encode_graph)
+        self.pub.publish_value(stamp_ns, graph, codec.as_cdr(codec.encode_graph))
         self.diag.count("frames")
 
 

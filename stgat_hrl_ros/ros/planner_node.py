@@ -53,7 +53,7 @@ class PlannerNode(RoutedPipelineNode):
         plan = self.guarded(lambda: self.stage.step(ego.t, ego.ego, slot["latent"]))
         if plan is None:
             return
-        self.pub_points.publish_value(stamp_ns, plan, codec.encode_plan)
+        self.pub_points.publish_value(stamp_ns, plan, codec.as_cdr(codec.encode_plan))
         self.diag.count("frames")
         if self.pub_path.get_subscription_count() > 0:  # RViz's Path: built only for a listener (~0.5 ms)
             self.pub_path.publish(codec.encode_plan_path(stamp_ns, ego.t, plan, cache=self.path_cache))

@@ -44,7 +44,7 @@ class PredictionNode(PipelineNode):
 
         def encoded(i: int):
             if not msgs:
-                msgs.extend(codec.encode_prediction(stamp_ns, pred))
+                msgs.extend(codec.encode_prediction(stamp_ns, pred, cdr=True))
             return msgs[i]
 
         self.pub_traj.publish_value(stamp_ns, pred, lambda s, _p: encoded(0))

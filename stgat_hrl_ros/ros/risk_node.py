@@ -54,7 +54,7 @@ class RiskNode(PipelineNode):
         risk = self.guarded(lambda: self.stage.step(slot["plan"], pred, ego.ego, slot.get("graph")))
         if risk is None:
             return
-        self.pub.publish_value(stamp_ns, risk, codec.encode_risk)
+        self.pub.publish_value(stamp_ns, risk, codec.as_cdr(codec.encode_risk))
         self.diag.count("frames")
 
 

@@ -255,3 +255,80 @@ def test_malformed_messages_raise_typed_errors_naming_the_problem():
     r = RiskAssessment(t=0.0, first_conflict_time=float("nan"))
     assert _kind(codec.decode_risk, codec.encode_risk(STAMP, r), t=0.0).kind == "nonfinite"
     assert codec.decode_objects(good).shape == (3, 12)
+
+
+# ------------------------------------------------------------------------------ CDR bytes (raw take / publish)
+def _records_messages():
+    """(decoder, message or its CDR bytes) for records topics the nodes exchange, several widths."""
+    out = [(codec.decode_objects, codec.encode_objects(STAMP, _objects(n), cdr=c)) for n in (0, 1, 20) for c in (0, 1)]
+    out += [(codec.decode_ego_state, codec.encode_ego_state(STAMP, 0.30000000000000004, 3, 2, _ego(), cdr=c))
+            for c in (0, 1)]
+    out += [(codec.decode_command, codec.encode_command(STAMP + 1, np.array([0.25, 0.5, 0.0, -1.0]), cdr=c))
+            for c in (0, 1)]
+    out += [(codec.decode_graph, codec.encode_graph(STAMP, _graph(), cdr=c)) for c in (0, 1)]
+    return out
+
+
+def test_cdr_writer_gives_the_bytes_rclpy_would_and_reader_decodes_bit_exact():
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import PointCloud2
+
+    for decode, m in _records_messages():
+        if isinstance(m, bytes):
+            # our serializer: rclpy reads back the message the object encoder builds
+            msg = deserialize_message(m, PointCloud2)
+            buf = m
+        else:
+            msg, buf = m, serialize_message(m)
+        cloud = codec.cloud_from_cdr(codec.schema("/sim/objects"), buf)
+        assert isinstance(cloud, codec.CdrCloud)
+        assert codec.header_ns(cloud) == codec.header_ns(msg)
+        assert (cloud.height, cloud.width, cloud.point_step, cloud.row_step, cloud.is_dense) == \
+               (msg.height, msg.width, msg.point_step, msg.row_step, msg.is_dense)
+        assert bytes(cloud.data) == bytes(msg.data)
+        a, b = decode(cloud), decode(msg)
+        for x, y in zip(a if isinstance(a, tuple) else (a,), b if isinstance(b, tuple) else (b,)):
+            if isinstance(x, np.ndarray):
+                assert x.tobytes() == y.tobytes()
+            elif not hasattr(x, "feats"):
+                assert x == y
+        if isinstance(m, bytes):  # the writer's payload equals rclpy's (padding bytes aside: Fast DDS leaves them unset)
+            assert len(m) == len(serialize_message(msg))
+
+
+def test_malformed_cdr_is_a_layout_error_and_bad_content_is_caught_as_for_messages():
+    from rclpy.serialization import serialize_message
+
+    sch = codec.schema("/sim/objects")
+    good = codec.encode_objects(STAMP, _objects(3), cdr=True)
+    for cut in (0, 3, 10, 30, 200, len(good) - 1):
+        e = _kind(codec.decode_objects, good[:cut])
+        assert e.kind == "layout" and e.topic == "/sim/objects" and "PointCloud2" in str(e)
+    # not little-endian CDR: handed to rclpy's deserialiser, which refuses garbage
+    assert _kind(codec.decode_objects, b"\x00\x00\x00\x00" + b"\xff" * 40).kind == "layout"
+    # content errors are the message path's: wrong frame, NaN
+    m = codec.encode_objects(STAMP, _objects(3))
+    m.header.frame_id = "odom"
+    assert _kind(codec.decode_objects, codec.cloud_from_cdr(sch, serialize_message(m))).kind == "frame"
+    o = _objects(3)
+    o[2, OBJ_FIELDS.index("x")] = np.nan
+    e = _kind(codec.decode_objects, codec.encode_objects(STAMP, o, cdr=True))
+    assert e.kind == "nonfinite" and "'x'" in str(e) and "point 2" in str(e)
+
+
+def test_cdr_field_list_memo_never_hides_a_changed_layout():
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import PointField
+
+    sch = codec.schema("/sim/objects")
+    codec.decode_objects(codec.encode_objects(STAMP, _objects(2), cdr=True))    # the layout is now memoised
+    m = codec.encode_objects(STAMP, _objects(2))
+    f = list(m.fields)
+    f[1] = PointField(name="q", offset=8, datatype=PointField.FLOAT64, count=1)   # same length, other name
+    m.fields = f
+    e = _kind(codec.decode_objects, codec.cloud_from_cdr(sch, serialize_message(m)))
+    assert e.kind == "layout" and "'q'" in str(e)
+    f[1] = PointField(name="x", offset=8, datatype=PointField.FLOAT32, count=1)   # same name, other type
+    m.fields = f
+    assert _kind(codec.decode_objects, codec.cloud_from_cdr(sch, serialize_message(m))).kind == "layout"
+    assert codec.decode_objects(codec.encode_objects(STAMP, _objects(2), cdr=True)).shape == (2, 12)
