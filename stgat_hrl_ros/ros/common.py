@@ -557,9 +557,12 @@ class PipelineNode(LoopNode):
         rejects; never raise. In a container a topic published in the process arrives as the
         publishing stage's value (no decode), a bridge topic is decoded once per decoder."""
         sch = codec.schema(topic)
+        raw = codec.takes_raw(sch)
 
         def cb(msg, _topic=topic):
             try:
+                if raw and isinstance(msg, bytes):  # a raw take; a local ready message is a message
+                    msg = codec.cloud_from_cdr(sch, msg) if _BUS is None else _BUS.decode_once(msg, sch.from_cdr)
                 value = decode(msg) if _BUS is None else _BUS.decode_once(msg, decode)
                 stamp = codec.header_ns(msg)
             except CodecError as e:
@@ -577,12 +580,12 @@ class PipelineNode(LoopNode):
             if not _BUS.published.get(topic) and topic not in _BUS.external:
                 # one DDS subscription per topic and process, fanned out to the local callbacks
                 _BUS.external[topic] = data_loop().subscribe(
-                    self, sch.msg_class(), topic, lambda m, _t=topic: _BUS.deliver(_t, m), sch.qos_profile())
+                    self, sch.msg_class(), topic, lambda m, _t=topic: _BUS.deliver(_t, m), sch.qos_profile(), raw=raw)
             _BUS.subs.setdefault(topic, []).append(cb)
             _BUS.vsubs.setdefault(topic, []).append(vcb)
             sub = _BusSubscription(_BUS, topic)
         else:
-            sub = data_loop().subscribe(self, sch.msg_class(), topic, cb, sch.qos_profile())
+            sub = data_loop().subscribe(self, sch.msg_class(), topic, cb, sch.qos_profile(), raw=raw)
         self._data_subs.append(sub)
         return sub
 

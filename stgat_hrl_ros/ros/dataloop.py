@@ -65,9 +65,10 @@ class DataLoop:
         return not self.context.ok() or self.context.handle is not self._handle
 
     # ---------------------------------------------------------------- registration
-    def subscribe(self, node: "LoopNode", msg_class, topic: str, callback: Callable, qos):
-        """node.create_subscription(...), taken by this loop instead of an executor."""
-        return self.adopt(node, node.create_subscription(msg_class, topic, callback, qos))
+    def subscribe(self, node: "LoopNode", msg_class, topic: str, callback: Callable, qos, raw: bool = False):
+        """node.create_subscription(...), taken by this loop instead of an executor (raw: the
+        callback gets the serialized bytes)."""
+        return self.adopt(node, node.create_subscription(msg_class, topic, callback, qos, raw=raw))
 
     def adopt(self, node: "LoopNode", sub):
         """Take over an existing subscription of `node` (e.g. its TimeSource's /clock)."""

@@ -95,7 +95,8 @@ class SimBridgeNode(LoopNode):
         self.pub_image = pub("/sim/camera/image")
         sch = codec.schema("/control/command")
         # frame path: taken by the data loop, not an executor (ros/dataloop.py)
-        self.sub_cmd = data_loop().subscribe(self, sch.msg_class(), sch.topic, self._on_command, sch.qos_profile())
+        self.sub_cmd = data_loop().subscribe(self, sch.msg_class(), sch.topic, self._on_command, sch.qos_profile(),
+                                             raw=codec.takes_raw(sch))
         dsch = codec.schema("/diagnostics")
         self.peer_ready: Dict[str, bool] = {}
         self.peer_values: Dict[str, Dict[str, str]] = {}
@@ -111,10 +112,13 @@ class SimBridgeNode(LoopNode):
     # ---------------------------------------------------------------- callbacks
     def _on_command(self, msg) -> None:
         now = time.perf_counter()
+        sch = codec.schema("/control/command")
         try:
+            if isinstance(msg, bytes):
+                msg = codec.cloud_from_cdr(sch, msg)
             cmd = codec.decode_command(msg)
         except CodecError as e:
-            self.diag.reject(codec.schema("/control/command").topic, e)
+            self.diag.reject(sch.topic, e)
             return
         s = codec.header_ns(msg)
         self.commands[s] = cmd
@@ -158,8 +162,8 @@ class SimBridgeNode(LoopNode):
             data_loop().spin_once(timeout_sec=0.05)
 
     def _publish_frame(self, stamp_ns: int, obs, episode: int, seed: int, done: int) -> None:
-        m_obj = codec.encode_objects(stamp_ns, obs.objects)
-        m_state = codec.encode_ego_state(stamp_ns, obs.t, obs.frame, episode, obs.ego)
+        m_obj = codec.encode_objects(stamp_ns, obs.objects, cdr=True)
+        m_state = codec.encode_ego_state(stamp_ns, obs.t, obs.frame, episode, obs.ego, cdr=True)
         self.published_at[stamp_ns] = time.perf_counter()
         self.pub_objects.publish(m_obj)
         self.pub_state.publish(m_state)
