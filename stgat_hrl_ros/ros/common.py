@@ -93,6 +93,16 @@ def _why(e: Exception) -> str:
     return s.splitlines()[-1] if s else type(e).__name__
 
 
+def declare_busy_poll(node: Node) -> int:
+    """The `busy_poll_us` parameter: how long the process's event loop polls before it blocks
+    (DataLoop.busy_poll; the largest value of the process's nodes counts)."""
+    us = declare(node, "busy_poll_us", 0, "[us] poll for the next message this long before blocking: keeps a "
+                 "core awake between frames (DataLoop.busy_poll; stgat-hrl-launch --busy-poll-us)",
+                 lo=0, hi=1_000_000)
+    data_loop().busy_poll(us * 1e-6)
+    return us
+
+
 def declare_dataclass(node: Node, prefix: str, cls, description: str, positive: Iterable[str] = ()) -> Any:
     """Expose every float/int field of a core parameter dataclass as `<prefix>.<field>` (defaults
     from core, so node and in-process defaults cannot differ) and build the dataclass.
@@ -536,6 +546,7 @@ class PipelineNode(LoopNode):
             _BUS.share_clock(self)
         self.adopt_clock()
         period = declare(self, "diagnostics_period_s", 1.0, "[s] wall-clock period of /diagnostics", lo=0.05, hi=60.0)
+        declare_busy_poll(self)
         self.diag = Diagnostics(self, period_s=period, warn_keys=self.warn_keys())
         self._data_subs: List = []
         self._data_pubs: List = []

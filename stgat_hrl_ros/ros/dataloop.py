@@ -59,6 +59,18 @@ class DataLoop:
         self._gc: Optional[SignalHandlerGuardCondition] = None
         self._served: List[Node] = []         # nodes whose services this loop answers
         self._service_hook: Optional[_Hook] = None
+        self.busy_poll_s = 0.0                # [s] poll this long before blocking (busy_poll)
+
+    def busy_poll(self, seconds: float) -> None:
+        """Poll the wait set (wait(0)) for up to `seconds` [s] before each blocking wait, the
+        largest value any node of the process asked for. A process that blocks sleeps its CPU
+        between frames; on this VM, when the host was quiet, the wake-up and the cold caches after
+        it cost ~0.6 ms per frame in the container (bench graph); on a contended host polling
+        gained nothing. It suits a process with a core to itself (the container), not six
+        processes on two cores; off by default (`busy_poll_us` parameter, launcher option)."""
+        if not (seconds >= 0 and math.isfinite(seconds)):
+            raise ValueError(f"busy-poll time must be >= 0 s, got {seconds}")
+        self.busy_poll_s = max(self.busy_poll_s, float(seconds))
 
     def stale(self) -> bool:
         """The rclpy context this loop was made for is gone (shut down / re-initialised)."""
@@ -133,8 +145,41 @@ class DataLoop:
         """Wait up to timeout_sec [s] (less if a hook is due), run the callbacks of the messages
         that arrived and the hooks that are due. Returns the number of messages taken."""
         now = time.monotonic()
-        due = min((h.due for h in self._hooks), default=math.inf)
+        due = min((h.due for h in self._hooks if h.active), default=math.inf)
         wait = max(0.0, min(float(timeout_sec), due - now))
+        n = self._poll(min(wait, self.busy_poll_s)) if self.busy_poll_s > 0 else 0
+        if not n:
+            n = self._wait_and_take(max(0.0, wait - self.busy_poll_s) if self.busy_poll_s > 0 else wait)
+        if self._hooks:
+            now = time.monotonic()
+            for h in list(self._hooks):
+                if h.active and now >= h.due:
+                    # fixed rate without bursts after a long callback
+                    h.due = max(h.due + h.period, now)
+                    h.fn()
+            self._hooks = [h for h in self._hooks if h.active]
+        return n
+
+    def _take(self, s, cb) -> int:
+        with s.handle:
+            got = s.handle.take_message(s.msg_type, s.raw)
+        if got is None:
+            return 0
+        cb(got[0])
+        return 1
+
+    def _poll(self, seconds: float) -> int:
+        """Poll (see busy_poll): zero-timeout waits until something came or `seconds` [s] passed.
+        A zero-timeout rmw wait still parks the thread for the kernel's timer slack (~60 us a call
+        here, ~25 % on-CPU), which keeps the process from a deep sleep without starving the DDS
+        threads; a tight loop of takes instead (100 % CPU) gave a worse p99 (bench graph, 2 runs each)."""
+        end = time.perf_counter() + seconds
+        while True:
+            n = self._wait_and_take(0.0)
+            if n or time.perf_counter() >= end:
+                return n
+
+    def _wait_and_take(self, wait: float) -> int:
         if self._ws is None:
             if self._gc is None:
                 self._gc = SignalHandlerGuardCondition(self.context)
@@ -151,19 +196,7 @@ class DataLoop:
         if ready:
             for s, cb, _ in subs:
                 if s.handle.pointer in ready:
-                    with s.handle:
-                        got = s.handle.take_message(s.msg_type, s.raw)
-                    if got is not None:
-                        n += 1
-                        cb(got[0])
-        if self._hooks:
-            now = time.monotonic()
-            for h in list(self._hooks):
-                if h.active and now >= h.due:
-                    # fixed rate without bursts after a long callback
-                    h.due = max(h.due + h.period, now)
-                    h.fn()
-            self._hooks = [h for h in self._hooks if h.active]
+                    n += self._take(s, cb)
         return n
 
     def spin(self) -> None:

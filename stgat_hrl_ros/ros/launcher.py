@@ -116,7 +116,7 @@ class GraphLauncher:
                  sensor: str = "front", overrides: Optional[Dict[str, Dict[str, object]]] = None,
                  max_restarts: int = 3, log_dir: Optional[str] = None, env: Optional[Dict[str, str]] = None,
                  verbose: bool = True, stop_timeout: float = 5.0, container: bool = False,
-                 memory_s: Optional[float] = None):
+                 memory_s: Optional[float] = None, busy_poll_us: Optional[int] = None):
         if policy not in POLICY_PARAMS:
             raise ValueError(f"policy {policy!r} has no node graph; available: {sorted(POLICY_PARAMS)}")
         self.scenario, self.episodes, self.seed_start = scenario, int(episodes), int(seed_start)
@@ -135,6 +135,11 @@ class GraphLauncher:
         self.procs: Dict[str, subprocess.Popen] = {}
         # container: the five stage nodes in one process (ros/container.py), the bridge apart
         self.units = ((CONTAINER,) if container else STAGES)
+        # the stage nodes' busy_poll_us (ros/dataloop.py): off unless asked for -- it saved ~0.6 ms a
+        # frame in the container on a quiet machine and nothing on a contended one (worse p99)
+        if busy_poll_us is not None and busy_poll_us < 0:
+            raise ValueError(f"busy_poll_us must be >= 0, got {busy_poll_us}")
+        self.busy_poll_us = busy_poll_us
         self.restarts: Dict[str, int] = {n: 0 for n in self.units + (BRIDGE,)}
         self._tmp = tempfile.TemporaryDirectory(prefix="stgat_hrl_launch_")
         self._logs: List = []
@@ -153,6 +158,9 @@ class GraphLauncher:
         if self.vehicles is not None:
             node_params[BRIDGE]["vehicles"] = int(self.vehicles)
         node_params["perception_node"]["sensor"] = self.sensor
+        if self.busy_poll_us is not None:
+            for n in STAGES:
+                node_params[n]["busy_poll_us"] = int(self.busy_poll_us)
         if self.memory_s is not None:
             node_params["perception_node"]["memory_s"] = float(self.memory_s)
             node_params[BRIDGE]["memory_s"] = float(self.memory_s)
@@ -291,6 +299,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log-dir", default=None, help="write each node's output to <dir>/<node>.log")
     p.add_argument("--container", action="store_true",
                    help="run the five stage nodes in one process (ros/container.py); the bridge stays separate")
+    p.add_argument("--busy-poll-us", type=int, default=None,
+                   help="[us] stage nodes poll this long for the next frame before they block (keeps their "
+                        "core awake; try 3000 with --container, which has a core to itself; default: the "
+                        "parameter files' 0)")
     return p
 
 
@@ -308,7 +320,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     lau = GraphLauncher(args.scenario, args.episodes, args.seed_start, args.json or None, policy=args.policy,
                         params_files=args.params_file, vehicles=args.vehicles, sensor=args.sensor, overrides=ov,
                         max_restarts=args.max_restarts, log_dir=args.log_dir, container=args.container,
-                        memory_s=args.memory_s)
+                        memory_s=args.memory_s, busy_poll_us=args.busy_poll_us)
     rc = lau.run()
     if rc == 0 and args.json:
         with open(args.json) as fh:

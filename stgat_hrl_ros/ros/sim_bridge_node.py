@@ -25,7 +25,7 @@ from ..core.sensor import TRACK_MEMORY_S
 from ..core.types import safe_command
 from . import codec
 from .codec import CodecError
-from .common import STAGE_NODES, Diagnostics, all_matched, create_publisher, declare, run_node
+from .common import STAGE_NODES, Diagnostics, all_matched, create_publisher, declare, declare_busy_poll, run_node
 from .dataloop import LoopNode, data_loop
 
 
@@ -68,6 +68,7 @@ class SimBridgeNode(LoopNode):
                           lo=0.0, hi=60.0)
         self.latency_log = p("latency_log", "", "path: per-frame publish->command latencies [ms] as JSON ('' = off)")
         period = p("diagnostics_period_s", 1.0, "[s] wall-clock period of /diagnostics", lo=0.05, hi=60.0)
+        declare_busy_poll(self)
         self.require_nodes = [n for n in self.require_nodes if n]
 
         from ..sim import make_env

@@ -40,6 +40,26 @@ print("LOOP_TOOK", len(got), got[0].frame_id if got else None)
 while time.monotonic() - t0 < 1.0:
     loop.spin_once(0.05)
 print("TICKS", len(ticks))
+# busy poll: the loop burns CPU for the poll time, then blocks for the rest of the wait
+for h in loop._hooks:
+    h.cancel()                    # no hook due: spin_once waits its whole timeout
+def timed_spin(timeout):
+    c0, w0 = time.process_time(), time.monotonic()
+    n = loop.spin_once(timeout)
+    return n, time.process_time() - c0, time.monotonic() - w0
+_, cpu_block, wall_block = timed_spin(0.3)
+loop.busy_poll(0.2)
+loop.busy_poll(0.001)             # the largest request counts
+_, cpu_poll, wall_poll = timed_spin(0.3)
+pub.publish(Header(frame_id="b"))
+n_poll, _, wall_msg = timed_spin(2.0)
+print("POLL", loop.busy_poll_s, round(cpu_block, 3), round(wall_block, 3), round(cpu_poll, 3), round(wall_poll, 3),
+      n_poll, got[-1].frame_id, round(wall_msg, 3))
+try:
+    loop.busy_poll(-1.0)
+except ValueError as e:
+    print("POLL_REFUSED", ">= 0" in str(e))
+loop.busy_poll_s = 0.0
 try:
     loop.every(0.0, lambda: None)
 except ValueError as e:
@@ -74,6 +94,17 @@ def test_hooks_run_at_their_period(out):
     ticks = int(out.split("TICKS ")[1].split()[0])
     assert 15 <= ticks <= 23, out     # a 0.05 s hook over 1.0 s of spinning; a catch-up burst for the
                                       # 0.5 s it was not spun would add ~10
+
+
+def test_busy_poll_spends_cpu_then_blocks_and_still_delivers(out):
+    vals = out.split("POLL ")[1].split()
+    poll_s, cpu_block, wall_block, cpu_poll, wall_poll = map(float, vals[:5])
+    assert poll_s == 0.2, out
+    assert 0.25 <= wall_block <= 0.8 and cpu_block < 0.01, out     # a plain wait sleeps
+    # 0.2 s of zero-timeout polls (~25 % on-CPU here: rmw parks each in the timer slack), then blocked
+    assert 0.25 <= wall_poll <= 0.8 and cpu_poll >= 0.02, out
+    assert vals[5] == "1" and vals[6] == "b" and float(vals[7]) < 1.0, out
+    assert "POLL_REFUSED True" in out, out
 
 
 def test_bad_hook_period_refused_and_destroy_cleans_up(out):

@@ -88,7 +88,8 @@ def test_ctrl_c_stops_every_node(tmp_path):
 
 def test_container_layout_reproduces_the_in_process_episode(tmp_path, rclpy_node):
     """--container: the five stage nodes in one process (LocalBus between them), same results bit
-    for bit, and an outside subscriber still receives the in-process topics on DDS."""
+    for bit (with the loop's busy poll on), and an outside subscriber still receives the
+    in-process topics on DDS."""
     from stgat_hrl_ros.core.stack import ClassicalStack
     from stgat_hrl_ros.sim import make_env
 
@@ -104,7 +105,7 @@ def test_container_layout_reproduces_the_in_process_episode(tmp_path, rclpy_node
     over.write_text("sim_bridge_node:\n  ros__parameters:\n    time_limit_s: 6.0\n    settle_s: 3.0\n")
     cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", "fiveway", "--episodes", "1",
            "--seed-start", "11", "--json", str(tmp_path / "c.json"), "--params-file", str(over), "--no-camera",
-           "--container"]
+           "--container", "--busy-poll-us", "3000"]   # polling the wait set must not change a bit
     p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines = []
     threading.Thread(target=lambda: lines.extend(iter(p.stdout.readline, "")), daemon=True).start()
@@ -153,3 +154,22 @@ def test_container_nodes_share_one_clock_subscription():
     loop (no executor sees a /clock subscription), and every node's clock follows it."""
     out = subprocess.run([sys.executable, "-c", _CLOCKS], capture_output=True, text=True, timeout=120)
     assert "CLOCK_SUBS 1 EXECUTOR_SUBS 0 AT_42 5" in out.stdout, out.stdout + out.stderr[-2000:]
+
+
+def test_busy_poll_option_reaches_every_stage_node_and_only_them(tmp_path):
+    import pytest
+    import yaml
+
+    from stgat_hrl_ros.ros.launcher import STAGES, GraphLauncher
+
+    def params(**kw):
+        lau = GraphLauncher("roundabout", 1, 0, str(tmp_path / "x.json"), verbose=False, **kw)
+        return yaml.safe_load(open(lau._override_file()))
+
+    doc = params(busy_poll_us=3000, container=True)
+    assert all(doc[n]["ros__parameters"]["busy_poll_us"] == 3000 for n in STAGES)
+    assert "busy_poll_us" not in doc["sim_bridge_node"]["ros__parameters"]
+    default = params()                                   # default: the parameter files' value (0)
+    assert all("busy_poll_us" not in default.get(n, {}).get("ros__parameters", {}) for n in STAGES)
+    with pytest.raises(ValueError, match="busy_poll_us"):
+        params(busy_poll_us=-1)
