@@ -5,7 +5,12 @@ command stamped k arriving back in the bridge (both read from one process's perf
 through perception -> prediction -> planner -> risk -> controller, each a separate process
 (`--layout processes`) or the five in one container process (`--layout container`).
 In-process latency = `ClassicalStack.act(obs)` on the same frames (same seeds, same vehicles; the
-graph reproduces those episodes bit for bit, so both sides see identical inputs).
+graph reproduces those episodes bit for bit, so both sides see identical inputs), measured twice:
+alone in this process before the graph runs, and interleaved -- the bridge calls its own
+in-process copy of the stack on every frame just before publishing it (`latency_baseline`), so
+both numbers of a ratio are sampled under the same machine load, frame by frame (this VM's speed
+drifts by up to 1.7x between runs a minute apart). The ratios use the interleaved baseline; the
+bridge also counts frames where the in-process command differs from the graph's (must be 0).
 """
 from __future__ import annotations
 
@@ -150,11 +155,12 @@ def graph(scenario: str, vehicles: int, seeds: List[int], log_dir=None, containe
     with tempfile.TemporaryDirectory(prefix="bench_graph_") as tmp:
         lat = Path(tmp) / "latency.json"
         rec = run_graph(scenario, "classical", len(seeds), seeds[0], str(Path(tmp) / "eval.json"), vehicles=vehicles,
-                        overrides={"sim_bridge_node": {"latency_log": str(lat)},
+                        overrides={"sim_bridge_node": {"latency_log": str(lat), "latency_baseline": True},
                                    "prediction_node": {"marker_period": 0}},
                         camera=False, log_dir=log_dir, verbose=False, container=container)
         data = json.loads(lat.read_text())
-    return {"latency_ms": data["latency_ms"], "record": rec}
+    return {"latency_ms": data["latency_ms"], "in_process_ms": data["in_process_ms"],
+            "in_process_mismatches": data["in_process_mismatches"], "record": rec}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -172,16 +178,22 @@ def run(args: argparse.Namespace) -> int:
            "round_trip_baseline_dataloop": rtt_loop}
     print(f"bench graph: {args.scenario}, {args.vehicles} vehicles, seeds {seeds[0]}..{seeds[-1]} "
           f"({len(seeds)} episodes), cpu cores {os.cpu_count()}")
-    print(f"  in-process ClassicalStack.act(obs):                  p50 {rin['p50_ms']:7.3f} ms  p99 "
+    print(f"  in-process ClassicalStack.act(obs), alone:           p50 {rin['p50_ms']:7.3f} ms  p99 "
           f"{rin['p99_ms']:7.3f} ms  (n = {rin['n']})")
     for lay in layouts:
         g = graph(args.scenario, args.vehicles, seeds, args.log_dir, container=(lay == "container"))
-        rg = _pct(g["latency_ms"])
-        ratio = {"p50": rg["p50_ms"] / rin["p50_ms"], "p99": rg["p99_ms"] / rin["p99_ms"]}
-        out[f"graph_{lay}"] = dict(rg, ratio=ratio, sync_timeouts=g["record"]["graph"]["sync_timeouts"],
+        rg, rb = _pct(g["latency_ms"]), _pct(g["in_process_ms"])
+        ratio = {"p50": rg["p50_ms"] / rb["p50_ms"], "p99": rg["p99_ms"] / rb["p99_ms"]}
+        out[f"graph_{lay}"] = dict(rg, ratio=ratio, in_process_interleaved=rb,
+                                   ratio_vs_alone={"p50": rg["p50_ms"] / rin["p50_ms"],
+                                                   "p99": rg["p99_ms"] / rin["p99_ms"]},
+                                   in_process_mismatches=g["in_process_mismatches"],
+                                   sync_timeouts=g["record"]["graph"]["sync_timeouts"],
                                    outcomes=[d["outcome"] for d in g["record"]["episodes_detail"]])
         print(f"  graph ({lay:9s}) frame k published -> command k: p50 {rg['p50_ms']:7.3f} ms  p99 "
-              f"{rg['p99_ms']:7.3f} ms  (n = {rg['n']}, sync timeouts {g['record']['graph']['sync_timeouts']})"
+              f"{rg['p99_ms']:7.3f} ms  (n = {rg['n']}, sync timeouts {g['record']['graph']['sync_timeouts']})")
+        print(f"    in-process, interleaved in the bridge:             p50 {rb['p50_ms']:7.3f} ms  p99 "
+              f"{rb['p99_ms']:7.3f} ms  (n = {rb['n']}, commands differing {g['in_process_mismatches']})"
               f"  ratio p50 {ratio['p50']:.2f}  p99 {ratio['p99']:.2f}")
     print(f"  targets: p50 <= {TARGETS['p50_ms']} ms, p99 <= {TARGETS['p99_ms']} ms, ratio <= {TARGETS['ratio']}")
     load = os.getloadavg()

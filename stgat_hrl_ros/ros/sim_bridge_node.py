@@ -67,6 +67,9 @@ class SimBridgeNode(LoopNode):
         self.memory_s = p("memory_s", TRACK_MEMORY_S, "[s] perception track memory recorded in the evaluation record",
                           lo=0.0, hi=60.0)
         self.latency_log = p("latency_log", "", "path: per-frame publish->command latencies [ms] as JSON ('' = off)")
+        self.latency_baseline = p("latency_baseline", False,
+                                  "with latency_log: also time the `policy` stack called in-process on each frame, "
+                                  "just before the frame is published (same inputs, same machine load; bench graph)")
         period = p("diagnostics_period_s", 1.0, "[s] wall-clock period of /diagnostics", lo=0.05, hi=60.0)
         declare_busy_poll(self)
         self.require_nodes = [n for n in self.require_nodes if n]
@@ -109,6 +112,9 @@ class SimBridgeNode(LoopNode):
         self.latest_cmd: Optional[tuple] = None     # (stamp_ns, cmd, wall time)
         self.published_at: Dict[int, float] = {}
         self.latencies_ms: List[float] = []
+        self.baseline_ms: List[float] = []          # latency_baseline: in-process act() per frame [ms]
+        self.baseline_mismatches = 0                # frames whose in-process command != the graph's
+        self._baseline = None
 
     # ---------------------------------------------------------------- callbacks
     def _on_command(self, msg) -> None:
@@ -161,6 +167,16 @@ class SimBridgeNode(LoopNode):
                                         f"{'' if own else ' (no /control/command publisher)'}")
                 return False
             data_loop().spin_once(timeout_sec=0.05)
+
+    def _time_baseline(self, obs) -> Optional[np.ndarray]:
+        """latency_baseline: the in-process stack's act(obs) on this frame, timed [ms]; its command
+        (the graph must send the same one: counted if not)."""
+        if self._baseline is None:
+            return None
+        t0 = time.perf_counter()
+        cmd = self._baseline.act(obs)
+        self.baseline_ms.append((time.perf_counter() - t0) * 1e3)
+        return np.asarray(cmd, dtype=np.float64)
 
     def _publish_frame(self, stamp_ns: int, obs, episode: int, seed: int, done: int) -> None:
         m_obj = codec.encode_objects(stamp_ns, obs.objects, cdr=True)
@@ -231,17 +247,25 @@ class SimBridgeNode(LoopNode):
             self.pub_route.publish(path)
             self.pub_route_info.publish(rinfo)
             self.diag.values.update(episode=str(e), seed=str(seed))
+            if self.latency_log and self.latency_baseline:
+                from ..policies import make_driver
+
+                self._baseline = make_driver(self.policy, self.scenario, self.sensor, self.memory_s)
+                self._baseline.reset(info["route"], seed)
             steps = 0
             digest = hashlib.sha256()
             tick = time.monotonic()
             while True:
                 stamp = base_ns + codec.seconds_to_ns(obs.t)
+                base_cmd = self._time_baseline(obs)
                 self._publish_frame(stamp, obs, e, seed, len(details))
                 if self.mode == "synchronous":
                     cmd = self._command_sync(stamp)
                 else:
                     tick += period
                     cmd = self._command_real_time(stamp, tick)
+                if base_cmd is not None and not np.array_equal(base_cmd, cmd):
+                    self.baseline_mismatches += 1
                 self.commands = {s: c for s, c in self.commands.items() if s > stamp}
                 digest.update(np.ascontiguousarray(cmd, dtype=np.float64).tobytes())
                 obs, _, terminated, truncated, info = self.env.step(cmd)
@@ -284,7 +308,8 @@ class SimBridgeNode(LoopNode):
             log.info(f"wrote {self.results_json}")
         if self.latency_log:
             atomic_write_json(self.latency_log, {"latency_ms": self.latencies_ms, "vehicles": self.vehicles,
-                                                 "scenario": self.scenario})
+                                                 "scenario": self.scenario, "in_process_ms": self.baseline_ms,
+                                                 "in_process_mismatches": self.baseline_mismatches})
         return 0
 
 
