@@ -127,6 +127,8 @@ class TopicSchema:
         self._hi = np.array([f.hi for f in self.fields])
         self._has_range = bool(np.any(np.isfinite(self._lo)) or np.any(np.isfinite(self._hi)))
         self._int_idx = np.array([self.col[f.name] for f in self.fields if f.integer], dtype=np.intp)
+        # every field float and finite-only (no allow_inf / nullable): _validate_table's fast path applies
+        self._plain = len(self._finite_idx) == len(self.fields)
 
     def from_cdr(self, buf):
         """cloud_from_cdr(self, buf)."""
@@ -475,6 +477,14 @@ def _validate_table(sch: TopicSchema, a: np.ndarray) -> None:
     inside [lo, hi], integral where integer."""
     if a.size == 0:
         return
+    if sch._plain and np.isfinite(a).all() and (a >= sch._lo).all() and (a <= sch._hi).all():
+        # the common case in a few whole-array passes; anything wrong is located below
+        ii = sch._int_idx
+        if not len(ii):
+            return
+        v = a[:, ii]
+        if (v == np.rint(v)).all():
+            return
     fin = sch._finite_idx
     if len(fin) and not np.isfinite(a[:, fin]).all():
         bad = ~np.isfinite(a[:, fin])
@@ -558,7 +568,7 @@ def decode_objects(msg) -> np.ndarray:
     """(N, len(OBJ_FIELDS)) float64, rows sorted by id (checked)."""
     sch = schema(_OBJECTS)
     a = decode_records(sch, msg, height=1)
-    if len(a) > 1 and np.any(np.diff(a[:, 0]) <= 0):
+    if len(a) > 1 and (a[1:, 0] <= a[:-1, 0]).any():
         raise CodecError(sch.topic, "value", "ids must be strictly ascending")
     return a
 

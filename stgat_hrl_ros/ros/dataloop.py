@@ -53,7 +53,8 @@ class DataLoop:
     def __init__(self, context=None):
         self.context = context or rclpy.get_default_context()
         self._handle = self.context.handle
-        self._subs: List = []                 # (subscription, callback, owner node)
+        self._subs: List = []                 # (subscription, callback, owner node); late ones last
+        self._late = set()                    # subscriptions whose callbacks run after the others
         self._hooks: List[_Hook] = []
         self._ws = None
         self._gc: Optional[SignalHandlerGuardCondition] = None
@@ -82,10 +83,18 @@ class DataLoop:
         callback gets the serialized bytes)."""
         return self.adopt(node, node.create_subscription(msg_class, topic, callback, qos, raw=raw))
 
-    def adopt(self, node: "LoopNode", sub):
-        """Take over an existing subscription of `node` (e.g. its TimeSource's /clock)."""
+    def adopt(self, node: "LoopNode", sub, late: bool = False):
+        """Take over an existing subscription of `node` (e.g. its TimeSource's /clock). late: when
+        several messages are ready at once, this one's callback runs after the others' (the bridge
+        publishes /clock right after a frame's data; the frame should not wait for it)."""
         node.loop_subs.add(sub)
-        self._subs.append((sub, sub.callback, node))
+        entry = (sub, sub.callback, node)
+        if late:
+            self._late.add(sub)
+            self._subs.append(entry)
+        else:
+            first_late = next((i for i, (s, _, _) in enumerate(self._subs) if s in self._late), len(self._subs))
+            self._subs.insert(first_late, entry)
         self._ws = None
         return sub
 
@@ -102,6 +111,7 @@ class DataLoop:
         keep = [(s, cb, o) for s, cb, o in self._subs if s is not sub and (node is None or o is not node)]
         if len(keep) != len(self._subs):
             self._subs, self._ws = keep, None
+            self._late &= {s for s, _, _ in keep}
         if node is not None:
             self._served = [n for n in self._served if n is not node]
             for h in self._hooks:
@@ -223,7 +233,7 @@ class LoopNode(Node):
         ts = getattr(self, "_time_source", None)
         sub = getattr(ts, "_clock_sub", None)
         if sub is not None and sub not in self.loop_subs:
-            data_loop().adopt(self, sub)
+            data_loop().adopt(self, sub, late=True)
 
     def destroy_subscription(self, subscription) -> bool:
         if subscription in self.loop_subs:
