@@ -288,8 +288,8 @@ class CdrCloud(NamedTuple):
     """A sensor_msgs/PointCloud2 read straight from its serialized (CDR) bytes, as a raw
     subscription takes it: the attributes decode_records and header_ns read, `data` a memoryview
     into the bytes. Why by hand: rclpy's deserialisation builds a Python message (one object per
-    PointField) and costs ~50 us per cloud here, 2-3 times this reader, on every frame of every
-    stage (nothing on PyPI reads a CDR sequence into a numpy view)."""
+    PointField): 39 us for a 20-vehicle /sim/objects cloud here against 4 us for this reader, on
+    every frame of every stage (nothing maintained reads a CDR sequence into a numpy view)."""
     header: CdrHeader
     height: int
     width: int
@@ -363,8 +363,9 @@ def _cdr_layout_bytes(sch: TopicSchema) -> Tuple[bytes, bytes]:
 
 
 def cloud_to_cdr(sch: TopicSchema, stamp_ns: int, data: bytes, height: int, width: int) -> bytes:
-    """The serialized PointCloud2 of encode_records (little-endian plain CDR, byte for byte what
-    rclpy's serialize_message writes for that message; checked by the tests)."""
+    """The serialized PointCloud2 of encode_records: little-endian plain CDR, what rclpy's
+    serialize_message writes for that message except the padding bytes (Fast DDS leaves those
+    unset; ours are zero). The tests deserialize it with rclpy and compare the messages."""
     frame, fields = _cdr_layout_bytes(sch)
     ns = int(stamp_ns)
     return b"".join((_CDR_LE, b"\x00\x00", _STAMP.pack(ns // NS_PER_S, ns % NS_PER_S), frame,
@@ -388,8 +389,8 @@ def takes_raw(sch: TopicSchema) -> bool:
 
 
 def cloud_from_cdr(sch: TopicSchema, buf):
-    """Serialized sensor_msgs/PointCloud2 -> CdrCloud (little-endian plain CDR, the encoding Fast DDS
-    and Cyclone write on this hardware), or the rclpy message for any other encapsulation.
+    """Serialized sensor_msgs/PointCloud2 -> CdrCloud (little-endian plain CDR, what Fast DDS writes
+    on a little-endian machine), or the rclpy message for any other encapsulation.
     Raises CodecError(kind='layout') on bytes that are not a PointCloud2."""
     try:
         if buf[:2] != _CDR_LE:

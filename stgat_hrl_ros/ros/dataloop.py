@@ -17,6 +17,9 @@ process of the graph once or twice, so the executor was most of the graph's late
 - runs periodic hooks on the steady clock between waits (Diagnostics' 1 Hz report and readiness
   check, the controller's stale-input watchdog), so every callback of the data path runs in one
   thread, in arrival order, with no locks;
+- when several messages are ready at once, runs the callbacks of `late` subscriptions (the
+  /clock of every LoopNode) after the others, so a frame's data is not kept waiting;
+- optionally polls before it blocks (`busy_poll`, the nodes' `busy_poll_us`), off by default;
 - answers the nodes' parameter services every 0.1 s from their own small wait set
   (`serve`, `spin_node`). There is no rclpy executor in a node process any more: a user's
   rclpy timer added to one of these nodes would not fire (use `data_loop().every`).

@@ -40,6 +40,22 @@ print("LOOP_TOOK", len(got), got[0].frame_id if got else None)
 while time.monotonic() - t0 < 1.0:
     loop.spin_once(0.05)
 print("TICKS", len(ticks))
+# a late subscription's callback runs after the others when both are ready in one wait
+order = []
+late_sub = node.create_subscription(Header, "/dataloop_late", lambda m: order.append("late"), 10)
+loop.adopt(node, late_sub, late=True)
+loop.subscribe(node, Header, "/dataloop_early", lambda m: order.append("early"), 10)
+pub_late = src.create_publisher(Header, "/dataloop_late", 10)
+pub_early = src.create_publisher(Header, "/dataloop_early", 10)
+end = time.monotonic() + 20
+while (pub_late.get_subscription_count() == 0 or pub_early.get_subscription_count() == 0) and time.monotonic() < end:
+    time.sleep(0.02)
+time.sleep(0.3)
+pub_late.publish(Header())
+pub_early.publish(Header())
+time.sleep(0.3)                  # both arrive before the loop waits
+loop.spin_once(0.5)
+print("ORDER", ",".join(order))
 # busy poll: the loop burns CPU for the poll time, then blocks for the rest of the wait
 for h in loop._hooks:
     h.cancel()                    # no hook due: spin_once waits its whole timeout
@@ -105,6 +121,10 @@ def test_busy_poll_spends_cpu_then_blocks_and_still_delivers(out):
     assert 0.25 <= wall_poll <= 0.8 and cpu_poll >= 0.02, out
     assert vals[5] == "1" and vals[6] == "b" and float(vals[7]) < 1.0, out
     assert "POLL_REFUSED True" in out, out
+
+
+def test_late_subscription_runs_after_the_frame_data(out):
+    assert "ORDER early,late" in out, out
 
 
 def test_bad_hook_period_refused_and_destroy_cleans_up(out):
