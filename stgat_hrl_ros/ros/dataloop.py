@@ -70,8 +70,8 @@ class DataLoop:
         largest value any node of the process asked for. A process that blocks sleeps its CPU
         between frames; on this VM, when the host was quiet, the wake-up and the cold caches after
         it cost ~0.6 ms per frame in the container (bench graph); on a contended host polling
-        gained nothing. It suits a process with a core to itself (the container), not six
-        processes on two cores; off by default (`busy_poll_us` parameter, launcher option)."""
+        gained nothing measurable, and six polling processes on two cores lost 1.3-1.9 ms. Off by
+        default (`busy_poll_us` parameter, launcher option)."""
         if not (seconds >= 0 and math.isfinite(seconds)):
             raise ValueError(f"busy-poll time must be >= 0 s, got {seconds}")
         self.busy_poll_s = max(self.busy_poll_s, float(seconds))

@@ -136,7 +136,8 @@ class GraphLauncher:
         # container: the five stage nodes in one process (ros/container.py), the bridge apart
         self.units = ((CONTAINER,) if container else STAGES)
         # the stage nodes' busy_poll_us (ros/dataloop.py): off unless asked for -- it saved ~0.6 ms a
-        # frame in the container on a quiet machine and nothing on a contended one (worse p99)
+        # frame in the container on a quiet host, nothing on a contended one, and costs the
+        # six-process layout 1.3-1.9 ms (README "Node graph")
         if busy_poll_us is not None and busy_poll_us < 0:
             raise ValueError(f"busy_poll_us must be >= 0, got {busy_poll_us}")
         self.busy_poll_us = busy_poll_us
