@@ -24,3 +24,19 @@ def test_bench_graph_ratio_uses_the_interleaved_in_process_baseline(tmp_path):
     assert abs(g["ratio_vs_alone"]["p50"] - g["p50_ms"] / rec["in_process"]["p50_ms"]) < 1e-9
     assert 0 < base["p50_ms"] < g["p50_ms"]       # the graph adds at least a DDS round trip
     assert "interleaved in the bridge" in r.stdout and "commands differing 0" in r.stdout
+
+
+def test_bridge_counts_frames_where_its_in_process_stack_disagrees_with_the_graph(tmp_path):
+    """The mismatch counter is live: a bridge whose in-process copy is another policy (idm) than the
+    graph's stages (classical) must see different commands."""
+    from stgat_hrl_ros.ros.launcher import run_graph
+
+    lat = tmp_path / "lat.json"
+    rec = run_graph("fiveway", "classical", 1, 11, str(tmp_path / "e.json"),
+                    overrides={"sim_bridge_node": {"latency_log": str(lat), "latency_baseline": True,
+                                                   "policy": "idm", "time_limit_s": 4.0}},
+                    verbose=False)
+    data = json.loads(lat.read_text())
+    frames = rec["graph"]["frames"]
+    assert len(data["latency_ms"]) == len(data["in_process_ms"]) == frames > 10
+    assert 0 < data["in_process_mismatches"] <= frames
