@@ -308,7 +308,6 @@ _U32X2 = struct.Struct("<II")
 _U32X3 = struct.Struct("<III")
 _FIELD_TAIL = struct.Struct("<IB")     # offset, datatype (count follows 4-aligned)
 _CDR_LE = b"\x00\x01"                 # encapsulation: plain CDR, little endian (what Fast DDS writes)
-_FIELDS_SEEN: Dict[Tuple[int, bytes], Tuple[CdrField, ...]] = {}   # (alignment, field bytes) -> fields
 
 
 def _cdr_string(buf, pos: int) -> Tuple[str, int]:
@@ -319,17 +318,16 @@ def _cdr_string(buf, pos: int) -> Tuple[str, int]:
     return bytes(buf[pos + 4:pos + 3 + n]).decode("utf-8"), pos + 4 + n
 
 
-def _cdr_fields(buf, pos: int) -> Tuple[Tuple[CdrField, ...], int]:
-    """The PointField sequence starting at pos (its length word). Layouts repeat from message to
-    message, so a sequence already seen (same bytes at the same alignment) is not parsed again."""
+def _cdr_fields(sch: TopicSchema, buf, pos: int) -> Tuple[Tuple[CdrField, ...], int]:
+    """The PointField sequence starting at pos (its length word, always 4-aligned). When it is
+    byte for byte the schema's own sequence (what cloud_to_cdr writes) it is not parsed."""
+    _, expected, fields = _cdr_layout(sch)
+    if buf[pos:pos + len(expected)] == expected:
+        return fields, pos + len(expected)
     (n,) = _U32.unpack_from(buf, pos)
-    # the bytes of a field list seen before: compare them instead of parsing
-    for (align, raw), fields in _FIELDS_SEEN.items():
-        if align == pos % 4 and len(fields) == n and buf[pos:pos + len(raw)] == raw:
-            return fields, pos + len(raw)
-    start, p, out = pos, pos + 4, []
     if n > 65535:
         raise ValueError(f"{n} fields")
+    p, out = pos + 4, []
     for _ in range(n):
         name, p = _cdr_string(buf, p)
         p += -p % 4
@@ -339,15 +337,13 @@ def _cdr_fields(buf, pos: int) -> Tuple[Tuple[CdrField, ...], int]:
         (count,) = _U32.unpack_from(buf, p)
         p += 4
         out.append(CdrField(name, offset, datatype, count))
-    fields = tuple(out)
-    if len(_FIELDS_SEEN) < 64:
-        _FIELDS_SEEN[(start % 4, bytes(buf[start:p]))] = fields
-    return fields, p
+    return tuple(out), p
 
 
-def _cdr_layout_bytes(sch: TopicSchema) -> Tuple[bytes, bytes]:
+def _cdr_layout(sch: TopicSchema) -> Tuple[bytes, bytes, Tuple[CdrField, ...]]:
     """The constant parts of this schema's serialized clouds: frame_id (at body offset 8, so its
-    padding is fixed) and the PointField sequence (always 4-aligned after height and width)."""
+    padding is fixed), the PointField sequence (always 4-aligned after height and width) and
+    that sequence as CdrFields."""
     cached = getattr(sch, "_cdr_layout", None)
     if cached is None:
         def string(x: str) -> bytes:
@@ -358,7 +354,7 @@ def _cdr_layout_bytes(sch: TopicSchema) -> Tuple[bytes, bytes]:
         fields = [_U32.pack(len(sch.point_fields))]
         for name, offset, datatype, count in sch.point_fields:
             fields += [string(name), _FIELD_TAIL.pack(offset, datatype), b"\x00" * 3, _U32.pack(count)]
-        cached = sch._cdr_layout = (frame, b"".join(fields))
+        cached = sch._cdr_layout = (frame, b"".join(fields), tuple(CdrField(*f) for f in sch.point_fields))
     return cached
 
 
@@ -366,7 +362,7 @@ def cloud_to_cdr(sch: TopicSchema, stamp_ns: int, data: bytes, height: int, widt
     """The serialized PointCloud2 of encode_records: little-endian plain CDR, what rclpy's
     serialize_message writes for that message except the padding bytes (Fast DDS leaves those
     unset; ours are zero). The tests deserialize it with rclpy and compare the messages."""
-    frame, fields = _cdr_layout_bytes(sch)
+    frame, fields, _ = _cdr_layout(sch)
     ns = int(stamp_ns)
     return b"".join((_CDR_LE, b"\x00\x00", _STAMP.pack(ns // NS_PER_S, ns % NS_PER_S), frame,
                      _U32X2.pack(height, width), fields, b"\x00\x00\x00\x00",
@@ -407,7 +403,7 @@ def cloud_from_cdr(sch: TopicSchema, buf):
         p = 12 + n
         p += -p % 4
         height, width = _U32X2.unpack_from(body, p)
-        fields, p = _cdr_fields(body, p + 8)
+        fields, p = _cdr_fields(sch, body, p + 8)
         is_bigendian = body[p]
         p += 1
         p += -p % 4

@@ -316,12 +316,12 @@ def test_malformed_cdr_is_a_layout_error_and_bad_content_is_caught_as_for_messag
     assert e.kind == "nonfinite" and "'x'" in str(e) and "point 2" in str(e)
 
 
-def test_cdr_field_list_memo_never_hides_a_changed_layout():
+def test_cdr_field_list_fast_path_never_hides_a_changed_layout():
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import PointField
 
     sch = codec.schema("/sim/objects")
-    codec.decode_objects(codec.encode_objects(STAMP, _objects(2), cdr=True))    # the layout is now memoised
+    codec.decode_objects(codec.encode_objects(STAMP, _objects(2), cdr=True))    # the schema's own layout: fast path
     m = codec.encode_objects(STAMP, _objects(2))
     f = list(m.fields)
     f[1] = PointField(name="q", offset=8, datatype=PointField.FLOAT64, count=1)   # same length, other name
