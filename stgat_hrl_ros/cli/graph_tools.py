@@ -202,8 +202,8 @@ def run(args: argparse.Namespace) -> int:
           f"(0.34 ms idle), with the nodes' DataLoop p50 {rtt_loop['p50_ms']:.3f} ms, p99 {rtt_loop['p99_ms']:.3f} ms; "
           f"load average {load[0]:.1f} on {os.cpu_count()} cores")
     # what no layout can beat: the pipeline itself plus one DDS round trip (bridge -> stages -> bridge),
-    # against the interleaved in-process time of the last layout run (the alone one if none)
-    base = out[f"graph_{layouts[-1]}"]["in_process_interleaved"]["p50_ms"] if layouts else rin["p50_ms"]
+    # against the interleaved in-process time of the last layout run
+    base = out[f"graph_{layouts[-1]}"]["in_process_interleaved"]["p50_ms"]
     floor = (base + rtt_loop["p50_ms"]) / base
     out["ratio_floor_p50"] = floor
     print(f"  floor: in-process + one DataLoop round trip = ratio p50 {floor:.2f}")

@@ -573,7 +573,7 @@ class PipelineNode(LoopNode):
         def cb(msg, _topic=topic):
             try:
                 if raw and isinstance(msg, bytes):  # a raw take; a local ready message is a message
-                    msg = codec.cloud_from_cdr(sch, msg) if _BUS is None else _BUS.decode_once(msg, sch.from_cdr)
+                    msg = sch.from_cdr(msg) if _BUS is None else _BUS.decode_once(msg, sch.from_cdr)
                 value = decode(msg) if _BUS is None else _BUS.decode_once(msg, decode)
                 stamp = codec.header_ns(msg)
             except CodecError as e:

@@ -162,7 +162,7 @@ class DataLoop:
         wait = max(0.0, min(float(timeout_sec), due - now))
         n = self._poll(min(wait, self.busy_poll_s)) if self.busy_poll_s > 0 else 0
         if not n:
-            n = self._wait_and_take(max(0.0, wait - self.busy_poll_s) if self.busy_poll_s > 0 else wait)
+            n = self._wait_and_take(max(0.0, wait - self.busy_poll_s))
         if self._hooks:
             now = time.monotonic()
             for h in list(self._hooks):

@@ -122,7 +122,7 @@ class SimBridgeNode(LoopNode):
         sch = codec.schema("/control/command")
         try:
             if isinstance(msg, bytes):
-                msg = codec.cloud_from_cdr(sch, msg)
+                msg = sch.from_cdr(msg)
             cmd = codec.decode_command(msg)
         except CodecError as e:
             self.diag.reject(sch.topic, e)
