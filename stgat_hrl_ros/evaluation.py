@@ -95,11 +95,53 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
                      **extra)
 
 
+def collision_free_rate(rec: Dict) -> float:
+    """The paper's success rate (sec. IV: "the ratio of collision-free episodes to the total number
+    of episodes"): timeouts and off-road episodes count as successes there. Ours (success_rate) is
+    stricter: the ego must also reach its exit within the time limit and stay on the road."""
+    return 1.0 - float(rec["collision_rate"])
+
+
+def _t50(rec: Dict) -> str:
+    """Median sim time [s] of the successful episodes ('-' if none): what the success costs."""
+    import statistics
+
+    t = [d["sim_time_s"] for d in rec["episodes_detail"] if d["outcome"] == "success"]
+    return f"{statistics.median(t):.1f} s" if t else "-"
+
+
 def format_table(records: List[Dict]) -> str:
-    """Plain-text table of evaluation records (one row per record)."""
-    head = f"{'scenario':<11}{'policy':<11}{'episodes':>9}{'success':>9}{'collision':>10}{'timeout':>9}{'offroad':>9}"
+    """Plain-text table of evaluation records (one row per record); memory: track memory [s];
+    limit: a time limit given to the evaluation ('-': the scenario's); `no-coll.` is
+    collision_free_rate, the paper's definition of success; t50: median time of the successes."""
+    head = (f"{'scenario':<11}{'policy':<15}{'sensor':<9}{'memory':>7}{'limit':>7}{'episodes':>9}{'success':>9}{'collision':>10}"
+            f"{'timeout':>9}{'offroad':>9}{'no-coll.':>10}{'t50':>8}")
     rows = [head, "-" * len(head)]
     for r in records:
-        rows.append(f"{r['scenario']:<11}{r['policy']:<11}{r['episodes']:>9}{100 * r['success_rate']:>8.2f}%"
-                    f"{100 * r['collision_rate']:>9.2f}%{100 * r['timeout_rate']:>8.2f}%{100 * r['offroad_rate']:>8.2f}%")
+        mem = r.get("memory_s")
+        limit = r.get("time_limit_s")
+        rows.append(f"{r['scenario']:<11}{r['policy']:<15}{r.get('sensor', 'front'):<9}"
+                    f"{'-' if mem is None else f'{mem:g} s':>7}{'-' if limit is None else f'{limit:g} s':>7}{r['episodes']:>9}"
+                    f"{100 * r['success_rate']:>8.2f}%{100 * r['collision_rate']:>9.2f}%{100 * r['timeout_rate']:>8.2f}%"
+                    f"{100 * r['offroad_rate']:>8.2f}%{100 * collision_free_rate(r):>9.2f}%{_t50(r):>8}")
     return "\n".join(rows)
+
+
+def load_record(path) -> Dict:
+    """An evaluation record written by `stgat-hrl evaluate` (or the bridge), checked: its rates
+    must be those of its episodes_detail, so a table never shows numbers the episodes do not."""
+    import json
+
+    with open(path) as f:
+        rec = json.load(f)
+    missing = [k for k in ("scenario", "policy", "episodes", "episodes_detail") if k not in rec]
+    if missing:
+        raise ValueError(f"{path}: not an evaluation record (missing {', '.join(missing)})")
+    again = summarise(rec["scenario"], rec["policy"], rec.get("seed_start", 0), rec["episodes_detail"])
+    for o in OUTCOMES:
+        if abs(again[f"{o}_rate"] - float(rec.get(f"{o}_rate", -1.0))) > 1e-9:
+            raise ValueError(f"{path}: {o}_rate {rec.get(f'{o}_rate')} does not match its episodes_detail "
+                             f"({again[f'{o}_rate']})")
+    if again["episodes"] != rec["episodes"]:
+        raise ValueError(f"{path}: episodes {rec['episodes']} but {again['episodes']} in episodes_detail")
+    return rec

@@ -38,3 +38,66 @@ def test_cli_refuses_a_non_positive_time_limit(tmp_path):
                         "--episodes", "1", "--time-limit-s", "0", "--json", str(tmp_path / "x.json")],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode != 0 and "--time-limit-s must be > 0 s" in r.stderr
+
+
+def _record(outcomes):
+    det = [{"seed": i, "outcome": o, "sim_time_s": 10.0, "steps": 100} for i, o in enumerate(outcomes)]
+    return summarise("fiveway", "idm", 0, det, sensor="front", memory_s=2.0)
+
+
+def test_table_shows_the_papers_collision_free_rate():
+    from stgat_hrl_ros.evaluation import collision_free_rate
+
+    rec = _record(["success", "collision", "timeout", "offroad"])
+    assert collision_free_rate(rec) == 0.75        # the paper counts timeouts / off-road as success
+    row = format_table([rec]).splitlines()[2]
+    assert row.split()[-7:] == ["25.00%", "25.00%", "25.00%", "25.00%", "75.00%", "10.0", "s"]
+
+
+def test_load_record_refuses_rates_that_do_not_match_the_episodes(tmp_path):
+    import json
+
+    from stgat_hrl_ros.evaluation import load_record
+
+    rec = _record(["success", "collision"])
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps(rec))
+    assert load_record(good)["success_rate"] == 0.5
+    rec["success_rate"] = 0.9
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(rec))
+    with pytest.raises(ValueError, match="success_rate 0.9 does not match"):
+        load_record(bad)
+    (tmp_path / "other.json").write_text(json.dumps({"scenario": "fiveway"}))
+    with pytest.raises(ValueError, match="not an evaluation record"):
+        load_record(tmp_path / "other.json")
+
+
+def test_committed_records_are_consistent():
+    """Every committed evaluation record's rates are those of its own episodes (the README's
+    tables are printed from them by `stgat-hrl table`)."""
+    from pathlib import Path
+
+    from stgat_hrl_ros.evaluation import load_record
+
+    paths = sorted((Path(__file__).resolve().parents[1] / "results").glob("eval-*.json"))
+    assert len(paths) >= 26
+    for p in paths:
+        rec = load_record(p)
+        assert rec["episodes"] == 300, p
+
+
+def test_table_cli(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    path = tmp_path / "rec.json"
+    path.write_text(json.dumps(_record(["success", "success", "collision", "success"])))
+    r = subprocess.run([sys.executable, "-m", "stgat_hrl_ros", "table", "--record", str(path)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "75.00%" in r.stdout and "no-coll." in r.stdout
+    r = subprocess.run([sys.executable, "-m", "stgat_hrl_ros", "table", "--record", str(tmp_path / "missing.json")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "missing.json" in r.stderr

@@ -1,4 +1,5 @@
-"""`stgat-hrl evaluate`: success-rate table of a policy over seeded episodes (in-process or --graph)."""
+"""`stgat-hrl evaluate`: success-rate table of a policy over seeded episodes (in-process or --graph);
+`stgat-hrl table`: committed records side by side."""
 from __future__ import annotations
 
 import argparse
@@ -22,6 +23,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--graph", action="store_true", help="run through the ROS 2 node graph (launcher)")
     p.add_argument("--json", required=True, help="output path (written atomically)")
     p.set_defaults(func=run)
+    t = sub.add_parser("table", help="print evaluation records as one table (rates re-checked against "
+                                     "their episodes; no-coll. = the paper's success definition)")
+    t.add_argument("--record", required=True, action="append", help="results/eval-*.json (repeatable)")
+    t.set_defaults(func=run_table)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -49,4 +54,15 @@ def run(args: argparse.Namespace) -> int:
                        time_limit_s=args.time_limit_s)
     atomic_write_json(args.json, rec)
     print(format_table([rec]))
+    return 0
+
+
+def run_table(args: argparse.Namespace) -> int:
+    from ..evaluation import format_table, load_record
+
+    try:
+        recs = [load_record(p) for p in args.record]
+    except (OSError, ValueError) as e:
+        raise SystemExit(f"stgat-hrl table: {e}")
+    print(format_table(recs))
     return 0
