@@ -62,3 +62,4 @@ controller_node:
       weights: ""                  # "" = weights/hrl_controller_<context>_<scenario|both>.pt
       context: none                # none | stgat
       aeb_time: 0.0                # [s] AEB shield (0 = off; the launcher's gat-hrl sets 1.0)
+      stall_s: 0.0                 # [s] standoff release (0 = off; needs aeb_time; the launcher's gat-hrl sets 4.0)

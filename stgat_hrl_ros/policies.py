@@ -14,6 +14,9 @@ POLICIES = ("idm", "fsm-ttc", "classical", "gat-hrl", "flat-sac", "hrl-mlp", "ga
 # motion meets a predicted / constant-velocity box sooner than this. `gat-hrl-noaeb` is the pure
 # learned stack, so the table shows what the shield adds.
 AEB_TIME_S = 1.0
+# [s] standoff release of the hierarchical drivers behind that shield (core.control.StallBreaker):
+# after this long at rest with the plan asking to move, the AEB quiet and no yield line ahead, creep.
+STALL_S = 4.0
 
 
 def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", memory_s: float = TRACK_MEMORY_S):
@@ -27,10 +30,10 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
         "classical": lambda: _stack().ClassicalStack(scenario=scenario, sensor=sensor, memory_s=m),
         # the learned stacks (issue 5): SAC planner + WCSAC controller, and the two ablations
         "gat-hrl": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat", aeb_time=AEB_TIME_S,
-                                              memory_s=m),
+                                              memory_s=m, stall_s=STALL_S),
         "gat-hrl-noaeb": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat", memory_s=m),
         "hrl-mlp": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="mlp", aeb_time=AEB_TIME_S,
-                                              memory_s=m),
+                                              memory_s=m, stall_s=STALL_S),
         "flat-sac": lambda: _hrl().FlatSacDriver(scenario=scenario, sensor=sensor, aeb_time=AEB_TIME_S, memory_s=m),
     }
     if name not in builders:

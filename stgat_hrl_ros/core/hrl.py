@@ -45,7 +45,7 @@ from typing import Dict, Optional, Sequence
 
 import numpy as np
 
-from .control import aeb_override, tracking_errors
+from .control import StallBreaker, StallBreakerParams, aeb_override, tracking_errors
 from .features import FEAT, Graph, to_ego_frame
 from .frenet import FrenetFrame, wrap_angle
 from .risk import RiskAssessment
@@ -370,6 +370,13 @@ class WCSACControllerParams:
     aeb_time: float = 0.0         # [s] AEB shield: brake (stop short) when the ego's current motion
                                   #     meets a predicted box sooner than this; 0 = off
     aeb_margin: float = 1.0       # [m] stop this far short of that point
+    stall_s: float = 0.0          # [s] standoff release (core.control.StallBreaker) after this long at
+                                  #     rest; 0 = off. Needs the AEB (its motion check is the release test)
+
+    def __post_init__(self):
+        if self.stall_s > 0.0 and not self.aeb_time > 0.0:
+            raise ValueError(f"stall_s={self.stall_s} needs the AEB (aeb_time > 0): the release is "
+                             "tested on the AEB's motion check")
 
 
 def plan_frame(plan: PlannedTrajectory, min_path: float = 12.0) -> FrenetFrame:
@@ -420,11 +427,14 @@ class WCSACController:
         self._plan_dv: Optional[np.ndarray] = None
         self.last_obs: Optional[np.ndarray] = None
         self.last_errors = None
+        self.breaker = StallBreaker(StallBreakerParams(stall_s=params.stall_s), dt)
 
     def reset(self, route: Optional[Route] = None) -> None:
         self._plan_id, self._frame, self._plan_dv = None, None, None
         self.last_obs, self.last_errors = None, None
         self.aeb_active = False
+        self.breaker.reset(None if route is None else route.centerline,
+                           [] if route is None else yield_zones(route))
 
     def _path(self, plan: PlannedTrajectory) -> FrenetFrame:
         if self._plan_id is not plan:
@@ -467,6 +477,7 @@ class WCSACController:
         cmd = action_to_command(action)
         self.aeb_active = aeb_override(cmd, float(ego[EGO["speed"]]), float(risk.motion_conflict_time),
                                        self.p.aeb_time, self.p.aeb_margin)
+        self.breaker.apply(cmd, t, ego, float(np.max(plan.v)), float(risk.motion_conflict_time), self.aeb_active)
         return cmd
 
     def brake(self) -> np.ndarray:
@@ -599,7 +610,7 @@ class GatHrlStack(ClassicalStack):
                  prediction: Optional[str] = None, planner_period: int = 5, planner_weights=None,
                  controller_weights=None, stgat_weights=None, controller_context: Optional[str] = None,
                  risk_prediction: Optional[str] = None, aeb_time: float = 0.0,
-                 memory_s: float = TRACK_MEMORY_S):
+                 memory_s: float = TRACK_MEMORY_S, stall_s: float = 0.0):
         prediction = prediction or ("stgat" if context == "stgat" else "cv")
         self.name = {"stgat": "gat-hrl", "mlp": "hrl-mlp"}.get(context, f"hrl-{context}")
         self.scenario = scenario
@@ -618,7 +629,7 @@ class GatHrlStack(ClassicalStack):
         self.planner = load_sac_planner(scenario, context, cfg.planner_weights, period=planner_period)
         self.risk = RiskStage(motion_check=aeb_time > 0)
         self.controller = load_wcsac_controller(cfg.controller_context, cfg.controller_weights, scenario,
-                                                WCSACControllerParams(aeb_time=aeb_time))
+                                                WCSACControllerParams(aeb_time=aeb_time, stall_s=stall_s))
 
     # reset(): ClassicalStack's, the same five stages in the same order (own __init__ builds them)
 

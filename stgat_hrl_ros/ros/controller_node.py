@@ -38,12 +38,14 @@ class ControllerNode(RoutedPipelineNode):
         speed = declare_dataclass(self, "speed", SpeedParams, "PI speed controller")
         learned = declare_learned(self, "wcsac", "none")
         aeb = declare(self, "wcsac.aeb_time", 0.0, "[s] AEB shield of the WCSAC controller (0 = off)", lo=0.0, hi=10.0)
+        stall = declare(self, "wcsac.stall_s", 0.0, "[s] standoff release after this long at rest "
+                        "(core.control.StallBreaker; 0 = off; needs wcsac.aeb_time > 0)", lo=0.0, hi=60.0)
         if kind == "wcsac":
             from ..core import hrl
 
+            params = build_stage("wcsac.stall_s", lambda: hrl.WCSACControllerParams(aeb_time=aeb, stall_s=stall))
             self.stage = build_stage("wcsac.weights", lambda: hrl.load_wcsac_controller(
-                learned["context"], learned["weights"] or None, learned["scenario"],
-                hrl.WCSACControllerParams(aeb_time=aeb)))
+                learned["context"], learned["weights"] or None, learned["scenario"], params))
         else:
             self.stage = build_stage("kind", lambda: stack.ControllerStage(kind, params=tracker, stanley=stanley,
                                                                            speed=speed))

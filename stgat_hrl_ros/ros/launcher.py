@@ -55,14 +55,15 @@ def policy_params(policy: str, scenario: str) -> Dict[str, Dict[str, object]]:
         out[n]["scenario"] = scenario
     if policy in ("gat-hrl", "gat-hrl-noaeb"):
         from ..core.hrl import resolve_hrl
-        from ..policies import AEB_TIME_S
+        from ..policies import AEB_TIME_S, STALL_S
 
         cfg = resolve_hrl(scenario, "stgat")
         out["prediction_node"]["weights"] = str(cfg.stgat_weights)
         out["planner_node"]["sac"] = {"weights": str(cfg.planner_weights), "context": "stgat"}
         out["controller_node"]["wcsac"] = {"weights": str(cfg.controller_weights),
                                            "context": cfg.controller_context,
-                                           "aeb_time": AEB_TIME_S if policy == "gat-hrl" else 0.0}
+                                           "aeb_time": AEB_TIME_S if policy == "gat-hrl" else 0.0,
+                                           "stall_s": STALL_S if policy == "gat-hrl" else 0.0}
         out["risk_node"]["motion_check"] = policy == "gat-hrl"
     return out
 

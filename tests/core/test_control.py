@@ -63,3 +63,68 @@ def test_make_command_normalises_and_clips():
     assert c[CMD["steer"]] == 1.0 and c[CMD["throttle"]] == 1.0 and c[CMD["brake"]] == 0.0
     assert c[CMD["turn_signal"]] == -1.0
     assert MAX_BRAKE > MAX_ACCEL > 0
+
+
+# ------------------------------------------------------------------ standoff release (StallBreaker)
+def _breaker(**kw):
+    from stgat_hrl_ros.core.control import StallBreaker, StallBreakerParams
+
+    b = StallBreaker(StallBreakerParams(**{"stall_s": 4.0, **kw}))
+    line = np.stack([np.arange(0.0, 200.0), np.zeros(200)], axis=1)     # straight route along +x
+    b.reset(line, [(100.0, 120.0)])                                     # one yield zone at 100-120 m
+    return b
+
+
+def _drive(b, x, seconds, plan_v=5.0, mct=float("inf"), aeb=False, v=0.0, t0=0.0):
+    """Call apply every 0.1 s with the ego standing at x; returns the commands."""
+    out = []
+    for k in range(int(round(seconds * 10))):
+        cmd = make_command(0.1, 0.0, 0.8, 0)
+        b.apply(cmd, t0 + 0.1 * k, ego_state(x, 0.0, 0.0, v), plan_v, mct, aeb)
+        out.append(cmd)
+    return out
+
+
+def test_stall_breaker_creeps_after_stall_s_for_hold_s():
+    from stgat_hrl_ros.core.stack import A_LAUNCH
+
+    b = _breaker(hold_s=3.0)
+    cmds = _drive(b, 40.0, 8.0)
+    acting = [c[CMD["brake"]] == 0.0 for c in cmds]
+    first = acting.index(True)
+    assert first == 39                            # the 40th frame at rest: 4.0 s
+    c = cmds[first]
+    assert c[CMD["throttle"]] == pytest.approx(A_LAUNCH / MAX_ACCEL)   # the launch the AEB checked
+    assert c[CMD["steer"]] == pytest.approx(make_command(0.1, 0, 0, 0)[CMD["steer"]])  # steering kept
+    assert b.releases >= 1 and b.p.a_creep == A_LAUNCH
+
+
+@pytest.mark.parametrize("what", ["aeb", "box_on_launch", "plan_stops", "before_yield_zone", "moving_fast"])
+def test_stall_breaker_objections(what):
+    b = _breaker()
+    x = 80.0 if what == "before_yield_zone" else 40.0    # 20 m before the zone: waiting there is the rule
+    kw = {"aeb": {"aeb": True}, "box_on_launch": {"mct": 2.5}, "plan_stops": {"plan_v": 1.0},
+          "before_yield_zone": {}, "moving_fast": {"v": 3.5}}[what]
+    assert all(c[CMD["brake"]] == 0.8 for c in _drive(b, x, 10.0, **kw)) and b.releases == 0
+
+
+def test_stall_breaker_acts_inside_a_yield_zone_and_any_objection_ends_a_creep():
+    b = _breaker(hold_s=3.0)
+    assert _drive(b, 110.0, 4.0)[-1][CMD["brake"]] == 0.0        # inside the zone, standing: released
+    assert _drive(b, 110.0, 0.1, aeb=True, t0=4.0)[0][CMD["brake"]] == 0.8
+    assert _drive(b, 110.0, 0.1, t0=4.1)[0][CMD["brake"]] == 0.0  # still stalled: released again
+    assert b.releases == 2
+
+
+def test_stall_breaker_off_and_bad_params():
+    from stgat_hrl_ros.core.control import StallBreakerParams
+    from stgat_hrl_ros.core.hrl import WCSACControllerParams
+
+    b = _breaker(stall_s=0.0)
+    assert not b.enabled and all(c[CMD["brake"]] == 0.8 for c in _drive(b, 40.0, 10.0))
+    with pytest.raises(ValueError, match="hold_s"):
+        StallBreakerParams(hold_s=-1.0)
+    with pytest.raises(ValueError, match="a_creep"):
+        StallBreakerParams(a_creep=MAX_ACCEL + 1)
+    with pytest.raises(ValueError, match="needs the AEB"):
+        WCSACControllerParams(stall_s=4.0, aeb_time=0.0)

@@ -215,3 +215,22 @@ def test_gat_hrl_refuses_foreign_stgat_weights(tmp_path):
     (tmp_path / "other.json").write_text(json.dumps({"sha256": sha}))
     with pytest.raises(hrl.HRLWeightsError, match="trained on the c_t of ST-GAT weights"):
         hrl.GatHrlStack(scenario="fiveway", context="stgat", stgat_weights=foreign)
+
+
+@pytest.mark.skipif(not _shipped("hrl_planner_stgat_both.pt", "hrl_controller_stgat_both.pt"),
+                    reason="trained weights not present")
+def test_stall_breaker_ends_a_standoff_of_the_shipped_stack():
+    """Five-way seed 100280, surround sensor: the ego has the right of way, a car beside it yields
+    to it and the learned controller brakes for the conflict its plan predicts -- both wait until
+    the time limit. With the breaker (policies.STALL_S) the ego creeps off and finishes."""
+    from stgat_hrl_ros.evaluation import drive_episode
+    from stgat_hrl_ros.policies import AEB_TIME_S, STALL_S
+    from stgat_hrl_ros.sim import make_env
+
+    out = {}
+    for stall in (0.0, STALL_S):
+        drv = hrl.GatHrlStack(scenario="fiveway", sensor="surround", aeb_time=AEB_TIME_S, stall_s=stall)
+        r = drive_episode(make_env("fiveway"), drv, 100280)
+        out[stall] = (r["outcome"], drv.controller.breaker.releases)
+    assert out[0.0] == ("timeout", 0)
+    assert out[STALL_S][0] == "success" and out[STALL_S][1] >= 1

@@ -29,6 +29,12 @@ def test_bad_parameter_exits_nonzero_naming_it(module, arg, name):
     assert f"invalid parameter '{name}'" in out, out
 
 
+def test_stall_breaker_without_the_aeb_is_refused():
+    """The standoff release is tested on the AEB's motion check: without the AEB it is refused."""
+    rc, out = _run("controller_node", "-p", "kind:=wcsac", "-p", "wcsac.stall_s:=4.0")
+    assert rc == 2 and "invalid parameter 'wcsac.stall_s'" in out and "needs the AEB" in out, out
+
+
 def test_bad_value_in_params_file_is_refused(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("risk_node:\n  ros__parameters:\n    risk.d_floor_m: 0.0\n")
@@ -58,13 +64,15 @@ def test_policy_params_give_the_graph_the_in_process_policy():
     """What the launcher sets per policy: the AEB's motion check only where the controller has an
     AEB (gat-hrl), the same weight files as GatHrlStack, the stage kinds."""
     from stgat_hrl_ros.core.hrl import resolve_hrl
-    from stgat_hrl_ros.policies import AEB_TIME_S
+    from stgat_hrl_ros.policies import AEB_TIME_S, STALL_S
     from stgat_hrl_ros.ros.launcher import policy_params
 
     g = policy_params("gat-hrl", "fiveway")
     assert g["risk_node"]["motion_check"] is True and g["controller_node"]["wcsac"]["aeb_time"] == AEB_TIME_S
+    assert g["controller_node"]["wcsac"]["stall_s"] == STALL_S > 0
     assert g["planner_node"]["sac"]["weights"] == str(resolve_hrl("fiveway", "stgat").planner_weights)
     n = policy_params("gat-hrl-noaeb", "fiveway")
     assert n["risk_node"]["motion_check"] is False and n["controller_node"]["wcsac"]["aeb_time"] == 0.0
+    assert n["controller_node"]["wcsac"]["stall_s"] == 0.0
     c = policy_params("classical", "roundabout")
     assert c["risk_node"] == {} and c["controller_node"]["kind"] == "stanley"
