@@ -20,6 +20,8 @@ class EpisodeSpec:
     sensor: str = "front"
     memory_s: float = TRACK_MEMORY_S
     time_limit_s: Optional[float] = None     # [s] None = the scenario's
+    planner_weights: Optional[str] = None    # other SAC planner / WCSAC controller files (policies.make_driver)
+    controller_weights: Optional[str] = None
 
 
 def drive_episode(env, driver, seed: int) -> Dict:
@@ -44,7 +46,8 @@ def run_episode(spec: EpisodeSpec) -> Dict:
     from .sim import make_env
 
     env = make_env(spec.scenario, vehicles=spec.vehicles, time_limit_s=spec.time_limit_s)
-    driver = make_driver(spec.policy, scenario=spec.scenario, sensor=spec.sensor, memory_s=spec.memory_s)
+    driver = make_driver(spec.policy, scenario=spec.scenario, sensor=spec.sensor, memory_s=spec.memory_s,
+                         planner_weights=spec.planner_weights, controller_weights=spec.controller_weights)
     result = drive_episode(env, driver, spec.seed)
     env.close()
     return result
@@ -68,13 +71,26 @@ def summarise(scenario: str, policy: str, seed_start: int, details: List[Dict], 
 
 def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers: int = 1,
              vehicles: Optional[int] = None, sensor: str = "front", progress: bool = True,
-             memory_s: float = TRACK_MEMORY_S, time_limit_s: Optional[float] = None) -> Dict:
+             memory_s: float = TRACK_MEMORY_S, time_limit_s: Optional[float] = None,
+             planner_weights: Optional[str] = None, controller_weights: Optional[str] = None) -> Dict:
     """Run `episodes` seeds starting at `seed_start`; `workers` > 1 uses separate processes.
-    time_limit_s: [s] episode limit, None = the scenario's (recorded only when given)."""
+    time_limit_s: [s] episode limit, None = the scenario's (recorded only when given).
+    planner_weights / controller_weights: other files for the hierarchical policies (recorded
+    with their sha256 when given; checked by building one driver before any episode runs)."""
     from tqdm import tqdm
 
-    specs = [EpisodeSpec(scenario, policy, seed_start + i, vehicles, sensor, memory_s, time_limit_s)
-             for i in range(episodes)]
+    extra = {} if time_limit_s is None else {"time_limit_s": time_limit_s}
+    if planner_weights or controller_weights:
+        from .utils import sha256_file
+        from .policies import make_driver
+
+        make_driver(policy, scenario=scenario, sensor=sensor, memory_s=memory_s,
+                    planner_weights=planner_weights, controller_weights=controller_weights)
+        for key, path in (("planner_weights", planner_weights), ("controller_weights", controller_weights)):
+            if path:
+                extra[key] = {"path": str(path), "sha256": sha256_file(path)}
+    specs = [EpisodeSpec(scenario, policy, seed_start + i, vehicles, sensor, memory_s, time_limit_s,
+                         planner_weights, controller_weights) for i in range(episodes)]
     bar = tqdm(total=len(specs), desc=f"{policy}@{scenario}", disable=not progress, unit="ep")
     details: List[Dict] = []
 
@@ -90,7 +106,6 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
         with ProcessPoolExecutor(max_workers=workers) as pool:
             _tick(pool.map(run_episode, specs, chunksize=max(1, len(specs) // (workers * 8))))
     bar.close()
-    extra = {} if time_limit_s is None else {"time_limit_s": time_limit_s}
     return summarise(scenario, policy, seed_start, details, sensor=sensor, vehicles=vehicles, memory_s=memory_s,
                      **extra)
 
@@ -111,7 +126,8 @@ def _t50(rec: Dict) -> str:
 
 
 def format_table(records: List[Dict]) -> str:
-    """Plain-text table of evaluation records (one row per record); memory: track memory [s];
+    """Plain-text table of evaluation records (one row per record); a '*' after the policy: it
+    drove other planner/controller files than the packaged ones; memory: track memory [s];
     limit: a time limit given to the evaluation ('-': the scenario's); `no-coll.` is
     collision_free_rate, the paper's definition of success; t50: median time of the successes."""
     head = (f"{'scenario':<11}{'policy':<15}{'sensor':<9}{'memory':>7}{'limit':>7}{'episodes':>9}{'success':>9}{'collision':>10}"
@@ -120,7 +136,8 @@ def format_table(records: List[Dict]) -> str:
     for r in records:
         mem = r.get("memory_s")
         limit = r.get("time_limit_s")
-        rows.append(f"{r['scenario']:<11}{r['policy']:<15}{r.get('sensor', 'front'):<9}"
+        pol = r["policy"] + ("*" if r.get("planner_weights") or r.get("controller_weights") else "")
+        rows.append(f"{r['scenario']:<11}{pol:<15}{r.get('sensor', 'front'):<9}"
                     f"{'-' if mem is None else f'{mem:g} s':>7}{'-' if limit is None else f'{limit:g} s':>7}{r['episodes']:>9}"
                     f"{100 * r['success_rate']:>8.2f}%{100 * r['collision_rate']:>9.2f}%{100 * r['timeout_rate']:>8.2f}%"
                     f"{100 * r['offroad_rate']:>8.2f}%{100 * collision_free_rate(r):>9.2f}%{_t50(r):>8}")

@@ -101,3 +101,28 @@ def test_table_cli(tmp_path):
     r = subprocess.run([sys.executable, "-m", "stgat_hrl_ros", "table", "--record", str(tmp_path / "missing.json")],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode != 0 and "missing.json" in r.stderr
+
+
+def test_other_weights_are_recorded_with_their_sha256_and_refused_where_they_do_not_apply(tmp_path):
+    import subprocess
+    import sys
+
+    from stgat_hrl_ros.core.hrl import default_weights
+    from stgat_hrl_ros.evaluation import evaluate
+    from stgat_hrl_ros.utils import sha256_file
+
+    p = default_weights("planner", "stgat", "fiveway")
+    rec = evaluate("fiveway", "gat-hrl", 1, 100001, progress=False, planner_weights=str(p))
+    assert rec["planner_weights"] == {"path": str(p), "sha256": sha256_file(p)}
+    assert "gat-hrl*" in format_table([rec])
+    base = [sys.executable, "-m", "stgat_hrl_ros", "evaluate", "--scenario", "fiveway", "--episodes", "1",
+            "--json", str(tmp_path / "x.json")]
+    r = subprocess.run(base + ["--policy", "idm", "--planner-weights", str(p)], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode != 0 and "not 'idm'" in r.stderr
+    r = subprocess.run(base + ["--policy", "gat-hrl", "--controller-weights", str(tmp_path / "none.pt")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "none.pt" in r.stderr and not (tmp_path / "x.json").exists()
+    r = subprocess.run(base + ["--policy", "gat-hrl", "--graph", "--planner-weights", str(p)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "in-process only" in r.stderr

@@ -20,6 +20,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="[s] track coasting of vehicles that left the view (default 2.0; 0 = the paper's camera)")
     p.add_argument("--time-limit-s", type=float, default=None,
                    help="[s] episode time limit (default: the scenario's, 60 s roundabout / 45 s five-way)")
+    p.add_argument("--planner-weights", help="gat-hrl / hrl-mlp: another SAC planner .pt (with its .json), "
+                                            "e.g. runs/<run>/weights/hrl_planner_stgat_both.pt")
+    p.add_argument("--controller-weights", help="gat-hrl / hrl-mlp: another WCSAC controller .pt (with its .json)")
     p.add_argument("--graph", action="store_true", help="run through the ROS 2 node graph (launcher)")
     p.add_argument("--json", required=True, help="output path (written atomically)")
     p.set_defaults(func=run)
@@ -41,6 +44,10 @@ def run(args: argparse.Namespace) -> int:
         raise SystemExit(f"--memory-s must be >= 0 s, got {args.memory_s}")
     if args.time_limit_s is not None and not args.time_limit_s > 0.0:
         raise SystemExit(f"--time-limit-s must be > 0 s, got {args.time_limit_s}")
+    weights = {"planner_weights": args.planner_weights, "controller_weights": args.controller_weights}
+    if args.graph and any(weights.values()):
+        raise SystemExit("--planner-weights / --controller-weights are in-process only (the graph runs the "
+                         "packaged files; copy a retrained pair into stgat_hrl_ros/weights/ to run it there)")
     if args.graph:
         from ..ros.launcher import run_graph
 
@@ -49,9 +56,14 @@ def run(args: argparse.Namespace) -> int:
                         seed_start=args.seed_start, json_path=args.json, vehicles=args.vehicles,
                         sensor=args.sensor, memory_s=memory_s, overrides=over)
     else:
-        rec = evaluate(args.scenario, args.policy, args.episodes, args.seed_start, workers=args.workers,
-                       vehicles=args.vehicles, sensor=args.sensor, memory_s=memory_s,
-                       time_limit_s=args.time_limit_s)
+        try:
+            rec = evaluate(args.scenario, args.policy, args.episodes, args.seed_start, workers=args.workers,
+                           vehicles=args.vehicles, sensor=args.sensor, memory_s=memory_s,
+                           time_limit_s=args.time_limit_s, **weights)
+        except (ValueError, OSError, RuntimeError) as e:
+            if not any(weights.values()):
+                raise
+            raise SystemExit(f"stgat-hrl evaluate: {e}")
     atomic_write_json(args.json, rec)
     print(format_table([rec]))
     return 0

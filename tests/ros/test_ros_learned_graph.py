@@ -12,24 +12,28 @@ from stgat_hrl_ros.ros.launcher import stop_process
 
 from ros_helpers import command_digest  # noqa: E402
 
-SCENARIO, SEED, TIME_LIMIT = "fiveway", 21, 6.0
 pytestmark = pytest.mark.skipif(not (WEIGHTS_DIR / "hrl_planner_stgat_both.pt").is_file(),
                                 reason="trained gat-hrl weights not present")
 
 
-def _in_process_digest():
+def _in_process_digest(scenario, seed, time_limit, sensor):
     from stgat_hrl_ros.policies import make_driver
     from stgat_hrl_ros.sim import make_env
 
-    env = make_env(SCENARIO, time_limit_s=TIME_LIMIT)
-    return command_digest(env, make_driver("gat-hrl", scenario=SCENARIO), SEED)
+    env = make_env(scenario, time_limit_s=time_limit)
+    drv = make_driver("gat-hrl", scenario=scenario, sensor=sensor)
+    return command_digest(env, drv, seed) + (drv.controller.breaker.releases,)
 
 
-def test_gat_hrl_graph_reproduces_the_in_process_episode(tmp_path):
+# (scenario, seed, time limit [s], sensor, standoff releases in-process): a plain episode, and one
+# where the StallBreaker ends a standoff (surround seed 100280 releases at ~17 s)
+@pytest.mark.parametrize("scenario,seed,time_limit,sensor,releases", [("fiveway", 21, 6.0, "front", 0),
+                                                                      ("fiveway", 100280, 19.0, "surround", 1)])
+def test_gat_hrl_graph_reproduces_the_in_process_episode(tmp_path, scenario, seed, time_limit, sensor, releases):
     over = tmp_path / "over.yaml"
-    over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {TIME_LIMIT}\n")
-    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", SCENARIO, "--policy", "gat-hrl",
-           "--episodes", "1", "--seed-start", str(SEED), "--json", str(tmp_path / "g.json"),
+    over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {time_limit}\n")
+    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", scenario, "--policy", "gat-hrl",
+           "--episodes", "1", "--seed-start", str(seed), "--json", str(tmp_path / "g.json"), "--sensor", sensor,
            "--params-file", str(over), "--no-camera", "--log-dir", str(tmp_path / "logs")]
     p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
@@ -41,10 +45,11 @@ def test_gat_hrl_graph_reproduces_the_in_process_episode(tmp_path):
     rec = json.loads((tmp_path / "g.json").read_text())
     assert rec["policy"] == "gat-hrl"
     assert rec["graph"]["sync_timeouts"] == 0 and rec["graph"]["nodes"]["controller_node"]["stale_brakes"] == 0
-    digest, outcome, _, steps = _in_process_digest()
+    digest, outcome, _, steps, n_rel = _in_process_digest(scenario, seed, time_limit, sensor)
+    assert n_rel == releases
     d = rec["episodes_detail"][0]
     assert (d["outcome"], d["steps"]) == (outcome, steps)
-    assert rec["graph"]["command_sha256"][str(SEED)] == digest
+    assert rec["graph"]["command_sha256"][str(seed)] == digest
 
 
 @pytest.mark.parametrize("node,kind,param", [("planner_node", "sac", "sac.weights"),
