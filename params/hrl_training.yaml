@@ -104,3 +104,24 @@ configs:
     bc_weight_final: 0.3
     eval_every: 6000
     eval_episodes: 6
+  controller_v2_surround:      # controller_v2 with the 360 deg sensor (session 6): does a stack trained
+    sensor: surround           # with no blind spots beat the front-camera weights run zero-shot on it?
+    demo_steps: 8000
+    bc_updates: 4000
+    critic_warmup_updates: 1000
+    bc_weight: 1.0
+    bc_weight_final: 0.3
+    eval_every: 6000
+    eval_episodes: 6
+  planner_v3_surround:         # planner_v3 with the 360 deg sensor, against controller_v2_surround
+    sensor: surround
+    demo_steps: 1500
+    bc_updates: 3000
+    critic_warmup_updates: 1000
+    update_every: 2
+    eval_every: 2000
+    eval_episodes: 6
+    bc_weight: 1.0
+    bc_weight_final: 0.5
+    planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
+    path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}
