@@ -130,15 +130,16 @@ def format_table(records: List[Dict]) -> str:
     drove other planner/controller files than the packaged ones; memory: track memory [s];
     limit: a time limit given to the evaluation ('-': the scenario's); `no-coll.` is
     collision_free_rate, the paper's definition of success; t50: median time of the successes."""
-    head = (f"{'scenario':<11}{'policy':<15}{'sensor':<9}{'memory':>7}{'limit':>7}{'episodes':>9}{'success':>9}{'collision':>10}"
-            f"{'timeout':>9}{'offroad':>9}{'no-coll.':>10}{'t50':>8}")
+    head = (f"{'scenario':<11}{'policy':<15}{'sensor':<9}{'memory':>7}{'limit':>7}{'episodes':>9}"
+            f"{'success':>9}{'collision':>10}{'timeout':>9}{'offroad':>9}{'no-coll.':>10}{'t50':>8}")
     rows = [head, "-" * len(head)]
     for r in records:
         mem = r.get("memory_s")
         limit = r.get("time_limit_s")
         pol = r["policy"] + ("*" if r.get("planner_weights") or r.get("controller_weights") else "")
         rows.append(f"{r['scenario']:<11}{pol:<15}{r.get('sensor', 'front'):<9}"
-                    f"{'-' if mem is None else f'{mem:g} s':>7}{'-' if limit is None else f'{limit:g} s':>7}{r['episodes']:>9}"
+                    f"{'-' if mem is None else f'{mem:g} s':>7}{'-' if limit is None else f'{limit:g} s':>7}"
+                    f"{r['episodes']:>9}"
                     f"{100 * r['success_rate']:>8.2f}%{100 * r['collision_rate']:>9.2f}%{100 * r['timeout_rate']:>8.2f}%"
                     f"{100 * r['offroad_rate']:>8.2f}%{100 * collision_free_rate(r):>9.2f}%{_t50(r):>8}")
     return "\n".join(rows)

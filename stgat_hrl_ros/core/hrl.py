@@ -603,7 +603,8 @@ class GatHrlStack(ClassicalStack):
     prediction: "stgat" for gat-hrl (the risk module and c_t both come from ST-GAT); hrl-mlp
     uses "cv" for the risk module (no ST-GAT anywhere). risk_prediction: the risk module's
     predictor when it should differ from `prediction` (e.g. "cv": c_t from ST-GAT, boxes from CV). Weights default to
-    weights/hrl_{planner,controller}_<context>_{<scenario>|both}.pt.
+    weights/hrl_{planner,controller}_<context>_{<scenario>|both}.pt. aeb_time [s]: the AEB shield (0 = off);
+    stall_s [s]: the standoff release behind it (core.control.StallBreaker; 0 = off, needs the AEB).
     """
 
     def __init__(self, scenario: str = "roundabout", sensor: str = "front", context: str = "stgat",
