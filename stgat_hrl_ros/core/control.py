@@ -15,6 +15,8 @@ from .frenet import FrenetFrame, wrap_angle
 from .types import CMD, EGO, MAX_ACCEL, MAX_BRAKE, MAX_STEER
 
 WHEELBASE = 5.0  # [m] highway-env's kinematic bicycle uses the vehicle length as wheelbase
+A_LAUNCH = 1.0   # [m/s^2] least acceleration the AEB assumes (a car at rest may be about to pull away):
+                 #     core.stack.motion_poses' floor, and the StallBreaker's creep
 
 
 @dataclass
@@ -130,7 +132,7 @@ class StallBreakerParams:
     hold_s: float = 3.0        # [s] longest creep per release
     v_creep: float = 3.0       # [m/s] the creep ends at this speed (the driver has the car again)
     approach_m: float = 30.0   # [m] never released this close before a yield zone: waiting there is the rule
-    a_creep: float = 1.0       # [m/s^2] creep acceleration = the launch the AEB's motion check assumes
+    a_creep: float = A_LAUNCH  # [m/s^2] creep acceleration = the launch the AEB's motion check assumes
 
     def __post_init__(self):
         for name in ("stall_s", "hold_s", "v_creep", "approach_m", "a_creep"):
@@ -170,14 +172,12 @@ class StallBreaker:
         self._frame = FrenetFrame(centerline) if centerline is not None and self.enabled else None
         self._zones = list(yield_zones)
         self._stall, self._until, self._s = 0.0, -np.inf, None
-        self.active = False
         self.releases = 0
 
     def apply(self, cmd: np.ndarray, t: float, ego: np.ndarray, plan_v_max: float,
               motion_conflict_time: float, aeb_active: bool) -> bool:
         """Update the stall clock and, in a standoff, replace cmd's pedals by the creep (in place).
         t [s], plan_v_max [m/s], motion_conflict_time [s] (RiskAssessment's). Returns whether it acted."""
-        self.active = False
         if self._frame is None:
             return False
         v = float(ego[EGO["speed"]])
@@ -196,7 +196,6 @@ class StallBreaker:
             return False
         cmd[CMD["throttle"]] = max(float(cmd[CMD["throttle"]]), self.p.a_creep / MAX_ACCEL)
         cmd[CMD["brake"]] = 0.0
-        self.active = True
         return True
 
 

@@ -18,7 +18,7 @@ from typing import Optional
 import numpy as np
 
 from . import predictors
-from .control import (SpeedController, SpeedParams, StanleyParams, make_command, stanley_steer,
+from .control import (A_LAUNCH, SpeedController, SpeedParams, StanleyParams, make_command, stanley_steer,
                       stop_short_accel)
 from .features import Graph, GraphHistory
 from .frenet import FrenetFrame, wrap_angle
@@ -30,7 +30,6 @@ from .types import EGO, Observation, Route
 DT = 0.1      # [s] frame period
 T_H = 10      # [frames] history
 T_F = 30      # [frames] prediction horizon
-A_LAUNCH = 1.0  # [m/s^2] least acceleration the AEB assumes (a car at rest may be about to pull away)
 
 
 # ---------------------------------------------------------------------------------- perception
