@@ -292,8 +292,11 @@ class SimBridgeNode(LoopNode):
         peers = {n: {k: int(v) for k, v in vals.items() if k in ("frames", "rejected_total", "stage_errors",
                                                                   "stale_brakes") and v.lstrip("-").isdigit()}
                  for n, vals in sorted(self.peer_values.items())}
+        # the limit is recorded only when one was given, as in the in-process record
+        limit = {"time_limit_s": self.time_limit_s} if self.time_limit_s else {}
         rec = summarise(self.scenario, self.policy, self.seed_start, details, sensor=self.sensor,
                         memory_s=self.memory_s, vehicles=None if self.vehicles < 0 else self.vehicles, mode=self.mode,
+                        **limit,
                         graph={"sync_timeouts": self.diag.counters["sync_timeouts"],
                                "late_commands": self.diag.counters["late_commands"],
                                "rejected_commands": self.diag.counters["rejected_total"],

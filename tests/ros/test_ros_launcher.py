@@ -59,6 +59,7 @@ def test_dead_node_is_restarted_and_controller_brakes_meanwhile(tmp_path, rclpy_
     assert max(stale) >= 1, "controller did not brake while the planner was down"
     rec = json.loads((tmp_path / "out.json").read_text())
     assert rec["episodes"] == 1 and rec["episodes_detail"][0]["seed"] == 11
+    assert rec["time_limit_s"] == 12.0      # a given limit is recorded, as in-process
 
 
 def test_ctrl_c_stops_every_node(tmp_path):
