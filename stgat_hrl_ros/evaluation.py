@@ -22,6 +22,7 @@ class EpisodeSpec:
     time_limit_s: Optional[float] = None     # [s] None = the scenario's
     planner_weights: Optional[str] = None    # other SAC planner / WCSAC controller files (policies.make_driver)
     controller_weights: Optional[str] = None
+    fov_deg: Optional[float] = None          # [deg] front camera FOV, None = core.sensor.FRONT_FOV_DEG
 
 
 def drive_episode(env, driver, seed: int) -> Dict:
@@ -46,8 +47,9 @@ def run_episode(spec: EpisodeSpec) -> Dict:
     from .sim import make_env
 
     env = make_env(spec.scenario, vehicles=spec.vehicles, time_limit_s=spec.time_limit_s)
+    fov = {} if spec.fov_deg is None else {"fov_deg": spec.fov_deg}
     driver = make_driver(spec.policy, scenario=spec.scenario, sensor=spec.sensor, memory_s=spec.memory_s,
-                         planner_weights=spec.planner_weights, controller_weights=spec.controller_weights)
+                         planner_weights=spec.planner_weights, controller_weights=spec.controller_weights, **fov)
     result = drive_episode(env, driver, spec.seed)
     env.close()
     return result
@@ -72,14 +74,22 @@ def summarise(scenario: str, policy: str, seed_start: int, details: List[Dict], 
 def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers: int = 1,
              vehicles: Optional[int] = None, sensor: str = "front", progress: bool = True,
              memory_s: float = TRACK_MEMORY_S, time_limit_s: Optional[float] = None,
-             planner_weights: Optional[str] = None, controller_weights: Optional[str] = None) -> Dict:
+             planner_weights: Optional[str] = None, controller_weights: Optional[str] = None,
+             fov_deg: Optional[float] = None) -> Dict:
     """Run `episodes` seeds starting at `seed_start`; `workers` > 1 uses separate processes.
     time_limit_s: [s] episode limit, None = the scenario's (recorded only when given).
+    fov_deg: [deg] the front camera's field of view, None = 90 (recorded only when given).
     planner_weights / controller_weights: other files for the hierarchical policies (recorded
     with their sha256 when given; checked by building one driver before any episode runs)."""
     from tqdm import tqdm
 
     extra = {} if time_limit_s is None else {"time_limit_s": time_limit_s}
+    if fov_deg is not None:
+        if sensor != "front":
+            raise ValueError(f"fov_deg applies to the front camera, not the {sensor!r} sensor")
+        from .core.sensor import SensorRig
+
+        extra["fov_deg"] = SensorRig("front", fov_deg=float(fov_deg)).fov_deg   # checked before any episode
     if planner_weights or controller_weights:
         from .utils import sha256_file
         from .policies import make_driver
@@ -90,7 +100,7 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
             if path:
                 extra[key] = {"path": str(path), "sha256": sha256_file(path)}
     specs = [EpisodeSpec(scenario, policy, seed_start + i, vehicles, sensor, memory_s, time_limit_s,
-                         planner_weights, controller_weights) for i in range(episodes)]
+                         planner_weights, controller_weights, extra.get("fov_deg")) for i in range(episodes)]
     bar = tqdm(total=len(specs), desc=f"{policy}@{scenario}", disable=not progress, unit="ep")
     details: List[Dict] = []
 
@@ -127,7 +137,8 @@ def _t50(rec: Dict) -> str:
 
 def format_table(records: List[Dict]) -> str:
     """Plain-text table of evaluation records (one row per record); a '*' after the policy: it
-    drove other planner/controller files than the packaged ones; memory: track memory [s];
+    drove other planner/controller files than the packaged ones; a number after the sensor: a front
+    camera FOV [deg] given to the evaluation (none: 90); memory: track memory [s];
     limit: a time limit given to the evaluation ('-': the scenario's); `no-coll.` is
     collision_free_rate, the paper's definition of success; t50: median time of the successes."""
     head = (f"{'scenario':<11}{'policy':<15}{'sensor':<9}{'memory':>7}{'limit':>7}{'episodes':>9}"
@@ -137,7 +148,8 @@ def format_table(records: List[Dict]) -> str:
         mem = r.get("memory_s")
         limit = r.get("time_limit_s")
         pol = r["policy"] + ("*" if r.get("planner_weights") or r.get("controller_weights") else "")
-        rows.append(f"{r['scenario']:<11}{pol:<15}{r.get('sensor', 'front'):<9}"
+        sensor = r.get("sensor", "front") + (f"{r['fov_deg']:g}" if r.get("fov_deg") is not None else "")
+        rows.append(f"{r['scenario']:<11}{pol:<15}{sensor:<9}"
                     f"{'-' if mem is None else f'{mem:g} s':>7}{'-' if limit is None else f'{limit:g} s':>7}"
                     f"{r['episodes']:>9}"
                     f"{100 * r['success_rate']:>8.2f}%{100 * r['collision_rate']:>9.2f}%{100 * r['timeout_rate']:>8.2f}%"

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Callable, Dict, Optional
 
-from .core.sensor import TRACK_MEMORY_S, SensorRig
+from .core.sensor import FRONT_FOV_DEG, TRACK_MEMORY_S, SensorRig
 
 POLICIES = ("idm", "fsm-ttc", "classical", "gat-hrl", "flat-sac", "hrl-mlp", "gat-hrl-noaeb")
 # [s] AEB shield of the learned drivers (core.control.aeb_override): brake when the ego's current
@@ -24,27 +24,31 @@ HIERARCHICAL = ("gat-hrl", "gat-hrl-noaeb", "hrl-mlp")
 
 
 def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", memory_s: float = TRACK_MEMORY_S,
-                planner_weights: Optional[str] = None, controller_weights: Optional[str] = None):
-    """Build the driver called `name` for `scenario` with a 'front' or 'surround' sensor rig and
-    memory_s [s] of track coasting (core.sensor.TrackMemory; 0 = the paper's memoryless camera).
+                planner_weights: Optional[str] = None, controller_weights: Optional[str] = None,
+                fov_deg: float = FRONT_FOV_DEG):
+    """Build the driver called `name` for `scenario` with a 'front' (fov_deg [deg] wide) or
+    'surround' sensor rig and memory_s [s] of track coasting (core.sensor.TrackMemory; 0 = the
+    paper's memoryless camera).
     planner_weights / controller_weights: other .pt files (with their .json manifests) for the
     hierarchical policies, e.g. a retrained pair, instead of the packaged ones."""
-    rig = SensorRig(sensor)
-    m = float(memory_s)
+    rig = SensorRig(sensor, fov_deg=float(fov_deg))   # checks fov_deg for every policy
+    m, f = float(memory_s), rig.fov_deg
     if (planner_weights or controller_weights) and name not in HIERARCHICAL:
         raise ValueError(f"planner/controller weights apply to {', '.join(HIERARCHICAL)}, not {name!r}")
     w = {"planner_weights": planner_weights, "controller_weights": controller_weights}
     builders: Dict[str, Callable] = {
         "idm": lambda: _baselines().IDMDriver(sensor=rig, memory_s=m),
         "fsm-ttc": lambda: _baselines().FSMTTCDriver(sensor=rig, memory_s=m),
-        "classical": lambda: _stack().ClassicalStack(scenario=scenario, sensor=sensor, memory_s=m),
+        "classical": lambda: _stack().ClassicalStack(scenario=scenario, sensor=sensor, memory_s=m, fov_deg=f),
         # the learned stacks (issue 5): SAC planner + WCSAC controller, and the two ablations
         "gat-hrl": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat", aeb_time=AEB_TIME_S,
-                                              memory_s=m, stall_s=STALL_S, **w),
-        "gat-hrl-noaeb": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat", memory_s=m, **w),
+                                              memory_s=m, stall_s=STALL_S, fov_deg=f, **w),
+        "gat-hrl-noaeb": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat", memory_s=m,
+                                                    fov_deg=f, **w),
         "hrl-mlp": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="mlp", aeb_time=AEB_TIME_S,
-                                              memory_s=m, stall_s=STALL_S, **w),
-        "flat-sac": lambda: _hrl().FlatSacDriver(scenario=scenario, sensor=sensor, aeb_time=AEB_TIME_S, memory_s=m),
+                                              memory_s=m, stall_s=STALL_S, fov_deg=f, **w),
+        "flat-sac": lambda: _hrl().FlatSacDriver(scenario=scenario, sensor=sensor, aeb_time=AEB_TIME_S, memory_s=m,
+                                                fov_deg=f),
     }
     if name not in builders:
         known = ", ".join(sorted(builders))

@@ -126,3 +126,35 @@ def test_other_weights_are_recorded_with_their_sha256_and_refused_where_they_do_
     r = subprocess.run(base + ["--policy", "gat-hrl", "--graph", "--planner-weights", str(p)],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode != 0 and "in-process only" in r.stderr
+
+
+def test_fov_reaches_every_policy_and_is_recorded():
+    """--fov-deg: the front camera's width reaches each driver's sensor rig, is refused when bad
+    or with the surround sensor, and an evaluation records it (the table shows it)."""
+    from stgat_hrl_ros.evaluation import evaluate
+    from stgat_hrl_ros.policies import make_driver
+
+    assert make_driver("idm", fov_deg=150).sensor.fov_deg == 150
+    assert make_driver("fsm-ttc", fov_deg=150).sensor.fov_deg == 150
+    for name in ("classical", "gat-hrl", "hrl-mlp", "flat-sac", "gat-hrl-noaeb"):
+        assert make_driver(name, scenario="fiveway", fov_deg=150).perception.rig.fov_deg == 150, name
+    assert make_driver("classical").perception.rig.fov_deg == 90       # the paper's camera by default
+    with pytest.raises(ValueError, match="fov_deg"):
+        make_driver("idm", fov_deg=0.0)
+    rec = evaluate("fiveway", "idm", 1, 100047, progress=False, time_limit_s=2.0, fov_deg=120.0)
+    assert rec["fov_deg"] == 120.0 and "front120" in format_table([rec])
+    assert "fov_deg" not in evaluate("fiveway", "idm", 1, 100047, progress=False, time_limit_s=2.0)
+    with pytest.raises(ValueError, match="front camera"):
+        evaluate("fiveway", "idm", 1, 100047, progress=False, sensor="surround", fov_deg=120.0)
+
+
+def test_table_plots_rates_against_the_field_of_view(tmp_path):
+    from stgat_hrl_ros.cli.evaluate import plot_fov, record_fov_deg
+
+    front = _record(["success", "collision"])
+    wide = dict(_record(["success", "success"]), fov_deg=180.0)
+    sur = dict(_record(["success", "success"]), sensor="surround")
+    assert [record_fov_deg(r) for r in (front, wide, sur)] == [90.0, 180.0, 360.0]
+    png = tmp_path / "fov.png"
+    plot_fov([front, wide, sur], str(png))
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000

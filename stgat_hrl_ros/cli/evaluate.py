@@ -18,6 +18,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sensor", choices=("front", "surround"), default="front")
     p.add_argument("--memory-s", type=float, default=None,
                    help="[s] track coasting of vehicles that left the view (default 2.0; 0 = the paper's camera)")
+    p.add_argument("--fov-deg", type=float, default=None,
+                   help="[deg] front camera field of view, in (0, 360] (default 90, the paper's camera)")
     p.add_argument("--time-limit-s", type=float, default=None,
                    help="[s] episode time limit (default: the scenario's, 60 s roundabout / 45 s five-way)")
     p.add_argument("--planner-weights", help="gat-hrl / hrl-mlp: another SAC planner .pt (with its .json), "
@@ -29,6 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     t = sub.add_parser("table", help="print evaluation records as one table (rates re-checked against "
                                      "their episodes; no-coll. = the paper's success definition)")
     t.add_argument("--record", required=True, action="append", help="results/eval-*.json (repeatable)")
+    t.add_argument("--png", default=None, help="also plot success / collision-free rate against the sensor's "
+                                              "field of view (surround = 360 deg), a line per scenario, policy "
+                                              "and time limit")
     t.set_defaults(func=run_table)
 
 
@@ -44,6 +49,9 @@ def run(args: argparse.Namespace) -> int:
         raise SystemExit(f"--memory-s must be >= 0 s, got {args.memory_s}")
     if args.time_limit_s is not None and not args.time_limit_s > 0.0:
         raise SystemExit(f"--time-limit-s must be > 0 s, got {args.time_limit_s}")
+    if args.fov_deg is not None and (args.sensor != "front" or not 0.0 < args.fov_deg <= 360.0):
+        raise SystemExit(f"--fov-deg must be in (0, 360] with --sensor front, got {args.fov_deg} "
+                         f"with --sensor {args.sensor}")
     weights = {"planner_weights": args.planner_weights, "controller_weights": args.controller_weights}
     if args.graph and any(weights.values()):
         raise SystemExit("--planner-weights / --controller-weights are in-process only (the graph runs the "
@@ -54,12 +62,12 @@ def run(args: argparse.Namespace) -> int:
         over = {} if args.time_limit_s is None else {"sim_bridge_node": {"time_limit_s": args.time_limit_s}}
         rec = run_graph(scenario=args.scenario, policy=args.policy, episodes=args.episodes,
                         seed_start=args.seed_start, json_path=args.json, vehicles=args.vehicles,
-                        sensor=args.sensor, memory_s=memory_s, overrides=over)
+                        sensor=args.sensor, memory_s=memory_s, overrides=over, fov_deg=args.fov_deg)
     else:
         try:
             rec = evaluate(args.scenario, args.policy, args.episodes, args.seed_start, workers=args.workers,
                            vehicles=args.vehicles, sensor=args.sensor, memory_s=memory_s,
-                           time_limit_s=args.time_limit_s, **weights)
+                           time_limit_s=args.time_limit_s, fov_deg=args.fov_deg, **weights)
         except (ValueError, OSError, RuntimeError) as e:
             if not any(weights.values()):
                 raise
@@ -77,4 +85,53 @@ def run_table(args: argparse.Namespace) -> int:
     except (OSError, ValueError) as e:
         raise SystemExit(f"stgat-hrl table: {e}")
     print(format_table(recs))
+    if args.png:
+        plot_fov(recs, args.png)
+        print(f"wrote {args.png}")
     return 0
+
+
+def record_fov_deg(rec) -> float:
+    """[deg] horizontal field of view a record's driver saw through: 360 for surround, the given
+    front-camera FOV, else the default front camera's."""
+    from ..core.sensor import FRONT_FOV_DEG
+
+    if rec.get("sensor", "front") == "surround":
+        return 360.0
+    return float(rec.get("fov_deg") or FRONT_FOV_DEG)
+
+
+def plot_fov(recs, path: str) -> None:
+    """Success (solid) and collision-free (dashed) rate [%] against the field of view [deg], one
+    colour per (scenario, policy, time limit); written atomically as PNG."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..evaluation import collision_free_rate
+    from ..utils import atomic_write_bytes
+
+    groups = {}
+    for r in recs:
+        limit = r.get("time_limit_s")
+        key = f"{r['policy']} {r['scenario']}, " + (f"{limit:g} s limit" if limit else "scenario's limit")
+        groups.setdefault(key, []).append((record_fov_deg(r), 100 * r["success_rate"], 100 * collision_free_rate(r)))
+    fig, ax = plt.subplots(figsize=(6.0, 4.2))
+    for i, (key, pts) in enumerate(sorted(groups.items())):
+        fov, succ, ncoll = zip(*sorted(pts))
+        c = f"C{i}"
+        ax.plot(fov, succ, "o-", color=c, label=f"{key}: success")
+        ax.plot(fov, ncoll, "x--", color=c, alpha=0.6, label=f"{key}: collision-free")
+    ax.set_xlabel("horizontal field of view [deg] (360 = surround)")
+    ax.set_ylabel("rate over the episodes [%]")
+    ax.set_xticks(sorted({p[0] for pts in groups.values() for p in pts}))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())

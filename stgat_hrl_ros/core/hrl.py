@@ -49,7 +49,7 @@ from .control import StallBreaker, StallBreakerParams, aeb_override, tracking_er
 from .features import FEAT, Graph, to_ego_frame
 from .frenet import FrenetFrame, wrap_angle
 from .risk import RiskAssessment
-from .sensor import TRACK_MEMORY_S
+from .sensor import FRONT_FOV_DEG, TRACK_MEMORY_S
 from .stack import (DT, ClassicalStack, aeb_conflict_time, PerceptionStage, PlannerStage, Prediction, PredictionStage,
                     RiskStage, RulePlannerParams)
 from .trajectory import PlannedTrajectory, generate_trajectory
@@ -611,7 +611,7 @@ class GatHrlStack(ClassicalStack):
                  prediction: Optional[str] = None, planner_period: int = 5, planner_weights=None,
                  controller_weights=None, stgat_weights=None, controller_context: Optional[str] = None,
                  risk_prediction: Optional[str] = None, aeb_time: float = 0.0,
-                 memory_s: float = TRACK_MEMORY_S, stall_s: float = 0.0):
+                 memory_s: float = TRACK_MEMORY_S, stall_s: float = 0.0, fov_deg: float = FRONT_FOV_DEG):
         prediction = prediction or ("stgat" if context == "stgat" else "cv")
         self.name = {"stgat": "gat-hrl", "mlp": "hrl-mlp"}.get(context, f"hrl-{context}")
         self.scenario = scenario
@@ -619,7 +619,7 @@ class GatHrlStack(ClassicalStack):
                           controller_weights=controller_weights, stgat_weights=stgat_weights,
                           controller_context=controller_context)
         self.stgat_weights = cfg.stgat_weights
-        self.perception = PerceptionStage(sensor=sensor, memory_s=memory_s)
+        self.perception = PerceptionStage(sensor=sensor, memory_s=memory_s, fov_deg=fov_deg)
         self.prediction = PredictionStage(prediction, weights=cfg.stgat_weights)
         # the risk module's predictor (default: the same one); "cv" with prediction "stgat" keeps c_t
         # from ST-GAT but checks the plan against constant-velocity boxes
@@ -651,10 +651,11 @@ class FlatSacDriver:
     name = "flat-sac"
 
     def __init__(self, scenario: str = "roundabout", sensor: str = "front", weights=None, aeb_time: float = 0.0,
-                 aeb_margin: float = WCSACControllerParams.aeb_margin, memory_s: float = TRACK_MEMORY_S):
+                 aeb_margin: float = WCSACControllerParams.aeb_margin, memory_s: float = TRACK_MEMORY_S,
+                 fov_deg: float = FRONT_FOV_DEG):
         self.scenario = scenario
         self.aeb_time, self.aeb_margin = float(aeb_time), float(aeb_margin)
-        self.perception = PerceptionStage(sensor=sensor, memory_s=memory_s)
+        self.perception = PerceptionStage(sensor=sensor, memory_s=memory_s, fov_deg=fov_deg)
         self.net = PolicyNet(weights or default_weights("flat", "mlp", scenario), expect={"stage": "flat"})
         if self.net.obs_dim != FLAT_OBS_DIM:
             raise HRLWeightsError(f"flat weights expect obs {self.net.obs_dim}, need {FLAT_OBS_DIM}")

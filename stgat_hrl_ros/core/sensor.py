@@ -26,6 +26,7 @@ from .predictors import ctrv_offset
 from .types import EGO, EGO_FIELDS, OBJ, OBJ_FIELDS
 
 SENSOR_KINDS = ("front", "surround")
+FRONT_FOV_DEG = 90.0   # [deg] default horizontal FOV of the front camera (CARLA's camera default)
 TRACK_MEMORY_S = 2.0   # [s] default coasting time of a lost track (0 = the paper's memoryless camera)
 
 
@@ -37,7 +38,7 @@ class SensorRig:
     centre along its heading (0 = centre)."""
 
     kind: str = "front"
-    fov_deg: float = 90.0
+    fov_deg: float = FRONT_FOV_DEG
     range_m: float = 50.0
     mount_x_m: float = 0.0
 

@@ -23,7 +23,7 @@ from .control import (A_LAUNCH, SpeedController, SpeedParams, StanleyParams, mak
 from .features import Graph, GraphHistory
 from .frenet import FrenetFrame, wrap_angle
 from .risk import RiskAssessment, RiskParams, assess_risk
-from .sensor import TRACK_MEMORY_S, SensorRig, TrackMemory
+from .sensor import FRONT_FOV_DEG, TRACK_MEMORY_S, SensorRig, TrackMemory
 from .trajectory import PlannedTrajectory, generate_trajectory
 from .types import EGO, Observation, Route
 
@@ -40,7 +40,7 @@ class PerceptionStage:
     camera's view stays in the graph this long, extrapolated from where it was last seen.
     """
 
-    def __init__(self, sensor: str = "front", T_h: int = T_H, fov_deg: float = 90.0,
+    def __init__(self, sensor: str = "front", T_h: int = T_H, fov_deg: float = FRONT_FOV_DEG,
                  range_m: float = 50.0, max_agents: int = 64, memory_s: float = TRACK_MEMORY_S):
         self.rig = SensorRig(sensor, fov_deg=fov_deg, range_m=range_m)
         self.memory = TrackMemory(memory_s)
@@ -314,8 +314,8 @@ class ClassicalStack:
     name = "classical"
 
     def __init__(self, scenario: str = "roundabout", sensor: str = "front", prediction: str = "cv",
-                 planner_period: int = 5, memory_s: float = TRACK_MEMORY_S):
-        self.perception = PerceptionStage(sensor=sensor, memory_s=memory_s)
+                 planner_period: int = 5, memory_s: float = TRACK_MEMORY_S, fov_deg: float = FRONT_FOV_DEG):
+        self.perception = PerceptionStage(sensor=sensor, memory_s=memory_s, fov_deg=fov_deg)
         self.prediction = PredictionStage(prediction)
         self.planner = PlannerStage("rule", period=planner_period)
         self.risk = RiskStage()

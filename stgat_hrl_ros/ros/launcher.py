@@ -117,12 +117,16 @@ class GraphLauncher:
                  sensor: str = "front", overrides: Optional[Dict[str, Dict[str, object]]] = None,
                  max_restarts: int = 3, log_dir: Optional[str] = None, env: Optional[Dict[str, str]] = None,
                  verbose: bool = True, stop_timeout: float = 5.0, container: bool = False,
-                 memory_s: Optional[float] = None, busy_poll_us: Optional[int] = None):
+                 memory_s: Optional[float] = None, busy_poll_us: Optional[int] = None,
+                 fov_deg: Optional[float] = None):
         if policy not in POLICY_PARAMS:
             raise ValueError(f"policy {policy!r} has no node graph; available: {sorted(POLICY_PARAMS)}")
         self.scenario, self.episodes, self.seed_start = scenario, int(episodes), int(seed_start)
         self.json_path = str(Path(json_path).resolve()) if json_path else ""
         self.policy, self.vehicles, self.sensor, self.memory_s = policy, vehicles, sensor, memory_s
+        if fov_deg is not None and sensor != "front":
+            raise ValueError(f"fov_deg applies to the front camera, not the {sensor!r} sensor")
+        self.fov_deg = fov_deg   # [deg] None: the parameter files' (90)
         scen = params_dir() / f"{scenario}.yaml"
         if not scen.is_file():
             raise FileNotFoundError(f"no parameter file for scenario {scenario!r}: {scen}")
@@ -166,6 +170,9 @@ class GraphLauncher:
         if self.memory_s is not None:
             node_params["perception_node"]["memory_s"] = float(self.memory_s)
             node_params[BRIDGE]["memory_s"] = float(self.memory_s)
+        if self.fov_deg is not None:
+            node_params["perception_node"]["fov_deg"] = float(self.fov_deg)
+            node_params[BRIDGE]["fov_deg"] = float(self.fov_deg)   # recorded in the evaluation record
         for node, kv in self.overrides.items():
             node_params.setdefault(node, {}).update(kv)
         doc = {n: {"ros__parameters": kv} for n, kv in node_params.items() if kv}
@@ -262,7 +269,7 @@ def run_graph(scenario: str, policy: str, episodes: int, seed_start: int, json_p
               vehicles: Optional[int] = None, sensor: str = "front", params_files: Sequence[str] = (),
               overrides: Optional[Dict[str, Dict[str, object]]] = None, camera: bool = False,
               log_dir: Optional[str] = None, verbose: bool = True, max_restarts: int = 3,
-              container: bool = False, memory_s: Optional[float] = None) -> dict:
+              container: bool = False, memory_s: Optional[float] = None, fov_deg: Optional[float] = None) -> dict:
     """Run the evaluation through the node graph; returns the record the bridge wrote to json_path
     (the same record as the in-process `stgat_hrl_ros.evaluation.evaluate`). The camera is off
     by default (nothing consumes it in an evaluation). container: the five stage nodes share one
@@ -272,7 +279,7 @@ def run_graph(scenario: str, policy: str, episodes: int, seed_start: int, json_p
         ov.setdefault(n, {}).update(kv)
     lau = GraphLauncher(scenario, episodes, seed_start, json_path, policy=policy, params_files=params_files,
                         vehicles=vehicles, sensor=sensor, overrides=ov, log_dir=log_dir, verbose=verbose,
-                        max_restarts=max_restarts, container=container, memory_s=memory_s)
+                        max_restarts=max_restarts, container=container, memory_s=memory_s, fov_deg=fov_deg)
     rc = lau.run()
     if rc != 0:
         raise RuntimeError(f"node graph run failed (exit {rc}); restarts: {lau.restarts}")
@@ -295,6 +302,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sensor", default="front", choices=("front", "surround"))
     p.add_argument("--memory-s", type=float, default=None,
                    help="[s] perception track coasting (default: the parameter file's, 2.0; 0 = off)")
+    p.add_argument("--fov-deg", type=float, default=None,
+                   help="[deg] front camera field of view, in (0, 360] (default: the parameter file's, 90)")
     p.add_argument("--mode", default=None, choices=("synchronous", "real_time"))
     p.add_argument("--no-camera", action="store_true", help="do not render /sim/camera/image")
     p.add_argument("--max-restarts", type=int, default=3)
@@ -319,10 +328,14 @@ def main(argv: Optional[List[str]] = None) -> int:
     if args.no_camera:
         ov[BRIDGE]["camera_enabled"] = False
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
-    lau = GraphLauncher(args.scenario, args.episodes, args.seed_start, args.json or None, policy=args.policy,
-                        params_files=args.params_file, vehicles=args.vehicles, sensor=args.sensor, overrides=ov,
-                        max_restarts=args.max_restarts, log_dir=args.log_dir, container=args.container,
-                        memory_s=args.memory_s, busy_poll_us=args.busy_poll_us)
+    try:
+        lau = GraphLauncher(args.scenario, args.episodes, args.seed_start, args.json or None, policy=args.policy,
+                            params_files=args.params_file, vehicles=args.vehicles, sensor=args.sensor, overrides=ov,
+                            max_restarts=args.max_restarts, log_dir=args.log_dir, container=args.container,
+                            memory_s=args.memory_s, busy_poll_us=args.busy_poll_us, fov_deg=args.fov_deg)
+    except ValueError as e:
+        print(f"stgat-hrl-launch: {e}", file=sys.stderr)
+        return 2
     rc = lau.run()
     if rc == 0 and args.json:
         with open(args.json) as fh:

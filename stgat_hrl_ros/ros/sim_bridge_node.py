@@ -66,6 +66,8 @@ class SimBridgeNode(LoopNode):
         self.sensor = p("sensor", "front", "sensor name recorded in the evaluation record")
         self.memory_s = p("memory_s", TRACK_MEMORY_S, "[s] perception track memory recorded in the evaluation record",
                           lo=0.0, hi=60.0)
+        self.fov_deg = p("fov_deg", 0.0, "[deg] front camera FOV recorded in the evaluation record (0 = not given: "
+                                          "perception_node's default, 90)", lo=0.0, hi=360.0)
         self.latency_log = p("latency_log", "", "path: per-frame publish->command latencies [ms] as JSON ('' = off)")
         self.latency_baseline = p("latency_baseline", False,
                                   "with latency_log: also time the `policy` stack called in-process on each frame, "
@@ -250,7 +252,8 @@ class SimBridgeNode(LoopNode):
             if self.latency_log and self.latency_baseline:
                 from ..policies import make_driver
 
-                self._baseline = make_driver(self.policy, self.scenario, self.sensor, self.memory_s)
+                fov = {"fov_deg": self.fov_deg} if self.fov_deg else {}
+                self._baseline = make_driver(self.policy, self.scenario, self.sensor, self.memory_s, **fov)
                 self._baseline.reset(info["route"], seed)
             steps = 0
             digest = hashlib.sha256()
@@ -292,8 +295,10 @@ class SimBridgeNode(LoopNode):
         peers = {n: {k: int(v) for k, v in vals.items() if k in ("frames", "rejected_total", "stage_errors",
                                                                   "stale_brakes") and v.lstrip("-").isdigit()}
                  for n, vals in sorted(self.peer_values.items())}
-        # the limit is recorded only when one was given, as in the in-process record
+        # a time limit / camera FOV is recorded only when one was given, as in the in-process record
         limit = {"time_limit_s": self.time_limit_s} if self.time_limit_s else {}
+        if self.fov_deg:
+            limit["fov_deg"] = self.fov_deg
         rec = summarise(self.scenario, self.policy, self.seed_start, details, sensor=self.sensor,
                         memory_s=self.memory_s, vehicles=None if self.vehicles < 0 else self.vehicles, mode=self.mode,
                         **limit,

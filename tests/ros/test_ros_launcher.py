@@ -174,3 +174,22 @@ def test_busy_poll_option_reaches_every_stage_node_and_only_them(tmp_path):
     assert all("busy_poll_us" not in default.get(n, {}).get("ros__parameters", {}) for n in STAGES)
     with pytest.raises(ValueError, match="busy_poll_us"):
         params(busy_poll_us=-1)
+
+
+def test_fov_option_reaches_perception_and_the_record(tmp_path):
+    import pytest
+    import yaml
+
+    from stgat_hrl_ros.ros.launcher import GraphLauncher
+
+    def params(**kw):
+        lau = GraphLauncher("fiveway", 1, 0, str(tmp_path / "x.json"), verbose=False, **kw)
+        return yaml.safe_load(open(lau._override_file()))
+
+    doc = params(fov_deg=150.0)
+    assert doc["perception_node"]["ros__parameters"]["fov_deg"] == 150.0
+    assert doc["sim_bridge_node"]["ros__parameters"]["fov_deg"] == 150.0   # recorded by the bridge
+    default = params()                                     # default: the parameter files' 90
+    assert "fov_deg" not in default["perception_node"]["ros__parameters"]
+    with pytest.raises(ValueError, match="front camera"):
+        params(fov_deg=150.0, sensor="surround")

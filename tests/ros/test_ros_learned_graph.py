@@ -16,25 +16,32 @@ pytestmark = pytest.mark.skipif(not (WEIGHTS_DIR / "hrl_planner_stgat_both.pt").
                                 reason="trained gat-hrl weights not present")
 
 
-def _in_process_digest(scenario, seed, time_limit, sensor):
+def _in_process_digest(scenario, seed, time_limit, sensor, fov_deg=None):
     from stgat_hrl_ros.policies import make_driver
     from stgat_hrl_ros.sim import make_env
 
     env = make_env(scenario, time_limit_s=time_limit)
-    drv = make_driver("gat-hrl", scenario=scenario, sensor=sensor)
+    drv = make_driver("gat-hrl", scenario=scenario, sensor=sensor, **({} if fov_deg is None else {"fov_deg": fov_deg}))
     return command_digest(env, drv, seed) + (drv.controller.breaker.releases,)
 
 
-# (scenario, seed, time limit [s], sensor, standoff releases in-process): a plain episode, and one
-# where the StallBreaker ends a standoff (surround seed 100280 releases at ~17 s)
-@pytest.mark.parametrize("scenario,seed,time_limit,sensor,releases", [("fiveway", 21, 6.0, "front", 0),
-                                                                      ("fiveway", 100280, 19.0, "surround", 1)])
-def test_gat_hrl_graph_reproduces_the_in_process_episode(tmp_path, scenario, seed, time_limit, sensor, releases):
+# (scenario, seed, time limit [s], sensor, front camera FOV [deg], standoff releases in-process): a
+# plain episode; the same with a 240 deg camera (its commands differ from the 90 deg run's within
+# these 6 s, so the digest shows the graph applied the FOV); one where the StallBreaker ends a
+# standoff (surround seed 100280 releases at ~17 s)
+@pytest.mark.parametrize("scenario,seed,time_limit,sensor,fov_deg,releases", [
+    ("fiveway", 21, 6.0, "front", None, 0),
+    ("fiveway", 21, 6.0, "front", 240.0, 0),
+    ("fiveway", 100280, 19.0, "surround", None, 1)])
+def test_gat_hrl_graph_reproduces_the_in_process_episode(tmp_path, scenario, seed, time_limit, sensor, fov_deg,
+                                                         releases):
     over = tmp_path / "over.yaml"
     over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {time_limit}\n")
     cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", scenario, "--policy", "gat-hrl",
            "--episodes", "1", "--seed-start", str(seed), "--json", str(tmp_path / "g.json"), "--sensor", sensor,
            "--params-file", str(over), "--no-camera", "--log-dir", str(tmp_path / "logs")]
+    if fov_deg is not None:
+        cmd += ["--fov-deg", str(fov_deg)]
     p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         out, _ = p.communicate(timeout=240)
@@ -43,9 +50,9 @@ def test_gat_hrl_graph_reproduces_the_in_process_episode(tmp_path, scenario, see
     logs = {f.name: f.read_text()[-2000:] for f in (tmp_path / "logs").glob("*.log")}
     assert p.returncode == 0, (out[-3000:], logs)
     rec = json.loads((tmp_path / "g.json").read_text())
-    assert rec["policy"] == "gat-hrl"
+    assert rec["policy"] == "gat-hrl" and rec.get("fov_deg") == fov_deg
     assert rec["graph"]["sync_timeouts"] == 0 and rec["graph"]["nodes"]["controller_node"]["stale_brakes"] == 0
-    digest, outcome, _, steps, n_rel = _in_process_digest(scenario, seed, time_limit, sensor)
+    digest, outcome, _, steps, n_rel = _in_process_digest(scenario, seed, time_limit, sensor, fov_deg)
     assert n_rel == releases
     d = rec["episodes_detail"][0]
     assert (d["outcome"], d["steps"]) == (outcome, steps)
