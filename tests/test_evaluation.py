@@ -38,6 +38,10 @@ def test_cli_refuses_a_non_positive_time_limit(tmp_path):
                         "--episodes", "1", "--time-limit-s", "0", "--json", str(tmp_path / "x.json")],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode != 0 and "--time-limit-s must be > 0 s" in r.stderr
+    r = subprocess.run([sys.executable, "-m", "stgat_hrl_ros", "evaluate", "--scenario", "fiveway", "--policy", "idm",
+                        "--episodes", "1", "--sensor", "surround", "--fov-deg", "120", "--json", str(tmp_path / "x.json")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "--fov-deg must be in (0, 360] with --sensor front" in r.stderr
 
 
 def _record(outcomes):

@@ -126,6 +126,8 @@ class GraphLauncher:
         self.policy, self.vehicles, self.sensor, self.memory_s = policy, vehicles, sensor, memory_s
         if fov_deg is not None and sensor != "front":
             raise ValueError(f"fov_deg applies to the front camera, not the {sensor!r} sensor")
+        if fov_deg is not None and not 0.0 < fov_deg <= 360.0:
+            raise ValueError(f"fov_deg must be in (0, 360] deg, got {fov_deg}")
         self.fov_deg = fov_deg   # [deg] None: the parameter files' (90)
         scen = params_dir() / f"{scenario}.yaml"
         if not scen.is_file():

@@ -193,3 +193,5 @@ def test_fov_option_reaches_perception_and_the_record(tmp_path):
     assert "fov_deg" not in default["perception_node"]["ros__parameters"]
     with pytest.raises(ValueError, match="front camera"):
         params(fov_deg=150.0, sensor="surround")
+    with pytest.raises(ValueError, match="fov_deg must be in"):
+        params(fov_deg=0.0)
