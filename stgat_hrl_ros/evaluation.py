@@ -85,11 +85,9 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
 
     extra = {} if time_limit_s is None else {"time_limit_s": time_limit_s}
     if fov_deg is not None:
-        if sensor != "front":
-            raise ValueError(f"fov_deg applies to the front camera, not the {sensor!r} sensor")
-        from .core.sensor import SensorRig
+        from .core.sensor import check_front_fov
 
-        extra["fov_deg"] = SensorRig("front", fov_deg=float(fov_deg)).fov_deg   # checked before any episode
+        extra["fov_deg"] = check_front_fov(sensor, fov_deg)   # checked before any episode
     if planner_weights or controller_weights:
         from .utils import sha256_file
         from .policies import make_driver

@@ -40,7 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..evaluation import evaluate, format_table
 
-    from ..core.sensor import TRACK_MEMORY_S
+    from ..core.sensor import TRACK_MEMORY_S, check_front_fov
 
     if args.episodes < 1:
         raise SystemExit("--episodes must be >= 1")
@@ -49,9 +49,12 @@ def run(args: argparse.Namespace) -> int:
         raise SystemExit(f"--memory-s must be >= 0 s, got {args.memory_s}")
     if args.time_limit_s is not None and not args.time_limit_s > 0.0:
         raise SystemExit(f"--time-limit-s must be > 0 s, got {args.time_limit_s}")
-    if args.fov_deg is not None and (args.sensor != "front" or not 0.0 < args.fov_deg <= 360.0):
-        raise SystemExit(f"--fov-deg must be in (0, 360] with --sensor front, got {args.fov_deg} "
-                         f"with --sensor {args.sensor}")
+    if args.fov_deg is not None:
+        try:
+            check_front_fov(args.sensor, args.fov_deg)
+        except ValueError as e:
+            raise SystemExit(f"--fov-deg must be in (0, 360] with --sensor front, got {args.fov_deg} "
+                             f"with --sensor {args.sensor} ({e})")
     weights = {"planner_weights": args.planner_weights, "controller_weights": args.controller_weights}
     if args.graph and any(weights.values()):
         raise SystemExit("--planner-weights / --controller-weights are in-process only (the graph runs the "

@@ -96,7 +96,17 @@ class SensorRig:
         return obj[self.visible(ego, obj)]
 
 
-def make_sensor(kind: str = "front", fov_deg: float = 90.0, range_m: float = 50.0, mount_x_m: float = 0.0) -> SensorRig:
+def check_front_fov(sensor: str, fov_deg: float) -> float:
+    """A front-camera FOV [deg] given for `sensor`, checked the way SensorRig checks it: ValueError
+    unless the sensor is the front camera and the FOV is in (0, 360]. Returns it as a float. The
+    one check behind `stgat-hrl evaluate --fov-deg` and `stgat-hrl-launch --fov-deg`."""
+    if sensor != "front":
+        raise ValueError(f"fov_deg applies to the front camera, not the {sensor!r} sensor")
+    return SensorRig("front", fov_deg=float(fov_deg)).fov_deg
+
+
+def make_sensor(kind: str = "front", fov_deg: float = FRONT_FOV_DEG, range_m: float = 50.0,
+                mount_x_m: float = 0.0) -> SensorRig:
     """Factory used by drivers/stages that take a sensor name from a CLI flag or ROS parameter."""
     return SensorRig(kind=kind, fov_deg=fov_deg, range_m=range_m, mount_x_m=mount_x_m)
 

@@ -124,11 +124,10 @@ class GraphLauncher:
         self.scenario, self.episodes, self.seed_start = scenario, int(episodes), int(seed_start)
         self.json_path = str(Path(json_path).resolve()) if json_path else ""
         self.policy, self.vehicles, self.sensor, self.memory_s = policy, vehicles, sensor, memory_s
-        if fov_deg is not None and sensor != "front":
-            raise ValueError(f"fov_deg applies to the front camera, not the {sensor!r} sensor")
-        if fov_deg is not None and not 0.0 < fov_deg <= 360.0:
-            raise ValueError(f"fov_deg must be in (0, 360] deg, got {fov_deg}")
-        self.fov_deg = fov_deg   # [deg] None: the parameter files' (90)
+        from ..core.sensor import check_front_fov
+
+        # [deg] None: the parameter files' (90)
+        self.fov_deg = None if fov_deg is None else check_front_fov(sensor, fov_deg)
         scen = params_dir() / f"{scenario}.yaml"
         if not scen.is_file():
             raise FileNotFoundError(f"no parameter file for scenario {scenario!r}: {scen}")

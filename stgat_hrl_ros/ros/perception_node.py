@@ -18,10 +18,11 @@ class PerceptionNode(PipelineNode):
     def __init__(self):
         super().__init__(self.NODE_NAME)
         from ..core import stack
-        from ..core.sensor import SENSOR_KINDS, TRACK_MEMORY_S
+        from ..core.sensor import FRONT_FOV_DEG, SENSOR_KINDS, TRACK_MEMORY_S
 
         sensor = declare(self, "sensor", "front", "sensor rig: front camera wedge or surround", choices=SENSOR_KINDS)
-        fov = declare(self, "fov_deg", 90.0, "[deg] horizontal field of view of the front camera", lo=1.0, hi=360.0)
+        fov = declare(self, "fov_deg", FRONT_FOV_DEG, "[deg] horizontal field of view of the front camera", lo=1.0,
+                      hi=360.0)
         rng = declare(self, "range_m", 50.0, "[m] detection range", lo=1.0, hi=1000.0)
         T_h = declare(self, "T_h", stack.T_H, "[frames] graph history length", lo=1, hi=200)
         max_agents = declare(self, "max_agents", 64, "graph nodes incl. the ego", lo=1, hi=4096)

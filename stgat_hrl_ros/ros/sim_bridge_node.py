@@ -296,12 +296,12 @@ class SimBridgeNode(LoopNode):
                                                                   "stale_brakes") and v.lstrip("-").isdigit()}
                  for n, vals in sorted(self.peer_values.items())}
         # a time limit / camera FOV is recorded only when one was given, as in the in-process record
-        limit = {"time_limit_s": self.time_limit_s} if self.time_limit_s else {}
+        given = {"time_limit_s": self.time_limit_s} if self.time_limit_s else {}
         if self.fov_deg:
-            limit["fov_deg"] = self.fov_deg
+            given["fov_deg"] = self.fov_deg
         rec = summarise(self.scenario, self.policy, self.seed_start, details, sensor=self.sensor,
                         memory_s=self.memory_s, vehicles=None if self.vehicles < 0 else self.vehicles, mode=self.mode,
-                        **limit,
+                        **given,
                         graph={"sync_timeouts": self.diag.counters["sync_timeouts"],
                                "late_commands": self.diag.counters["late_commands"],
                                "rejected_commands": self.diag.counters["rejected_total"],
