@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import argparse
 
+from stgat_hrl_ros.core.files import atomic_write_json
 from stgat_hrl_ros.sim import SCENARIOS
 from stgat_hrl_ros.sim.bench import bench_sim
-from stgat_hrl_ros.utils import atomic_write_json
 
 
 def main() -> None:

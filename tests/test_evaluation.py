@@ -1,7 +1,7 @@
 """Evaluation record: rates sum to one, unknown outcomes refused, table formatting."""
 import pytest
 
-from stgat_hrl_ros.evaluation import format_table, summarise
+from stgat_hrl_ros.evaluation.records import format_table, summarise
 
 
 def test_rates_sum_to_one_and_detail_sorted():
@@ -22,7 +22,7 @@ def test_unknown_outcome_refused():
 
 
 def test_time_limit_is_applied_and_recorded():
-    from stgat_hrl_ros.evaluation import evaluate
+    from stgat_hrl_ros.evaluation.runner import evaluate
 
     rec = evaluate("fiveway", "idm", 1, 100047, progress=False, time_limit_s=3.0)
     d = rec["episodes_detail"][0]
@@ -50,7 +50,7 @@ def _record(outcomes):
 
 
 def test_table_shows_the_papers_collision_free_rate():
-    from stgat_hrl_ros.evaluation import collision_free_rate
+    from stgat_hrl_ros.evaluation.records import collision_free_rate
 
     rec = _record(["success", "collision", "timeout", "offroad"])
     assert collision_free_rate(rec) == 0.75        # the paper counts timeouts / off-road as success
@@ -61,7 +61,7 @@ def test_table_shows_the_papers_collision_free_rate():
 def test_load_record_refuses_rates_that_do_not_match_the_episodes(tmp_path):
     import json
 
-    from stgat_hrl_ros.evaluation import load_record
+    from stgat_hrl_ros.evaluation.records import load_record
 
     rec = _record(["success", "collision"])
     good = tmp_path / "good.json"
@@ -82,7 +82,7 @@ def test_committed_records_are_consistent():
     tables are printed from them by `stgat-hrl table`)."""
     from pathlib import Path
 
-    from stgat_hrl_ros.evaluation import load_record
+    from stgat_hrl_ros.evaluation.records import load_record
 
     paths = sorted((Path(__file__).resolve().parents[1] / "results").glob("eval-*.json"))
     assert len(paths) >= 26
@@ -111,9 +111,9 @@ def test_other_weights_are_recorded_with_their_sha256_and_refused_where_they_do_
     import subprocess
     import sys
 
-    from stgat_hrl_ros.core.hrl import default_weights
-    from stgat_hrl_ros.evaluation import evaluate
-    from stgat_hrl_ros.utils import sha256_file
+    from stgat_hrl_ros.core.files import sha256_file
+    from stgat_hrl_ros.drivers.learned import default_weights
+    from stgat_hrl_ros.evaluation.runner import evaluate
 
     p = default_weights("planner", "stgat", "fiveway")
     rec = evaluate("fiveway", "gat-hrl", 1, 100001, progress=False, planner_weights=str(p))
@@ -135,8 +135,8 @@ def test_other_weights_are_recorded_with_their_sha256_and_refused_where_they_do_
 def test_fov_reaches_every_policy_and_is_recorded():
     """--fov-deg: the front camera's width reaches each driver's sensor rig, is refused when bad
     or with the surround sensor, and an evaluation records it (the table shows it)."""
-    from stgat_hrl_ros.evaluation import evaluate
-    from stgat_hrl_ros.policies import make_driver
+    from stgat_hrl_ros.drivers.registry import make_driver
+    from stgat_hrl_ros.evaluation.runner import evaluate
 
     assert make_driver("idm", fov_deg=150).sensor.fov_deg == 150
     assert make_driver("fsm-ttc", fov_deg=150).sensor.fov_deg == 150

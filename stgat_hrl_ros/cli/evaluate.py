@@ -4,18 +4,19 @@ from __future__ import annotations
 
 import argparse
 
-from ..utils import atomic_write_json
+from ..config import POLICIES, SCENARIOS, SENSORS
+from ..core.files import atomic_write_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("evaluate", help="run a policy over N seeded episodes and write a JSON record")
-    p.add_argument("--scenario", required=True, choices=("roundabout", "fiveway"))
-    p.add_argument("--policy", required=True, help="idm | fsm-ttc | classical | gat-hrl | flat-sac | hrl-mlp")
+    p.add_argument("--scenario", required=True, choices=SCENARIOS)
+    p.add_argument("--policy", required=True, choices=POLICIES)
     p.add_argument("--episodes", type=int, default=300)
     p.add_argument("--seed-start", type=int, default=100_000)
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--vehicles", type=int, default=None, help="traffic density (concurrent vehicles)")
-    p.add_argument("--sensor", choices=("front", "surround"), default="front")
+    p.add_argument("--sensor", choices=SENSORS, default="front")
     p.add_argument("--memory-s", type=float, default=None,
                    help="[s] track coasting of vehicles that left the view (default 2.0; 0 = the paper's camera)")
     p.add_argument("--fov-deg", type=float, default=None,
@@ -38,9 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..evaluation import evaluate, format_table
-
-    from ..core.sensor import TRACK_MEMORY_S, check_front_fov
+    from ..core.perception.sensor import TRACK_MEMORY_S, check_front_fov
+    from ..evaluation.records import format_table
+    from ..evaluation.runner import evaluate
 
     if args.episodes < 1:
         raise SystemExit("--episodes must be >= 1")
@@ -81,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_table(args: argparse.Namespace) -> int:
-    from ..evaluation import format_table, load_record
+    from ..evaluation.records import format_table, load_record
 
     try:
         recs = [load_record(p) for p in args.record]
@@ -97,7 +98,7 @@ def run_table(args: argparse.Namespace) -> int:
 def record_fov_deg(rec) -> float:
     """[deg] horizontal field of view a record's driver saw through: 360 for surround, the given
     front-camera FOV, else the default front camera's."""
-    from ..core.sensor import FRONT_FOV_DEG
+    from ..core.perception.sensor import FRONT_FOV_DEG
 
     if rec.get("sensor", "front") == "surround":
         return 360.0
@@ -114,8 +115,8 @@ def plot_fov(recs, path: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..evaluation import collision_free_rate
-    from ..utils import atomic_write_bytes
+    from ..core.files import atomic_write_bytes
+    from ..evaluation.records import collision_free_rate
 
     groups = {}
     for r in recs:

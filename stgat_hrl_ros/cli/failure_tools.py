@@ -48,9 +48,9 @@ def partner_origin(smap, ego_route: int, partner_route: int) -> Dict:
 def replay(scenario: str, policy: str, sensor: str, seed: int, vehicles=None) -> Dict:
     import numpy as np
 
-    from ..core.sensor import SensorRig
+    from ..core.perception.sensor import SensorRig
     from ..core.types import EGO, OBJ
-    from ..policies import make_driver
+    from ..drivers.registry import make_driver
     from ..sim import make_env
 
     env = make_env(scenario, vehicles=vehicles)
@@ -112,7 +112,7 @@ def _run(args: argparse.Namespace) -> int:
     print(f"{rec['scenario']} {rec['policy']} ({rec.get('sensor', 'front')}): {len(rows)} collisions: {counts}; "
           f"partner's arm offset {origins['arm_offset']}, partner had right of way {origins['partner_right_of_way']}")
     if args.json:
-        from ..utils import atomic_write_json
+        from ..core.files import atomic_write_json
 
         atomic_write_json(args.json, {"record": args.record, "counts": counts, "origins": origins, "collisions": rows})
     return 0
@@ -161,7 +161,7 @@ def _run_by_entry(args: argparse.Namespace) -> int:
         cells = "  ".join(f"{g}: {v['success']}/{v['episodes']} = {100 * v['rate']:.2f} %" for g, v in r["groups"].items())
         print(f"{path}: {cells}")
     if args.json:
-        from ..utils import atomic_write_json
+        from ..core.files import atomic_write_json
 
         atomic_write_json(args.json, {"scenario": scenario, "records": args.record, "rows": rows})
     return 0

@@ -125,7 +125,7 @@ def round_trip_baseline(n: int = 300, dataloop: bool = False) -> Dict[str, float
 def in_process(scenario: str, vehicles: int, frames: int, seed_start: int):
     """Per-frame `ClassicalStack.act` times [ms] over whole episodes until >= frames; the seeds used."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    from ..core.stack import ClassicalStack
+    from ..drivers.classical import ClassicalStack
     from ..sim import make_env
 
     env = make_env(scenario, vehicles=vehicles)
@@ -208,7 +208,7 @@ def run(args: argparse.Namespace) -> int:
     out["ratio_floor_p50"] = floor
     print(f"  floor: in-process + one DataLoop round trip = ratio p50 {floor:.2f}")
     if args.json:
-        from ..utils import atomic_write_json
+        from ..core.files import atomic_write_json
 
         atomic_write_json(args.json, out)
     return 0

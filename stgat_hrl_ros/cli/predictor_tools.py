@@ -35,7 +35,8 @@ def _threads(n: int = 1) -> None:
 # ------------------------------------------------------------------------------------------------
 # collect
 def cmd_collect(args) -> int:
-    from ..core import prediction_data as pdata
+    from ..core.prediction import dataset as pdata
+    from ..training.recording import record_episode
 
     out = Path(args.out)
     seeds = range(args.seed_start, args.seed_start + args.episodes)
@@ -51,7 +52,7 @@ def cmd_collect(args) -> int:
         if args.scenario == "synthetic":
             rec = pdata.synthetic_episode(seed)
         else:
-            rec = pdata.record_episode(args.scenario, seed, policy=args.policy, max_steps=args.max_steps)
+            rec = record_episode(args.scenario, seed, policy=args.policy, max_steps=args.max_steps)
         pdata.save_episode(path, rec)
         n_frames += len(rec["t"])
     print(f"collect: {args.episodes} episodes of {args.scenario} ({n_frames} new frames) -> {out}")
@@ -66,7 +67,8 @@ def _batch_tensors(S: Dict, idx: np.ndarray, cfg, rng: Optional[np.random.Genera
     limited field of view shortens them: each neighbour loses its first k frames with p = 0.25
     (it 'just appeared') and is dropped entirely with p = 0.1."""
     import torch
-    from ..core.stgat import map_to_local, prepare
+
+    from ..core.prediction.stgat import map_to_local, prepare
 
     mask = S["mask"][idx]
     n_used = int(np.max(np.flatnonzero(mask.any(axis=(0, 1))), initial=0)) + 1
@@ -132,8 +134,9 @@ def train_predictor(train: Dict, val: Dict, out, cfg=None, epochs: int = 30, max
                     steps_per_epoch: Optional[int] = None, augment: bool = True, init=None) -> Dict:
     """Train on sample dicts; writes OUT.pt/.json/.csv/.png/.ckpt. Returns the manifest dict."""
     import torch
-    from ..core.stgat import STGAT, STGATConfig, save_weights
-    from ..utils import atomic_write_json
+
+    from ..core.files import atomic_write_json
+    from ..core.prediction.stgat import STGAT, STGATConfig, save_weights
 
     try:
         from tqdm import tqdm
@@ -148,7 +151,7 @@ def train_predictor(train: Dict, val: Dict, out, cfg=None, epochs: int = 30, max
     cfg = cfg or STGATConfig()
     model = STGAT(cfg)
     if init is not None:   # fine-tuning: start from existing weights (their config wins)
-        from ..core.stgat import load_weights
+        from ..core.prediction.stgat import load_weights
 
         model = load_weights(init)
         cfg = model.cfg
@@ -273,7 +276,7 @@ def _plot(history: List[Dict], path) -> None:
 
 
 def _data_info(data_dir) -> Dict:
-    from ..core import prediction_data as pdata
+    from ..core.prediction import dataset as pdata
 
     info = {"dir": str(data_dir), "seeds": {}}
     for split in pdata.SPLITS:
@@ -287,8 +290,8 @@ def _data_info(data_dir) -> Dict:
 
 def cmd_train(args) -> int:
     _threads(1)
-    from ..core import prediction_data as pdata
-    from ..core.stgat import STGATConfig
+    from ..core.prediction import dataset as pdata
+    from ..core.prediction.stgat import STGATConfig
 
     kw = dict(stride=args.stride, max_nodes=args.max_nodes, radius=args.radius)
     train = pdata.load_split(args.data, "train", **kw)
@@ -320,7 +323,7 @@ def displacement_metrics(pred: np.ndarray, gt: np.ndarray, dt: float = 0.1) -> D
 
 def evaluate_predictors(S: Dict, predictor=None, T_f: int = 30, dt: float = 0.1) -> Dict:
     """cv / ctrv / stgat on samples S: agents (rows >= 1) observed at t with a full T_f future."""
-    from ..core.predictors import predict_ctrv, predict_cv
+    from ..core.prediction.kinematic import predict_ctrv, predict_cv
 
     sel = S["mask"][:, -1, :].copy()
     sel[:, 0] = False
@@ -363,10 +366,11 @@ def time_predictor(predictor, S: Dict, n: int = 300) -> Dict:
 
 
 def cmd_predict_eval(args) -> int:
+    from ..training.recording import record_episode
     _threads(1)
-    from ..core import prediction_data as pdata
-    from ..core.stgat import STGATPredictor, load_weights
-    from ..utils import atomic_write_json
+    from ..core.files import atomic_write_json
+    from ..core.prediction import dataset as pdata
+    from ..core.prediction.stgat import STGATPredictor, load_weights
 
     weights = Path(args.weights) if args.weights else None
     model = load_weights(weights)
@@ -389,13 +393,13 @@ def cmd_predict_eval(args) -> int:
                 recs.append(pdata.load_episode(p))
                 continue
         rec = (pdata.synthetic_episode(seed) if args.scenario == "synthetic"
-               else pdata.record_episode(args.scenario, seed, policy=args.policy))
+               else record_episode(args.scenario, seed, policy=args.policy))
         if args.data_cache:
             pdata.save_episode(Path(args.data_cache) / f"{args.scenario}_s{seed}.npz", rec)
         recs.append(rec)
     sensor = None
     if args.sensor != "none":
-        from ..core.sensor import make_sensor
+        from ..core.perception.sensor import make_sensor
 
         sensor = make_sensor(args.sensor)
     S = pdata.concat_samples(pdata.build_samples(r, stride=args.stride, max_nodes=args.max_nodes,
@@ -449,7 +453,8 @@ class _ReferencePredictor:
     def predict(self, feats, mask):
         import torch
         import torch.nn.functional as F
-        from ..core.stgat import local_to_map, prepare
+
+        from ..core.prediction.stgat import local_to_map, prepare
 
         P = prepare(feats[None], mask[None], self.m.cfg.T_f, self.m.cfg.dt)
         with torch.inference_mode():
@@ -468,10 +473,8 @@ class _ReferencePredictor:
 
 def bench_predictor(agents=(8, 16, 32, 64), reps: int = 300, weights=None) -> Dict[int, Dict[str, float]]:
     _threads(1)
-    from ..core.predictors import predict_cv
-    from ..core.stgat import STGAT, STGATPredictor, load_weights
-
-    from ..core.stgat import STGATConfig
+    from ..core.prediction.kinematic import predict_cv
+    from ..core.prediction.stgat import STGAT, STGATConfig, STGATPredictor, load_weights
 
     try:
         predictor = STGATPredictor(load_weights(weights))
@@ -520,7 +523,7 @@ def cmd_bench(args) -> int:
               f"{r['reference_ms']:7.3f} {r['reference_min_ms']:7.3f} "
               f"{r['reference_min_ms'] / r['stgat_min_ms']:15.2f} {r['cv_ms']:7.3f}")
     if args.json:
-        from ..utils import atomic_write_json
+        from ..core.files import atomic_write_json
 
         atomic_write_json(args.json, {str(k): v for k, v in res.items()})
     return 0

@@ -102,7 +102,7 @@ class EpisodeLog:
 
 
 def run_logged_episode(scenario: str, policy: str, seed: int, vehicles: Optional[int], sensor: str) -> EpisodeLog:
-    from ..policies import make_driver
+    from ..drivers.registry import make_driver
     from ..sim import make_env
 
     env = make_env(scenario, vehicles=vehicles)
@@ -162,7 +162,8 @@ def row_names(predictors: Sequence[str], margins: Sequence[float]) -> List[str]:
 def episode_scores(log: EpisodeLog, predictors: Sequence[str], sensor: str, window: int,
                    params: RiskParams, margins: Sequence[float] = (0.0,)) -> Dict[str, np.ndarray]:
     """Per row (see row_names) (K,) detector scores: max risk cost over the next `window` steps."""
-    from ..core.stack import PerceptionStage, PredictionStage
+    from ..core.perception.stage import PerceptionStage
+    from ..core.prediction.stage import PredictionStage
 
     K = len(log.t)
     names = row_names(predictors, margins)
@@ -284,8 +285,9 @@ def _plot(rec: Dict, path: str) -> None:
                  f"(* = threshold {rec['threshold']:g})", fontsize=9)
     ax.grid(alpha=0.3); ax.legend(fontsize=8)
     fig.tight_layout()
-    from ..utils import atomic_write_bytes
     import io
+
+    from ..core.files import atomic_write_bytes
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=120)
@@ -396,7 +398,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..utils import atomic_write_json
+    from ..core.files import atomic_write_json
 
     preds = [s.strip() for s in args.predictors.split(",") if s.strip()]
     try:

@@ -17,10 +17,10 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from stgat_hrl_ros.core.replay import ReplayBuffer
-from stgat_hrl_ros.core.sac import SAC, SACConfig, to_env_action
-from stgat_hrl_ros.core.wcsac import WCSAC, WCSACConfig
-from stgat_hrl_ros.utils import atomic_write_json
+from stgat_hrl_ros.core.files import atomic_write_json
+from stgat_hrl_ros.core.rl.replay import ReplayBuffer
+from stgat_hrl_ros.core.rl.sac import SAC, SACConfig, to_env_action
+from stgat_hrl_ros.core.rl.wcsac import WCSAC, WCSACConfig
 
 
 # ---- a small constrained task -------------------------------------------------------------------

@@ -6,7 +6,7 @@ import json
 import os
 from pathlib import Path
 
-from ..utils import atomic_write_json
+from ..core.files import atomic_write_json
 
 SCENARIO_CHOICES = ("roundabout", "fiveway")
 

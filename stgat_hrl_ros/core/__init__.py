@@ -1,1 +1,1 @@
-"""ROS-free algorithms: features, prediction, risk, planning, control, RL. numpy/torch only."""
+"""ROS-free algorithms of the paper, one sub-package per module (numpy/torch only; imports no other layer)."""

@@ -10,10 +10,7 @@ from typing import Optional, Tuple
 
 import numpy as np
 
-
-def wrap_angle(a):
-    """Wrap angle(s) to [-pi, pi)."""
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+from .geometry import wrap_angle
 
 
 class FrenetFrame:

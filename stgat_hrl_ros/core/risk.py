@@ -30,6 +30,15 @@ from typing import Optional
 
 import numpy as np
 
+from .geometry import wrap_angle
+from .perception.features import Graph
+from .planning.trajectory import PlannedTrajectory
+from .prediction import kinematic as predictors
+from .prediction.stage import Prediction
+from .types import DT, EGO, T_F
+
+A_LAUNCH = 1.0   # [m/s^2] least acceleration the AEB assumes (a car at rest may be about to pull away):
+                 #     motion_poses' floor, and the StallBreaker's creep (core.control.shield)
 _TOUCH_EPS = 1e-9  # [m] touching boxes count as overlapping (conservative), robust to round-off
 
 
@@ -259,3 +268,85 @@ def assess_risk(
     out.first_conflict_index = i
     out.first_conflict_id = int(ids[i]) if ids is not None else -1
     return out
+
+
+def resample_plan(plan: PlannedTrajectory, t: float, steps: int, dt: float = DT) -> np.ndarray:
+    """Plan poses (steps, 3) [x, y, yaw] at absolute times t + dt .. t + steps*dt; beyond the end
+    the plan is extended at its final speed and heading."""
+    tq = t + dt * np.arange(1, steps + 1) - plan.t0
+    times = plan.times
+    x = np.interp(tq, times, plan.xy[:, 0])
+    y = np.interp(tq, times, plan.xy[:, 1])
+    yaw = np.interp(tq, times, np.unwrap(plan.yaw))
+    beyond = tq > times[-1]
+    if np.any(beyond):
+        extra = (tq[beyond] - times[-1]) * plan.v[-1]
+        x[beyond] += extra * np.cos(plan.yaw[-1])
+        y[beyond] += extra * np.sin(plan.yaw[-1])
+    return np.stack([x, y, wrap_angle(yaw)], axis=-1)
+
+
+def motion_poses(ego: np.ndarray, steps: int, dt: float = DT, a_min: float = A_LAUNCH) -> np.ndarray:
+    """Poses (steps, 3) [x, y, yaw] of the ego at t + dt .. t + steps*dt if it keeps its current
+    yaw rate, speed and longitudinal acceleration, the latter at least a_min [m/s^2]: the AEB's
+    view, where the car goes, not where the plan wants it (a plan replanned from standstill barely
+    moves, or swerves, while the car accelerates straight ahead). The floor matters at rest: with
+    zero speed and acceleration the car "goes nowhere", the AEB never objects to the next throttle,
+    and a stop-go ratchet creeps the ego into a queued car. Integrated in 10 sub-steps per frame."""
+    yaw = float(ego[EGO["yaw"]])
+    v = max(float(ego[EGO["speed"]]), 0.0)
+    a = max(float(ego[EGO["ax"]] * np.cos(yaw) + ego[EGO["ay"]] * np.sin(yaw)), a_min)
+    w = float(ego[EGO["yaw_rate"]])
+    h = dt / 10.0
+    tau = h * np.arange(1, 10 * steps + 1)
+    th = yaw + w * tau
+    vel = v + a * tau
+    x = float(ego[EGO["x"]]) + np.cumsum(vel * np.cos(th)) * h
+    y = float(ego[EGO["y"]]) + np.cumsum(vel * np.sin(th)) * h
+    k = slice(9, None, 10)
+    return np.stack([x[k], y[k], wrap_angle(th[k])], axis=-1)
+
+
+# ---------------------------------------------------------------------------------- risk
+class RiskStage:
+    """Ego plan vs predicted neighbour boxes over the horizon (paper III-B). Also, for an AEB
+    (RiskAssessment.motion_conflict_time): the ego's current motion (motion_poses) against the
+    same boxes and, given the graph, against constant-velocity boxes -- an AEB assumes the others
+    keep their current motion (a learned predictor may expect a queued car to pull away).
+    motion_check: compute that AEB time (two more box sweeps, the risk stage's main cost); off, it
+    stays inf -- for drivers without an AEB (the classical tracker brakes on the plan's conflict)."""
+
+    def __init__(self, params: RiskParams = RiskParams(), T_f: int = T_F, dt: float = DT,
+                 motion_check: bool = False):
+        self.params, self.T_f, self.dt = params, T_f, dt
+        self.motion_check = bool(motion_check)
+
+    def reset(self) -> None:
+        pass
+
+    def step(self, plan: PlannedTrajectory, pred: Prediction, ego: np.ndarray,
+             graph: Optional[Graph] = None) -> RiskAssessment:
+        ego_plan = resample_plan(plan, pred.t, self.T_f, self.dt)
+        if len(pred.ids) == 0:
+            return RiskAssessment(t=pred.t)
+        out = assess_risk(ego_plan, ego[[EGO["length"], EGO["width"]]], pred.traj, pred.sizes, params=self.params,
+                          ids=pred.ids, t=pred.t)
+        if self.motion_check:
+            out.motion_conflict_time = aeb_conflict_time(ego, graph, pred, self.params, self.T_f, self.dt)
+        return out
+
+
+def aeb_conflict_time(ego: np.ndarray, graph: Optional[Graph], pred: Optional[Prediction] = None,
+                      params: RiskParams = RiskParams(), T_f: int = T_F, dt: float = DT) -> float:
+    """[s] first overlap of the ego's current motion (motion_poses) with the predicted boxes and,
+    given the graph, with the constant-velocity boxes of the graph's objects; inf if none."""
+    motion = motion_poses(ego, T_f, dt)
+    size = ego[[EGO["length"], EGO["width"]]]
+    t_hit = float("inf")
+    if pred is not None and len(pred.ids):
+        t_hit = assess_risk(motion, size, pred.traj, pred.sizes, params=params).first_conflict_time
+    if graph is not None and graph.feats.shape[1] > 1:
+        cv = predictors.PREDICTORS["cv"](graph.feats, graph.mask, T_f=T_f, dt=dt)[1:]
+        t_hit = min(t_hit, assess_risk(motion, size, cv, graph.sizes[1:].astype(np.float64),
+                                       params=params).first_conflict_time)
+    return float(t_hit)

@@ -112,3 +112,14 @@ class Observation:
     objects: np.ndarray
     frame: int = 0
     outcome: Optional[str] = None
+
+
+DT = 0.1      # [s] frame period
+T_H = 10      # [frames] history
+T_F = 30      # [frames] prediction horizon
+
+# scales of the learned policies' state inputs (every component O(1))
+SCENARIO_INDEX = {"roundabout": 0, "fiveway": 1}
+V_SCALE = 10.0               # [m/s]
+A_SCALE = 3.0                # [m/s^2]
+POS_SCALE = 20.0             # [m]

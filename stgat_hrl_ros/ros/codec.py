@@ -831,7 +831,7 @@ def encode_graph(stamp_ns: int, graph, cdr: bool = False) -> "object":
 
 def decode_graph(msg, T_h: Optional[int] = None):
     """-> core.features.Graph (feats float64, mask bool, ids int64, sizes float64)."""
-    from ..core.features import Graph
+    from ..core.perception.features import Graph
 
     sch = schema(_GRAPH)
     a = decode_records(sch, msg, height=T_h)
@@ -885,7 +885,7 @@ def decode_latent(msg) -> np.ndarray:
 
 def decode_prediction(traj_msg, t: float, latent: Optional[np.ndarray] = None, T_f: Optional[int] = None):
     """-> core.stack.Prediction. t: the frame's exact episode-local time (from /sim/ego/state)."""
-    from ..core.stack import Prediction
+    from ..core.prediction.stage import Prediction
 
     sch = schema(_TRAJ)
     a = decode_records(sch, traj_msg, width=T_f)
@@ -957,7 +957,7 @@ def encode_plan(stamp_ns: int, plan, cdr: bool = False):
 
 def decode_plan(msg):
     """-> core.trajectory.PlannedTrajectory."""
-    from ..core.trajectory import PlannedTrajectory
+    from ..core.planning.trajectory import PlannedTrajectory
 
     sch = schema(_PLAN)
     a = decode_records(sch, msg, height=1)
@@ -1045,7 +1045,7 @@ def decode_command(msg) -> np.ndarray:
 # ============================================================================ checks of the contract
 def check_schema_matches_core() -> None:
     """Raise if the record schemas and core.types / core.features field tables disagree."""
-    from ..core.features import FEATURE_FIELDS
+    from ..core.perception.features import FEATURE_FIELDS
 
     s = load_schemas()
     problems = []

@@ -14,7 +14,16 @@ import time
 
 from ..core.types import safe_command
 from . import codec
-from .common import FrameSync, PlanCache, RoutedPipelineNode, build_stage, declare, declare_dataclass, declare_learned, run_node
+from .common import (
+    FrameSync,
+    PlanCache,
+    RoutedPipelineNode,
+    build_stage,
+    declare,
+    declare_dataclass,
+    declare_learned,
+    run_node,
+)
 from .dataloop import data_loop
 
 
@@ -26,14 +35,13 @@ class ControllerNode(RoutedPipelineNode):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        from ..core import stack
-        from ..core.control import SpeedParams, StanleyParams
+        from ..core.control.tracker import ControllerStage, SpeedParams, StanleyParams, TrackerParams
 
         kind = declare(self, "kind", "stanley", "tracking controller", choices=("stanley", "wcsac"))
         self.stale_timeout = declare(self, "stale_timeout_s", 1.0,
                                      "[s] wall time a frame may wait for its inputs before the node brakes",
                                      lo=0.01, hi=60.0)
-        tracker = declare_dataclass(self, "tracker", stack.TrackerParams, "tracker")
+        tracker = declare_dataclass(self, "tracker", TrackerParams, "tracker")
         stanley = declare_dataclass(self, "stanley", StanleyParams, "Stanley lateral law")
         speed = declare_dataclass(self, "speed", SpeedParams, "PI speed controller")
         learned = declare_learned(self, "wcsac", "none")
@@ -41,13 +49,14 @@ class ControllerNode(RoutedPipelineNode):
         stall = declare(self, "wcsac.stall_s", 0.0, "[s] standoff release after this long at rest "
                         "(core.control.StallBreaker; 0 = off; needs wcsac.aeb_time > 0)", lo=0.0, hi=60.0)
         if kind == "wcsac":
-            from ..core import hrl
+            from ..core.control.wcsac_controller import WCSACControllerParams
+            from ..drivers.learned import load_wcsac_controller
 
-            params = build_stage("wcsac.stall_s", lambda: hrl.WCSACControllerParams(aeb_time=aeb, stall_s=stall))
-            self.stage = build_stage("wcsac.weights", lambda: hrl.load_wcsac_controller(
+            params = build_stage("wcsac.stall_s", lambda: WCSACControllerParams(aeb_time=aeb, stall_s=stall))
+            self.stage = build_stage("wcsac.weights", lambda: load_wcsac_controller(
                 learned["context"], learned["weights"] or None, learned["scenario"], params))
         else:
-            self.stage = build_stage("kind", lambda: stack.ControllerStage(kind, params=tracker, stanley=stanley,
+            self.stage = build_stage("kind", lambda: ControllerStage(kind, params=tracker, stanley=stanley,
                                                                            speed=speed))
         self.diag.counters["stale_brakes"] = 0
         self.episode = None

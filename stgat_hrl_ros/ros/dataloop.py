@@ -35,7 +35,6 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerGuardCondition
 
-
 SERVICE_PERIOD_S = 0.1   # [s] how often the loop answers parameter-service requests
 
 

@@ -54,8 +54,8 @@ def policy_params(policy: str, scenario: str) -> Dict[str, Dict[str, object]]:
     for n in ("planner_node", "controller_node"):
         out[n]["scenario"] = scenario
     if policy in ("gat-hrl", "gat-hrl-noaeb"):
-        from ..core.hrl import resolve_hrl
-        from ..policies import AEB_TIME_S, STALL_S
+        from ..drivers.learned import resolve_hrl
+        from ..drivers.registry import AEB_TIME_S, STALL_S
 
         cfg = resolve_hrl(scenario, "stgat")
         out["prediction_node"]["weights"] = str(cfg.stgat_weights)
@@ -124,7 +124,7 @@ class GraphLauncher:
         self.scenario, self.episodes, self.seed_start = scenario, int(episodes), int(seed_start)
         self.json_path = str(Path(json_path).resolve()) if json_path else ""
         self.policy, self.vehicles, self.sensor, self.memory_s = policy, vehicles, sensor, memory_s
-        from ..core.sensor import check_front_fov
+        from ..core.perception.sensor import check_front_fov
 
         # [deg] None: the parameter files' (90)
         self.fov_deg = None if fov_deg is None else check_front_fov(sensor, fov_deg)
@@ -341,7 +341,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     if rc == 0 and args.json:
         with open(args.json) as fh:
             rec = json.load(fh)
-        from ..evaluation import format_table
+        from ..evaluation.records import format_table
 
         print(format_table([rec]))
         lost = sum(lau.restarts.values())

@@ -17,18 +17,19 @@ class PerceptionNode(PipelineNode):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        from ..core import stack
-        from ..core.sensor import FRONT_FOV_DEG, SENSOR_KINDS, TRACK_MEMORY_S
+        from ..core.perception.sensor import FRONT_FOV_DEG, SENSOR_KINDS, TRACK_MEMORY_S
+        from ..core.perception.stage import PerceptionStage
+        from ..core.types import T_H
 
         sensor = declare(self, "sensor", "front", "sensor rig: front camera wedge or surround", choices=SENSOR_KINDS)
         fov = declare(self, "fov_deg", FRONT_FOV_DEG, "[deg] horizontal field of view of the front camera", lo=1.0,
                       hi=360.0)
         rng = declare(self, "range_m", 50.0, "[m] detection range", lo=1.0, hi=1000.0)
-        T_h = declare(self, "T_h", stack.T_H, "[frames] graph history length", lo=1, hi=200)
+        T_h = declare(self, "T_h", T_H, "[frames] graph history length", lo=1, hi=200)
         max_agents = declare(self, "max_agents", 64, "graph nodes incl. the ego", lo=1, hi=4096)
         memory_s = declare(self, "memory_s", TRACK_MEMORY_S,
                            "[s] keep a vehicle that left the view this long, coasted (0 = off)", lo=0.0, hi=60.0)
-        self.stage = build_stage("sensor", lambda: stack.PerceptionStage(sensor=sensor, T_h=T_h, fov_deg=fov,
+        self.stage = build_stage("sensor", lambda: PerceptionStage(sensor=sensor, T_h=T_h, fov_deg=fov,
                                                                          range_m=rng, max_agents=max_agents,
                                                                          memory_s=memory_s))
         self.episode = None

@@ -18,20 +18,20 @@ class PlannerNode(RoutedPipelineNode):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        from ..core import stack
+        from ..core.planning.rule import PlannerStage, RulePlannerParams
 
         kind = declare(self, "kind", "rule", "planner", choices=("rule", "sac"))
         period = declare(self, "period", 5, "[frames] replanning period", lo=1, hi=1000)
-        params = declare_dataclass(self, "rule", stack.RulePlannerParams, "rule-based planner",
+        params = declare_dataclass(self, "rule", RulePlannerParams, "rule-based planner",
                                    positive=("horizon", "lat_accel_max", "preview"))
         learned = declare_learned(self, "sac", "stgat")
         if kind == "sac":
-            from ..core import hrl
+            from ..drivers.learned import load_sac_planner
 
-            self.stage = build_stage("sac.weights", lambda: hrl.load_sac_planner(
+            self.stage = build_stage("sac.weights", lambda: load_sac_planner(
                 learned["scenario"], learned["context"], learned["weights"] or None, period=period))
         else:
-            self.stage = build_stage("kind", lambda: stack.PlannerStage(kind, period=period, params=params))
+            self.stage = build_stage("kind", lambda: PlannerStage(kind, period=period, params=params))
         self.episode = None
         self.path_cache: dict = {}
         self.pub_points = self.publisher("/planning/trajectory/points")

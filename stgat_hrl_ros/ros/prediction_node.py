@@ -16,14 +16,15 @@ class PredictionNode(PipelineNode):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        from ..core import stack
+        from ..core.prediction.stage import PredictionStage
+        from ..core.types import T_F
 
-        kind = declare(self, "kind", "cv", "predictor", choices=stack.PredictionStage.KINDS)
-        T_f = declare(self, "T_f", stack.T_F, "[frames] prediction horizon", lo=1, hi=500)
+        kind = declare(self, "kind", "cv", "predictor", choices=PredictionStage.KINDS)
+        T_f = declare(self, "T_f", T_F, "[frames] prediction horizon", lo=1, hi=500)
         weights = declare(self, "weights", "", "ST-GAT weights file ('' = packaged default)")
         self.marker_period = declare(self, "marker_period", 5, "[frames] markers every N frames (0 = off)",
                                      lo=0, hi=100000)
-        self.stage = build_stage("kind", lambda: stack.PredictionStage(kind, T_f=T_f, weights=weights or None))
+        self.stage = build_stage("kind", lambda: PredictionStage(kind, T_f=T_f, weights=weights or None))
         self.last_t = None
         self.k = 0
         self.pub_traj = self.publisher("/prediction/trajectories")

@@ -18,14 +18,14 @@ class RiskNode(PipelineNode):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        from ..core import stack
-        from ..core.risk import RiskParams
+        from ..core.risk import RiskParams, RiskStage
+        from ..core.types import T_F
 
-        T_f = declare(self, "T_f", stack.T_F, "[frames] horizon checked (= the predictor's T_f)", lo=1, hi=500)
+        T_f = declare(self, "T_f", T_F, "[frames] horizon checked (= the predictor's T_f)", lo=1, hi=500)
         params = declare_dataclass(self, "risk", RiskParams, "risk penalty", positive=("d_floor_m", "dt"))
         motion = declare(self, "motion_check", False, "compute motion_conflict_time (the AEB of controller_node's "
                          "wcsac.aeb_time needs it)")
-        self.stage = build_stage("risk.dt", lambda: stack.RiskStage(params=params, T_f=T_f, motion_check=motion))
+        self.stage = build_stage("risk.dt", lambda: RiskStage(params=params, T_f=T_f, motion_check=motion))
         self.episode = None
         self.pub = self.publisher("/risk/assessment")
         # the graph (its constant-velocity boxes) is only the AEB's: without it, not waited for

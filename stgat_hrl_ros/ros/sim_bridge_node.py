@@ -21,7 +21,7 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from ..core.sensor import TRACK_MEMORY_S
+from ..core.perception.sensor import TRACK_MEMORY_S
 from ..core.types import safe_command
 from . import codec
 from .codec import CodecError
@@ -230,8 +230,8 @@ class SimBridgeNode(LoopNode):
 
     # ---------------------------------------------------------------- the run
     def run(self) -> int:
-        from ..evaluation import summarise
-        from ..utils import atomic_write_json
+        from ..core.files import atomic_write_json
+        from ..evaluation.records import summarise
 
         log = self.get_logger()
         if not self._wait_ready():
@@ -250,7 +250,7 @@ class SimBridgeNode(LoopNode):
             self.pub_route_info.publish(rinfo)
             self.diag.values.update(episode=str(e), seed=str(seed))
             if self.latency_log and self.latency_baseline:
-                from ..policies import make_driver
+                from ..drivers.registry import make_driver
 
                 fov = {"fov_deg": self.fov_deg} if self.fov_deg else {}
                 self._baseline = make_driver(self.policy, self.scenario, self.sensor, self.memory_s, **fov)

@@ -16,12 +16,12 @@ import gymnasium as gym
 import numpy as np
 from highway_env.envs.common.abstract import AbstractEnv
 
+from ..config import SCENARIOS
 from ..core.types import EGO_FIELDS, OBJ_FIELDS, ConflictZone, Observation, Route
 from .ego import EgoVehicle
 from .network import RAIL_DS, ScenarioMap, get_map
 from .traffic import TrafficRoad
 
-SCENARIOS = ("roundabout", "fiveway")
 DEFAULT_VEHICLES = {"roundabout": 28, "fiveway": 28}        # concurrent background vehicles (dense enough that
 # junction behaviour decides the outcome: at 16 an ego that never yields still scored ~97 %)
 DEFAULT_TIME_LIMIT_S = {"roundabout": 60.0, "fiveway": 45.0}

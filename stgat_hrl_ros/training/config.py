@@ -7,7 +7,7 @@ from typing import Any, Dict, Optional
 
 import yaml
 
-PARAMS_FILE = Path(__file__).resolve().parents[2] / "params" / "hrl_training.yaml"
+from ..config import params_file
 
 
 def _merge(base: Dict[str, Any], over: Dict[str, Any]) -> Dict[str, Any]:
@@ -20,23 +20,9 @@ def _merge(base: Dict[str, Any], over: Dict[str, Any]) -> Dict[str, Any]:
     return out
 
 
-def _find_params() -> Path:
-    if PARAMS_FILE.is_file():
-        return PARAMS_FILE
-    try:  # installed (colcon / pip data_files): share/stgat_hrl_ros/params
-        from ament_index_python.packages import get_package_share_directory  # type: ignore
-
-        p = Path(get_package_share_directory("stgat_hrl_ros")) / "params" / "hrl_training.yaml"
-        if p.is_file():
-            return p
-    except Exception:
-        pass
-    raise FileNotFoundError(f"training parameters not found: {PARAMS_FILE}")
-
-
 def load_config(name: str = "default", path: Optional[str] = None, overrides: Optional[Dict] = None) -> Dict:
     """The merged configuration dict for `name` (smoke | default | any key under `configs`)."""
-    data = yaml.safe_load(Path(path or _find_params()).read_text())
+    data = yaml.safe_load(Path(path or params_file("hrl_training.yaml")).read_text())
     configs = data.get("configs", {})
     if name not in configs:
         raise ValueError(f"unknown training config {name!r}; available: {sorted(configs)}")

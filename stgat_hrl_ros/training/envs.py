@@ -22,11 +22,24 @@ from typing import Dict, Optional, Sequence
 import gymnasium as gym
 import numpy as np
 
-from ..core.hrl import (CONTROLLER_ACT_DIM, FLAT_OBS_DIM, PLANNER_ACT_DIM, SACPlanner, WCSACController,
-                        action_to_command, command_to_action, context_vector, flat_state, plan_frame)
+from ..core.control.tracker import ControllerStage
+from ..core.control.wcsac_controller import (
+    CONTROLLER_ACT_DIM,
+    WCSACController,
+    action_to_command,
+    command_to_action,
+    plan_frame,
+)
+from ..core.flat import FLAT_OBS_DIM, flat_state
 from ..core.frenet import FrenetFrame
-from ..core.stack import ClassicalStack, ControllerStage, PerceptionStage, PlannerStage, PredictionStage, RiskStage
+from ..core.perception.stage import PerceptionStage
+from ..core.planning.rule import PlannerStage
+from ..core.planning.sac_planner import PLANNER_ACT_DIM, SACPlanner
+from ..core.prediction.context import context_vector
+from ..core.prediction.stage import PredictionStage
+from ..core.risk import RiskStage
 from ..core.types import EGO
+from ..drivers.classical import ClassicalStack
 from ..sim import make_env
 from . import reward_terms as R
 

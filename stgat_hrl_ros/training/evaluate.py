@@ -16,18 +16,18 @@ from collections import Counter
 
 def build_driver(policy: str, scenario: str, sensor: str = "front", planner_weights=None, controller_weights=None,
                  flat_weights=None, context=None, risk_prediction=None, stgat_weights=None):
-    from ..core import hrl
-    from ..core.stack import ClassicalStack
+    from ..drivers.classical import ClassicalStack
+    from ..drivers.learned import FlatSacDriver, GatHrlStack
 
     if policy == "gat-hrl":
-        return hrl.GatHrlStack(scenario=scenario, sensor=sensor, context=context or "stgat",
+        return GatHrlStack(scenario=scenario, sensor=sensor, context=context or "stgat",
                                planner_weights=planner_weights, controller_weights=controller_weights,
                                stgat_weights=stgat_weights, risk_prediction=risk_prediction)
     if policy == "hrl-mlp":
-        return hrl.GatHrlStack(scenario=scenario, sensor=sensor, context="mlp",
+        return GatHrlStack(scenario=scenario, sensor=sensor, context="mlp",
                                planner_weights=planner_weights, controller_weights=controller_weights)
     if policy == "flat-sac":
-        return hrl.FlatSacDriver(scenario=scenario, sensor=sensor, weights=flat_weights)
+        return FlatSacDriver(scenario=scenario, sensor=sensor, weights=flat_weights)
     if policy == "classical":
         return ClassicalStack(scenario=scenario, sensor=sensor)
     raise ValueError(f"unknown policy {policy!r}")
@@ -36,7 +36,8 @@ def build_driver(policy: str, scenario: str, sensor: str = "front", planner_weig
 def run(policy: str, scenario: str, episodes: int, seed_start: int, progress: bool = True, **kw):
     from tqdm import tqdm
 
-    from ..evaluation import drive_episode, summarise
+    from ..evaluation.records import summarise
+    from ..evaluation.runner import drive_episode
     from ..sim import make_env
 
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -85,7 +86,7 @@ def main(argv=None) -> int:
                                  stgat_weights=a.stgat_weights).items() if v is not None}
     rec = run(a.policy, a.scenario, a.episodes, a.seed_start, progress=not a.no_progress, **kw)
     if a.json:
-        from ..utils import atomic_write_json
+        from ..core.files import atomic_write_json
 
         atomic_write_json(a.json, rec)
     print(json.dumps({k: v for k, v in rec.items() if k != "episodes_detail"}, indent=2))

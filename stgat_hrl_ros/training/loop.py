@@ -28,11 +28,11 @@ from typing import Dict, List, Optional
 import numpy as np
 import torch
 
-from ..core.hrl import save_policy
-from ..core.replay import ReplayBuffer
-from ..core.sac import SAC, SACConfig
-from ..core.wcsac import WCSAC, WCSACConfig
-from ..utils import atomic_write_bytes, atomic_write_json
+from ..core.files import atomic_write_bytes, atomic_write_json
+from ..core.rl.replay import ReplayBuffer
+from ..core.rl.sac import SAC, SACConfig
+from ..core.rl.wcsac import WCSAC, WCSACConfig
+from ..core.weights import save_policy
 from .envs import ControllerEnv, FlatEnv, PlannerEnv
 
 STAGES = ("controller", "planner", "flat")
@@ -142,7 +142,7 @@ def make_stage_env(stage: str, cfg: Dict, scenarios, controller_weights=None):
     if stage == "planner":
         policy, cctx = None, cfg.get("controller_context", cfg["context"])
         if controller_weights:
-            from ..core.hrl import PolicyNet
+            from ..core.weights import PolicyNet
 
             policy = PolicyNet(controller_weights, expect={"stage": "controller"})
             cctx = policy.meta["context"]
@@ -269,8 +269,8 @@ def train(stage: str, scenario: str, steps: int, out: str, resume: bool = False,
     meta = {"stage": stage, "context": cfg["context"], "scenario": scenario, "prediction": cfg["prediction"],
             "controller_context": cfg["context"] if stage == "controller" else None}
     if cfg["prediction"] == "stgat" or cfg["context"] == "stgat":
-        from ..core.stgat import DEFAULT_WEIGHTS
-        from ..utils import sha256_file
+        from ..core.files import sha256_file
+        from ..core.prediction.stgat import DEFAULT_WEIGHTS
 
         meta["stgat_sha256"] = sha256_file(cfg.get("stgat_weights") or DEFAULT_WEIGHTS)
     if stage == "planner":

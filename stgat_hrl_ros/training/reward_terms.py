@@ -23,7 +23,7 @@ from typing import Dict, Optional, Tuple
 
 import numpy as np
 
-from ..core import rewards as CR
+from ..core.rl import rewards as CR
 
 _WEIGHTS: Optional[CR.RewardWeights] = None
 

@@ -1,10 +1,9 @@
 """IDM and FSM-TTC baseline drivers on hand-made scenes (no simulator)."""
 import numpy as np
 
-from stgat_hrl_ros.core.baselines import FSMTTCDriver, IDMDriver, ctrv_rollout
-from stgat_hrl_ros.core.sensor import SensorRig
-from stgat_hrl_ros.core.types import (CMD, EGO, EGO_FIELDS, OBJ, OBJ_FIELDS, ConflictZone, Observation,
-                                      Route)
+from stgat_hrl_ros.core.perception.sensor import SensorRig
+from stgat_hrl_ros.core.types import CMD, EGO, EGO_FIELDS, OBJ, OBJ_FIELDS, ConflictZone, Observation, Route
+from stgat_hrl_ros.drivers.baselines import FSMTTCDriver, IDMDriver, ctrv_rollout
 
 
 def straight_route(zones=()):

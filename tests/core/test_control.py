@@ -2,8 +2,14 @@
 import numpy as np
 import pytest
 
-from stgat_hrl_ros.core.control import (WHEELBASE, SpeedController, StanleyParams, make_command,
-                                        stanley_steer, tracking_errors)
+from stgat_hrl_ros.core.control.tracker import (
+    WHEELBASE,
+    SpeedController,
+    StanleyParams,
+    make_command,
+    stanley_steer,
+    tracking_errors,
+)
 from stgat_hrl_ros.core.frenet import FrenetFrame
 from stgat_hrl_ros.core.types import CMD, EGO, EGO_FIELDS, MAX_ACCEL, MAX_BRAKE, MAX_STEER
 
@@ -67,7 +73,7 @@ def test_make_command_normalises_and_clips():
 
 # ------------------------------------------------------------------ standoff release (StallBreaker)
 def _breaker(**kw):
-    from stgat_hrl_ros.core.control import StallBreaker, StallBreakerParams
+    from stgat_hrl_ros.core.control.shield import StallBreaker, StallBreakerParams
 
     b = StallBreaker(StallBreakerParams(**{"stall_s": 4.0, **kw}))
     line = np.stack([np.arange(0.0, 200.0), np.zeros(200)], axis=1)     # straight route along +x
@@ -86,7 +92,7 @@ def _drive(b, x, seconds, plan_v=5.0, mct=float("inf"), aeb=False, v=0.0, t0=0.0
 
 
 def test_stall_breaker_creeps_after_stall_s_for_hold_s():
-    from stgat_hrl_ros.core.stack import A_LAUNCH
+    from stgat_hrl_ros.core.risk import A_LAUNCH
 
     b = _breaker(hold_s=3.0)
     cmds = _drive(b, 40.0, 8.0)
@@ -117,8 +123,8 @@ def test_stall_breaker_acts_inside_a_yield_zone_and_any_objection_ends_a_creep()
 
 
 def test_stall_breaker_off_and_bad_params():
-    from stgat_hrl_ros.core.control import StallBreakerParams
-    from stgat_hrl_ros.core.hrl import WCSACControllerParams
+    from stgat_hrl_ros.core.control.shield import StallBreakerParams
+    from stgat_hrl_ros.core.control.wcsac_controller import WCSACControllerParams
 
     b = _breaker(stall_s=0.0)
     assert not b.enabled and all(c[CMD["brake"]] == 0.8 for c in _drive(b, 40.0, 10.0))

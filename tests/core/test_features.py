@@ -2,8 +2,13 @@
 import numpy as np
 import pytest
 
-from stgat_hrl_ros.core.features import (
-    FEATURE_FIELDS, FEAT, GraphHistory, ego_features, object_features, to_ego_frame,
+from stgat_hrl_ros.core.perception.features import (
+    FEAT,
+    FEATURE_FIELDS,
+    GraphHistory,
+    ego_features,
+    object_features,
+    to_ego_frame,
 )
 from stgat_hrl_ros.core.types import EGO, EGO_FIELDS, OBJ, OBJ_FIELDS
 

@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from stgat_hrl_ros.core.frenet import FrenetFrame, ego_frenet_state, wrap_angle
+from stgat_hrl_ros.core.frenet import FrenetFrame, ego_frenet_state
+from stgat_hrl_ros.core.geometry import wrap_angle
 
 
 def arc(radius=20.0, n=200, span=np.pi):

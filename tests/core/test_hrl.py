@@ -5,10 +5,19 @@ import json
 import numpy as np
 import pytest
 
-from stgat_hrl_ros.core import hrl
-from stgat_hrl_ros.core.features import GraphHistory
+from stgat_hrl_ros.core.control.wcsac_controller import (
+    CONTROLLER_FIELDS,
+    WCSACController,
+    action_to_command,
+    command_to_action,
+)
+from stgat_hrl_ros.core.perception.features import GraphHistory
+from stgat_hrl_ros.core.planning.sac_planner import PLANNER_FIELDS, SACPlanner
+from stgat_hrl_ros.core.prediction.context import MLP_K, MLP_OBJ_FEATS, context_dim, neighbour_features
 from stgat_hrl_ros.core.risk import RiskAssessment
-from stgat_hrl_ros.core.types import CMD, EGO, EGO_FIELDS, OBJ_FIELDS, Route
+from stgat_hrl_ros.core.types import CMD, EGO, EGO_FIELDS, OBJ_FIELDS, POS_SCALE, Route
+from stgat_hrl_ros.core.weights import HRLWeightsError, PolicyNet, save_policy
+from stgat_hrl_ros.drivers.learned import WEIGHTS_DIR, FlatSacDriver, GatHrlStack
 
 
 def _route(length=200.0):
@@ -26,16 +35,16 @@ def _ego(x=10.0, y=0.0, yaw=0.0, v=5.0):
 
 
 def test_action_command_mapping():
-    cmd = hrl.action_to_command([0.3, 0.6, 0.8])
+    cmd = action_to_command([0.3, 0.6, 0.8])
     assert cmd[CMD["steer"]] == pytest.approx(0.3)
     assert cmd[CMD["throttle"]] == pytest.approx(0.6) and cmd[CMD["brake"]] == 0.0
     assert cmd[CMD["turn_signal"]] == 1.0
-    cmd = hrl.action_to_command([-2.0, -0.5, -0.2])
+    cmd = action_to_command([-2.0, -0.5, -0.2])
     assert cmd[CMD["steer"]] == -1.0 and cmd[CMD["throttle"]] == 0.0 and cmd[CMD["brake"]] == pytest.approx(0.5)
     assert cmd[CMD["turn_signal"]] == 0.0
-    a = hrl.command_to_action(np.array([0.1, 0.0, 0.7, -1.0]))
+    a = command_to_action(np.array([0.1, 0.0, 0.7, -1.0]))
     np.testing.assert_allclose(a, [0.1, -0.7, -1.0])
-    np.testing.assert_allclose(hrl.action_to_command(a), [0.1, 0.0, 0.7, -1.0])
+    np.testing.assert_allclose(action_to_command(a), [0.1, 0.0, 0.7, -1.0])
 
 
 def test_neighbour_features_nearest_in_ego_frame():
@@ -47,11 +56,11 @@ def test_neighbour_features_nearest_in_ego_frame():
     objs[:, 3] = np.pi / 2
     objs[:, 9:11] = [5.0, 2.0]
     h.push(0.0, ego, objs)
-    f = hrl.neighbour_features(h.graph()).reshape(hrl.MLP_K, hrl.MLP_OBJ_FEATS)
+    f = neighbour_features(h.graph()).reshape(MLP_K, MLP_OBJ_FEATS)
     # nearest first: the car 5 m to the west is 5 m to the ego's left (ego faces north)
-    assert f[0, 0] == pytest.approx(0.0, abs=1e-6) and f[0, 1] == pytest.approx(5.0 / hrl.POS_SCALE)
-    assert f[1, 0] == pytest.approx(10.0 / hrl.POS_SCALE) and f[1, 1] == pytest.approx(0.0, abs=1e-6)
-    assert f[2, 0] == pytest.approx(40.0 / hrl.POS_SCALE)
+    assert f[0, 0] == pytest.approx(0.0, abs=1e-6) and f[0, 1] == pytest.approx(5.0 / POS_SCALE)
+    assert f[1, 0] == pytest.approx(10.0 / POS_SCALE) and f[1, 1] == pytest.approx(0.0, abs=1e-6)
+    assert f[2, 0] == pytest.approx(40.0 / POS_SCALE)
     assert f[:3, 2] == pytest.approx(1.0) and np.all(f[:3, 7] == 1.0) and np.all(f[3:] == 0.0)
 
 
@@ -62,39 +71,39 @@ def test_sac_planner_targets_and_period():
         calls.append(obs)
         return np.array([0.25, 0.0])        # d_end = +1 m, v_target = 5 m/s
 
-    p = hrl.SACPlanner(policy, context="none", scenario="fiveway", period=5)
+    p = SACPlanner(policy, context="none", scenario="fiveway", period=5)
     p.reset(_route())
     ego = _ego(v=5.0)
     plans = [p.step(0.1 * k, ego, np.zeros(0)) for k in range(11)]
     assert len(calls) == 3                      # frames 0, 5, 10
     assert plans[1] is plans[0] and plans[4] is plans[0] and plans[5] is not plans[0]
     obs = calls[0]
-    assert obs.shape == (len(hrl.PLANNER_FIELDS),)
-    assert obs[hrl.PLANNER_FIELDS.index("v")] == pytest.approx(0.5)
-    assert obs[hrl.PLANNER_FIELDS.index("signal_left")] == 1.0
-    assert obs[hrl.PLANNER_FIELDS.index("scenario_fiveway")] == 1.0
+    assert obs.shape == (len(PLANNER_FIELDS),)
+    assert obs[PLANNER_FIELDS.index("v")] == pytest.approx(0.5)
+    assert obs[PLANNER_FIELDS.index("signal_left")] == 1.0
+    assert obs[PLANNER_FIELDS.index("scenario_fiveway")] == 1.0
     assert plans[0].d[-1] == pytest.approx(1.0, abs=1e-6)
     assert plans[0].v[-1] == pytest.approx(5.0, abs=1e-6)
     assert p.action_to_targets([-1.0, 1.0]) == (-4.0, 10.0)
     np.testing.assert_allclose(p.targets_to_action(*p.action_to_targets([0.3, -0.4])), [0.3, -0.4])
     assert p.state(ego, np.zeros(32)).shape == obs.shape     # context 'none' ignores a latent
-    pm = hrl.SACPlanner(policy, context="mlp", scenario="fiveway")
+    pm = SACPlanner(policy, context="mlp", scenario="fiveway")
     pm.reset(_route())
     with pytest.raises(ValueError):
         pm.state(ego, np.zeros(3))               # context 'mlp' needs its 48 features
 
 
 def test_wcsac_controller_state_signs():
-    p = hrl.SACPlanner(lambda o: np.array([0.0, 1.0]), context="none", scenario="roundabout")
+    p = SACPlanner(lambda o: np.array([0.0, 1.0]), context="none", scenario="roundabout")
     p.reset(_route())
     ego = _ego(x=10.0, y=0.5, v=4.0)          # 0.5 m left of the plan
     plan = p.step(0.0, _ego(x=10.0, y=0.0, v=4.0), np.zeros(0))
-    c = hrl.WCSACController(lambda o: np.array([0.0, 0.5, 0.0]), context="mlp")
-    lat = np.zeros(hrl.MLP_K * hrl.MLP_OBJ_FEATS)
+    c = WCSACController(lambda o: np.array([0.0, 0.5, 0.0]), context="mlp")
+    lat = np.zeros(MLP_K * MLP_OBJ_FEATS)
     risk = RiskAssessment(risk=0.4, first_conflict_time=1.5, first_conflict_index=0, min_distance=6.0)
     cmd = c.step(0.0, ego, plan, lat, risk)
     s = c.last_obs
-    F = hrl.CONTROLLER_FIELDS
+    F = CONTROLLER_FIELDS
     assert s.shape == (len(F) + lat.size,)
     assert s[F.index("D")] == pytest.approx(0.25, abs=1e-3)
     assert s[F.index("v")] == pytest.approx(0.4)
@@ -105,26 +114,26 @@ def test_wcsac_controller_state_signs():
 
 
 def test_policy_weights_roundtrip_and_checks(tmp_path):
-    from stgat_hrl_ros.core.sac import Actor
+    from stgat_hrl_ros.core.rl.sac import Actor
 
     actor = Actor(7, 2, (16, 16))
     path = tmp_path / "w.pt"
-    sha = hrl.save_policy(path, actor.state_dict(), 7, 2, (16, 16), {"stage": "planner", "context": "none"})
+    sha = save_policy(path, actor.state_dict(), 7, 2, (16, 16), {"stage": "planner", "context": "none"})
     (tmp_path / "w.json").write_text(json.dumps({"sha256": sha}))
-    net = hrl.PolicyNet(path, expect={"stage": "planner"})
+    net = PolicyNet(path, expect={"stage": "planner"})
     x = np.linspace(-1, 1, 7)
     import torch
     with torch.no_grad():
         want = torch.tanh(actor(torch.tensor(x, dtype=torch.float32)[None])[0])[0].numpy()
     np.testing.assert_allclose(net(x), want, atol=1e-6)
     assert np.all(np.abs(net(x * 100)) <= 1.0)
-    with pytest.raises(hrl.HRLWeightsError, match="stage"):
-        hrl.PolicyNet(path, expect={"stage": "controller"})
+    with pytest.raises(HRLWeightsError, match="stage"):
+        PolicyNet(path, expect={"stage": "controller"})
     (tmp_path / "w.json").write_text(json.dumps({"sha256": "0" * 64}))
-    with pytest.raises(hrl.HRLWeightsError, match="sha256"):
-        hrl.PolicyNet(path)
-    with pytest.raises(hrl.HRLWeightsError, match="not found"):
-        hrl.PolicyNet(tmp_path / "missing.pt")
+    with pytest.raises(HRLWeightsError, match="sha256"):
+        PolicyNet(path)
+    with pytest.raises(HRLWeightsError, match="not found"):
+        PolicyNet(tmp_path / "missing.pt")
     with pytest.raises(ValueError):
         net(np.zeros(3))
 
@@ -132,7 +141,7 @@ def test_policy_weights_roundtrip_and_checks(tmp_path):
 def _const_weights(tmp_path, stage, context, obs_dim, act_dim, bias):
     import torch
 
-    from stgat_hrl_ros.core.sac import Actor
+    from stgat_hrl_ros.core.rl.sac import Actor
 
     actor = Actor(obs_dim, act_dim, (8,))
     with torch.no_grad():
@@ -140,7 +149,7 @@ def _const_weights(tmp_path, stage, context, obs_dim, act_dim, bias):
             p.zero_()
         actor.head.bias[:act_dim] = torch.tensor(bias)
     path = tmp_path / f"{stage}.pt"
-    hrl.save_policy(path, actor.state_dict(), obs_dim, act_dim, (8,),
+    save_policy(path, actor.state_dict(), obs_dim, act_dim, (8,),
                     {"stage": stage, "context": context, "controller_context": "none"})
     return path
 
@@ -150,10 +159,10 @@ def test_hrl_stack_drives_the_sim(tmp_path):
     throttle) runs the real sim through the same stage chain as ClassicalStack."""
     from stgat_hrl_ros.sim import make_env
 
-    pw = _const_weights(tmp_path, "planner", "mlp", len(hrl.PLANNER_FIELDS) + hrl.MLP_K * hrl.MLP_OBJ_FEATS, 2,
+    pw = _const_weights(tmp_path, "planner", "mlp", len(PLANNER_FIELDS) + MLP_K * MLP_OBJ_FEATS, 2,
                         [0.0, 0.2])
-    cw = _const_weights(tmp_path, "controller", "none", len(hrl.CONTROLLER_FIELDS), 3, [0.0, 0.2, 0.0])
-    stack = hrl.GatHrlStack(scenario="fiveway", context="mlp", planner_weights=pw, controller_weights=cw)
+    cw = _const_weights(tmp_path, "controller", "none", len(CONTROLLER_FIELDS), 3, [0.0, 0.2, 0.0])
+    stack = GatHrlStack(scenario="fiveway", context="mlp", planner_weights=pw, controller_weights=cw)
     assert stack.name == "hrl-mlp" and stack.prediction.kind == "cv"
     env = make_env("fiveway", vehicles=4)
     obs, info = env.reset(seed=3)
@@ -168,12 +177,12 @@ def test_hrl_stack_drives_the_sim(tmp_path):
             break
     assert stack.planner.last_action is not None
     np.testing.assert_allclose(stack.planner.last_action, np.tanh([0.0, 0.2]), atol=1e-6)
-    with pytest.raises(hrl.HRLWeightsError):
-        hrl.GatHrlStack(scenario="fiveway", context="mlp", planner_weights=cw, controller_weights=cw)
+    with pytest.raises(HRLWeightsError):
+        GatHrlStack(scenario="fiveway", context="mlp", planner_weights=cw, controller_weights=cw)
 
 
 def _shipped(*names):
-    return all((hrl.WEIGHTS_DIR / n).is_file() for n in names)
+    return all((WEIGHTS_DIR / n).is_file() for n in names)
 
 
 @pytest.mark.skipif(not _shipped("hrl_planner_stgat_both.pt", "hrl_planner_mlp_both.pt", "hrl_flat_mlp_both.pt",
@@ -184,12 +193,12 @@ def test_committed_weights_drive(policy):
     from stgat_hrl_ros.sim import make_env
 
     if policy == "flat-sac":
-        drv = hrl.FlatSacDriver(scenario="roundabout")
+        drv = FlatSacDriver(scenario="roundabout")
     else:
-        drv = hrl.GatHrlStack(scenario="roundabout", context="stgat" if policy == "gat-hrl" else "mlp")
+        drv = GatHrlStack(scenario="roundabout", context="stgat" if policy == "gat-hrl" else "mlp")
         assert drv.name == policy
         # eq. 6 state + the ST-GAT latent (gat-hrl) / the nearest-neighbour features (hrl-mlp): eq. 7
-        want = len(hrl.CONTROLLER_FIELDS) + hrl.context_dim("stgat" if policy == "gat-hrl" else "mlp")
+        want = len(CONTROLLER_FIELDS) + context_dim("stgat" if policy == "gat-hrl" else "mlp")
         assert drv.controller.context == ("stgat" if policy == "gat-hrl" else "mlp")
         assert drv.controller.obs_dim == want
     env = make_env("roundabout", vehicles=6)
@@ -208,13 +217,13 @@ def test_committed_weights_drive(policy):
 @pytest.mark.skipif(not _shipped("hrl_planner_stgat_both.pt"), reason="trained weights not present")
 def test_gat_hrl_refuses_foreign_stgat_weights(tmp_path):
     """c_t of other ST-GAT weights means nothing to the planner: refused with a clear error."""
-    from stgat_hrl_ros.core.stgat import STGAT, save_weights
+    from stgat_hrl_ros.core.prediction.stgat import STGAT, save_weights
 
     foreign = tmp_path / "other.pt"
     sha = save_weights(STGAT(), foreign)
     (tmp_path / "other.json").write_text(json.dumps({"sha256": sha}))
-    with pytest.raises(hrl.HRLWeightsError, match="trained on the c_t of ST-GAT weights"):
-        hrl.GatHrlStack(scenario="fiveway", context="stgat", stgat_weights=foreign)
+    with pytest.raises(HRLWeightsError, match="trained on the c_t of ST-GAT weights"):
+        GatHrlStack(scenario="fiveway", context="stgat", stgat_weights=foreign)
 
 
 @pytest.mark.skipif(not _shipped("hrl_planner_stgat_both.pt", "hrl_controller_stgat_both.pt"),
@@ -223,13 +232,13 @@ def test_stall_breaker_ends_a_standoff_of_the_shipped_stack():
     """Five-way seed 100280, surround sensor: the ego has the right of way, a car beside it yields
     to it and the learned controller brakes for the conflict its plan predicts -- both wait until
     the time limit. With the breaker (policies.STALL_S) the ego creeps off and finishes."""
-    from stgat_hrl_ros.evaluation import drive_episode
-    from stgat_hrl_ros.policies import AEB_TIME_S, STALL_S
+    from stgat_hrl_ros.drivers.registry import AEB_TIME_S, STALL_S
+    from stgat_hrl_ros.evaluation.runner import drive_episode
     from stgat_hrl_ros.sim import make_env
 
     out = {}
     for stall in (0.0, STALL_S):
-        drv = hrl.GatHrlStack(scenario="fiveway", sensor="surround", aeb_time=AEB_TIME_S, stall_s=stall)
+        drv = GatHrlStack(scenario="fiveway", sensor="surround", aeb_time=AEB_TIME_S, stall_s=stall)
         r = drive_episode(make_env("fiveway"), drv, 100280)
         out[stall] = (r["outcome"], drv.controller.breaker.releases)
     assert out[0.0] == ("timeout", 0)

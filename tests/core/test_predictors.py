@@ -2,8 +2,7 @@
 import numpy as np
 import pytest
 
-from stgat_hrl_ros.core.predictors import (PredictorInputError, estimate_yaw_rate, predict_ctrv,
-                                           predict_cv)
+from stgat_hrl_ros.core.prediction.kinematic import PredictorInputError, estimate_yaw_rate, predict_ctrv, predict_cv
 
 DT = 0.1
 

@@ -5,9 +5,16 @@ from pathlib import Path
 
 import pytest
 
-from stgat_hrl_ros.core import rewards as R
-from stgat_hrl_ros.core.rewards import (ControlRewardInputs, ControlRewardWeights, PathRewardInputs,
-                                        PathRewardWeights, RewardWeights, control_reward, path_reward)
+from stgat_hrl_ros.core.rl import rewards as R
+from stgat_hrl_ros.core.rl.rewards import (
+    ControlRewardInputs,
+    ControlRewardWeights,
+    PathRewardInputs,
+    PathRewardWeights,
+    RewardWeights,
+    control_reward,
+    path_reward,
+)
 
 PARAMS = Path(__file__).resolve().parents[2] / "params" / "rewards.yaml"
 

@@ -4,9 +4,7 @@ import time
 import numpy as np
 import pytest
 
-from stgat_hrl_ros.core.risk import (
-    RiskParams, assess_risk, obb_corners, obb_distance, obb_overlap, obb_sat_gap,
-)
+from stgat_hrl_ros.core.risk import RiskParams, assess_risk, obb_corners, obb_distance, obb_overlap, obb_sat_gap
 
 Q = np.pi / 4
 

@@ -6,9 +6,17 @@ import numpy as np
 import pytest
 import torch
 
-from stgat_hrl_ros.core.replay import Batch, ReplayBuffer
-from stgat_hrl_ros.core.sac import (LOG_STD_MAX, LOG_STD_MIN, SAC, CheckpointError, SACConfig, from_env_action,
-                                    load_checkpoint, to_env_action)
+from stgat_hrl_ros.core.rl.replay import Batch, ReplayBuffer
+from stgat_hrl_ros.core.rl.sac import (
+    LOG_STD_MAX,
+    LOG_STD_MIN,
+    SAC,
+    CheckpointError,
+    SACConfig,
+    from_env_action,
+    load_checkpoint,
+    to_env_action,
+)
 
 torch.set_num_threads(1)
 

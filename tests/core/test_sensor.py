@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from stgat_hrl_ros.core.sensor import SensorRig
+from stgat_hrl_ros.core.perception.sensor import SensorRig
 from stgat_hrl_ros.core.types import EGO, EGO_FIELDS, OBJ, OBJ_FIELDS
 
 
@@ -97,7 +97,7 @@ def moving(id_, x, y, yaw, v, yaw_rate=0.0):
 
 
 def test_track_memory_coasts_a_lost_track_and_forgets_it_after_memory_s():
-    from stgat_hrl_ros.core.sensor import TrackMemory
+    from stgat_hrl_ros.core.perception.sensor import TrackMemory
 
     mem = TrackMemory(2.0)
     a, b = moving(3, 10.0, 0.0, 0.0, 4.0), moving(5, 0.0, 10.0, np.pi / 2, 2.0)
@@ -115,7 +115,7 @@ def test_track_memory_coasts_a_lost_track_and_forgets_it_after_memory_s():
 
 
 def test_coasting_follows_the_turn_rate():
-    from stgat_hrl_ros.core.sensor import coast_objects
+    from stgat_hrl_ros.core.perception.sensor import coast_objects
 
     r = np.stack([moving(1, 0.0, 0.0, 0.0, 5.0, yaw_rate=0.5)] * 2)   # circle, radius 10 m about (0, 10)
     c = coast_objects(r, np.array([np.pi, 2 * np.pi]))     # a quarter and a half turn
@@ -127,7 +127,7 @@ def test_coasting_follows_the_turn_rate():
 
 
 def test_track_memory_off_and_bad_values():
-    from stgat_hrl_ros.core.sensor import TrackMemory
+    from stgat_hrl_ros.core.perception.sensor import TrackMemory
 
     mem = TrackMemory(0.0)
     a = moving(3, 10.0, 0.0, 0.0, 4.0)

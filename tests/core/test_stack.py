@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from stgat_hrl_ros.core.stack import PlannerStage
+from stgat_hrl_ros.core.planning.rule import PlannerStage
 from stgat_hrl_ros.core.types import EGO, EGO_FIELDS, Route
 
 
@@ -43,7 +43,7 @@ def test_far_from_previous_plan_replans_from_the_measurement():
 
 # ------------------------------------------------------------------ AEB view of the risk stage
 def test_motion_poses_follow_the_current_speed_yaw_rate_and_acceleration():
-    from stgat_hrl_ros.core.stack import motion_poses
+    from stgat_hrl_ros.core.risk import motion_poses
 
     e = ego(0.0, 0.0, 0.0, 5.0)
     m = motion_poses(e, 10, dt=0.1, a_min=0.0)             # straight, 5 m/s, 1 s
@@ -60,7 +60,7 @@ def test_motion_poses_follow_the_current_speed_yaw_rate_and_acceleration():
 def test_motion_poses_assume_a_launch_at_rest():
     """At rest with no acceleration the car would 'go nowhere' and the AEB would let every next
     throttle pass (the stop-go creep into a queued car): A_LAUNCH is assumed instead."""
-    from stgat_hrl_ros.core.stack import A_LAUNCH, motion_poses
+    from stgat_hrl_ros.core.risk import A_LAUNCH, motion_poses
 
     e = ego(0.0, 0.0, 0.0, 0.0)
     assert motion_poses(e, 10)[-1, 0] == pytest.approx(0.5 * A_LAUNCH, abs=0.01)    # 0.5 a t^2 at 1 s
@@ -70,7 +70,7 @@ def test_motion_poses_assume_a_launch_at_rest():
 
 
 def test_aeb_conflict_at_rest_behind_a_queued_car_close_ahead():
-    from stgat_hrl_ros.core.stack import aeb_conflict_time
+    from stgat_hrl_ros.core.risk import aeb_conflict_time
 
     e = ego(0.0, 0.0, 0.0, 0.0)
     assert aeb_conflict_time(e, _stopped_leader(0.3)) < 1.0      # throttle now would touch it within 1 s
@@ -79,7 +79,7 @@ def test_aeb_conflict_at_rest_behind_a_queued_car_close_ahead():
 
 def _stopped_leader(gap_m: float, T_h: int = 10):
     """A Graph with the ego at the origin (heading +x) and one car standing gap_m ahead (bumpers)."""
-    from stgat_hrl_ros.core.features import FEAT, Graph
+    from stgat_hrl_ros.core.perception.features import FEAT, Graph
 
     feats = np.zeros((T_h, 2, 10))
     feats[:, 1, FEAT["x"]] = 5.0 + gap_m
@@ -90,8 +90,9 @@ def _stopped_leader(gap_m: float, T_h: int = 10):
 def test_motion_conflict_sees_a_stopped_leader_that_a_slow_plan_and_a_departing_prediction_miss():
     """The case behind the AEB: the plan barely moves (replanned from standstill), the learned
     prediction expects the queued car to pull away, but the ego is already rolling at 1.5 m/s."""
-    from stgat_hrl_ros.core.stack import Prediction, RiskStage
-    from stgat_hrl_ros.core.trajectory import PlannedTrajectory
+    from stgat_hrl_ros.core.planning.trajectory import PlannedTrajectory
+    from stgat_hrl_ros.core.prediction.stage import Prediction
+    from stgat_hrl_ros.core.risk import RiskStage
 
     times = np.arange(31) * 0.1
     slow = PlannedTrajectory(t0=1.0, times=times, xy=np.stack([0.05 * times ** 2, 0 * times], 1),
@@ -111,7 +112,7 @@ def test_motion_conflict_sees_a_stopped_leader_that_a_slow_plan_and_a_departing_
 
 
 def test_aeb_override_brakes_stop_short_and_keeps_the_steering():
-    from stgat_hrl_ros.core.control import aeb_override
+    from stgat_hrl_ros.core.control.shield import aeb_override
     from stgat_hrl_ros.core.types import CMD
 
     cmd = np.array([0.3, 0.8, 0.0, 1.0])

@@ -8,10 +8,20 @@ import numpy as np
 import pytest
 import torch
 
-from stgat_hrl_ros.core import prediction_data as pdata
-from stgat_hrl_ros.core.stgat import (DEFAULT_MANIFEST, DEFAULT_WEIGHTS, FastSTGAT, STGAT, STGATConfig,
-                                      STGATPredictor, WeightsError, load_weights, prepare, save_weights,
-                                      to_frame)
+from stgat_hrl_ros.core.prediction import dataset as pdata
+from stgat_hrl_ros.core.prediction.stgat import (
+    DEFAULT_MANIFEST,
+    DEFAULT_WEIGHTS,
+    STGAT,
+    FastSTGAT,
+    STGATConfig,
+    STGATPredictor,
+    WeightsError,
+    load_weights,
+    prepare,
+    save_weights,
+    to_frame,
+)
 
 torch.set_num_threads(1)
 
@@ -121,7 +131,7 @@ def test_rotation_translation_invariance(model, th, tx, ty):
 
 
 def test_ego_frame_matches_features_to_ego_frame():
-    from stgat_hrl_ros.core.features import to_ego_frame
+    from stgat_hrl_ros.core.perception.features import to_ego_frame
 
     f, m = _scene()
     pose = f[-1, 0, :3]
@@ -156,7 +166,7 @@ def test_batch_equals_single_frames(model):
 
 
 def test_untrained_net_is_constant_velocity():
-    from stgat_hrl_ros.core.predictors import predict_cv
+    from stgat_hrl_ros.core.prediction.kinematic import predict_cv
 
     f, m = _scene()
     m[-1] = True

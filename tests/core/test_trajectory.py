@@ -3,9 +3,13 @@ import numpy as np
 import pytest
 
 from stgat_hrl_ros.core.frenet import FrenetFrame
-from stgat_hrl_ros.core.trajectory import (
-    PlannedTrajectory, TrajectoryParams, frenet_state_from_ego, generate_trajectory,
-    quintic_coefficients, speed_profile_duration,
+from stgat_hrl_ros.core.planning.trajectory import (
+    PlannedTrajectory,
+    TrajectoryParams,
+    frenet_state_from_ego,
+    generate_trajectory,
+    quintic_coefficients,
+    speed_profile_duration,
 )
 from stgat_hrl_ros.core.types import EGO, EGO_FIELDS
 

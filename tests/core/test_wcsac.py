@@ -6,10 +6,17 @@ import numpy as np
 import pytest
 import torch
 
-from stgat_hrl_ros.core.replay import ReplayBuffer
-from stgat_hrl_ros.core.sac import CheckpointError, SAC
-from stgat_hrl_ros.core.wcsac import (WCSAC, WCSACConfig, cost_limit_d, cvar_alpha, cvar_coefficient,
-                                      gaussian_safety_targets, wasserstein_vc_loss)
+from stgat_hrl_ros.core.rl.replay import ReplayBuffer
+from stgat_hrl_ros.core.rl.sac import SAC, CheckpointError
+from stgat_hrl_ros.core.rl.wcsac import (
+    WCSAC,
+    WCSACConfig,
+    cost_limit_d,
+    cvar_alpha,
+    cvar_coefficient,
+    gaussian_safety_targets,
+    wasserstein_vc_loss,
+)
 
 torch.set_num_threads(1)
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import yaml
 
-from stgat_hrl_ros.core.features import FEATURE_FIELDS, Graph
+from stgat_hrl_ros.core.perception.features import FEATURE_FIELDS, Graph
+from stgat_hrl_ros.core.planning.trajectory import PlannedTrajectory
 from stgat_hrl_ros.core.risk import RiskAssessment
-from stgat_hrl_ros.core.trajectory import PlannedTrajectory
 from stgat_hrl_ros.core.types import CMD_FIELDS, EGO_FIELDS, OBJ_FIELDS, ConflictZone, Route
 from stgat_hrl_ros.ros import codec
 from stgat_hrl_ros.ros.codec import CodecError
@@ -109,7 +109,7 @@ def test_graph_round_trip_bit_exact():
 
 
 def test_prediction_plan_risk_command_round_trip_bit_exact():
-    from stgat_hrl_ros.core.stack import Prediction
+    from stgat_hrl_ros.core.prediction.stage import Prediction
 
     n, T_f = 7, 30
     pred = Prediction(t=1.5, ids=np.arange(n) + 4, traj=RNG.normal(size=(n, T_f, 3)), sizes=RNG.random((n, 2)) + 1,

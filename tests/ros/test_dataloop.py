@@ -138,7 +138,6 @@ def test_running_node_answers_parameter_services(procs, rclpy_node):
     """No executor in a node process: its parameter services (ros2 param get) are answered by the
     data loop's service poll."""
     from rcl_interfaces.srv import GetParameters
-
     from ros_helpers import node_cmd, spin_until
 
     procs(node_cmd("perception_node", "-p", "memory_s:=1.5"))

@@ -5,11 +5,10 @@ the wall clock without waiting."""
 import json
 
 import numpy as np
+from ros_helpers import node_cmd, spin_until  # noqa: E402
 
 from stgat_hrl_ros.core.types import EGO_FIELDS
 from stgat_hrl_ros.ros import codec
-
-from ros_helpers import node_cmd, spin_until  # noqa: E402
 
 
 def _bridge(procs, tmp_path, *extra):
@@ -78,7 +77,7 @@ def test_real_time_bridge_steps_on_the_wall_clock(procs, rclpy_node, tmp_path):
 def _in_process_digest(scenario, seed, time_limit):
     import hashlib
 
-    from stgat_hrl_ros.core.stack import ClassicalStack
+    from stgat_hrl_ros.drivers.classical import ClassicalStack
     from stgat_hrl_ros.sim import make_env
 
     env = make_env(scenario, time_limit_s=time_limit)

@@ -12,10 +12,9 @@ import time
 
 import numpy as np
 import pytest
+from ros_helpers import command_digest  # noqa: E402
 
 from stgat_hrl_ros.ros import codec
-
-from ros_helpers import command_digest  # noqa: E402
 
 SCENARIO, SEEDS, VEHICLES, TIME_LIMIT = "roundabout", (3, 4), 20, 8.0
 PER_FRAME = ("/sim/ego/state", "/sim/objects", "/sim/ego/odometry", "/perception/graph",
@@ -24,7 +23,7 @@ PER_FRAME = ("/sim/ego/state", "/sim/objects", "/sim/ego/odometry", "/perception
 
 
 def _in_process_digests():
-    from stgat_hrl_ros.core.stack import ClassicalStack
+    from stgat_hrl_ros.drivers.classical import ClassicalStack
     from stgat_hrl_ros.sim import make_env
 
     env = make_env(SCENARIO, vehicles=VEHICLES, time_limit_s=TIME_LIMIT)

@@ -9,10 +9,10 @@ import sys
 import threading
 import time
 
+from ros_helpers import command_digest, spin_until  # noqa: E402
+
 from stgat_hrl_ros.ros import codec
 from stgat_hrl_ros.ros.launcher import stop_process
-
-from ros_helpers import command_digest, spin_until  # noqa: E402
 
 
 def _launch(tmp_path, episodes, time_limit):
@@ -91,7 +91,7 @@ def test_container_layout_reproduces_the_in_process_episode(tmp_path, rclpy_node
     """--container: the five stage nodes in one process (LocalBus between them), same results bit
     for bit (with the loop's busy poll on), and an outside subscriber still receives the
     in-process topics on DDS."""
-    from stgat_hrl_ros.core.stack import ClassicalStack
+    from stgat_hrl_ros.drivers.classical import ClassicalStack
     from stgat_hrl_ros.sim import make_env
 
     watched = ("/perception/graph", "/prediction/trajectories", "/planning/trajectory/points",

@@ -6,18 +6,17 @@ import subprocess
 import sys
 
 import pytest
-
-from stgat_hrl_ros.core.hrl import WEIGHTS_DIR
-from stgat_hrl_ros.ros.launcher import stop_process
-
 from ros_helpers import command_digest  # noqa: E402
+
+from stgat_hrl_ros.drivers.learned import WEIGHTS_DIR
+from stgat_hrl_ros.ros.launcher import stop_process
 
 pytestmark = pytest.mark.skipif(not (WEIGHTS_DIR / "hrl_planner_stgat_both.pt").is_file(),
                                 reason="trained gat-hrl weights not present")
 
 
 def _in_process_digest(scenario, seed, time_limit, sensor, fov_deg=None):
-    from stgat_hrl_ros.policies import make_driver
+    from stgat_hrl_ros.drivers.registry import make_driver
     from stgat_hrl_ros.sim import make_env
 
     env = make_env(scenario, time_limit_s=time_limit)

@@ -2,10 +2,9 @@
 import subprocess
 
 import pytest
+from ros_helpers import node_cmd  # noqa: E402
 
 from stgat_hrl_ros.ros.launcher import params_dir
-
-from ros_helpers import node_cmd  # noqa: E402
 
 
 def _run(module, *ros_args, timeout=60):
@@ -63,8 +62,8 @@ def test_parameter_descriptors_have_ranges_and_descriptions():
 def test_policy_params_give_the_graph_the_in_process_policy():
     """What the launcher sets per policy: the AEB's motion check only where the controller has an
     AEB (gat-hrl), the same weight files as GatHrlStack, the stage kinds."""
-    from stgat_hrl_ros.core.hrl import resolve_hrl
-    from stgat_hrl_ros.policies import AEB_TIME_S, STALL_S
+    from stgat_hrl_ros.drivers.learned import resolve_hrl
+    from stgat_hrl_ros.drivers.registry import AEB_TIME_S, STALL_S
     from stgat_hrl_ros.ros.launcher import policy_params
 
     g = policy_params("gat-hrl", "fiveway")

@@ -6,7 +6,8 @@ import json
 
 import pytest
 
-from stgat_hrl_ros.core import hrl
+from stgat_hrl_ros.core.control.wcsac_controller import CONTROLLER_FIELDS
+from stgat_hrl_ros.core.weights import PolicyNet
 from stgat_hrl_ros.training.loop import train
 
 
@@ -42,10 +43,10 @@ def test_controller_smoke_outputs_and_resume(tmp_path):
     w = out / "weights" / "hrl_controller_none_both.pt"
     m = json.loads(w.with_suffix(".json").read_text())
     assert m["sha256"] == hashlib.sha256(w.read_bytes()).hexdigest()
-    assert m["stage"] == "controller" and m["context"] == "none" and m["obs_dim"] == len(hrl.CONTROLLER_FIELDS)
+    assert m["stage"] == "controller" and m["context"] == "none" and m["obs_dim"] == len(CONTROLLER_FIELDS)
     assert m["val_seeds"] == [50000] and m["train_seeds"][0] == 1000
-    net = hrl.PolicyNet(w, expect={"stage": "controller"})
-    assert net.obs_dim == len(hrl.CONTROLLER_FIELDS) and net.act_dim == 3
+    net = PolicyNet(w, expect={"stage": "controller"})
+    assert net.obs_dim == len(CONTROLLER_FIELDS) and net.act_dim == 3
 
 
 @pytest.mark.parametrize("stage", ["planner", "flat"])
@@ -59,5 +60,5 @@ def test_planner_and_flat_smoke(tmp_path, stage):
     assert w.is_file() and man["sha256"] == hashlib.sha256(w.read_bytes()).hexdigest()
     rows = _rows(out / "eval.csv")
     assert [r["phase"] for r in rows] == ["bc", "final"]
-    net = hrl.PolicyNet(w, expect={"stage": stage})
+    net = PolicyNet(w, expect={"stage": stage})
     assert net.act_dim == (2 if stage == "planner" else 3)

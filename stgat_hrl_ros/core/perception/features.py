@@ -23,14 +23,24 @@ from typing import Deque, Sequence, Tuple
 
 import numpy as np
 
-from .types import EGO, EGO_FIELDS, OBJ, OBJ_FIELDS
+from ..geometry import wrap_angle
+from ..types import EGO, EGO_FIELDS, OBJ, OBJ_FIELDS
 
 FEATURE_FIELDS = ("x", "y", "yaw", "vx", "vy", "ax", "ay", "wx", "wy", "p")
+
+
 FEAT = {name: i for i, name in enumerate(FEATURE_FIELDS)}
+
+
 N_FEATURES = len(FEATURE_FIELDS)
+
+
 EGO_ID = -1  # graph row 0 is always the ego
 
+
 _OBJ_COLS = [OBJ[k] for k in ("x", "y", "yaw", "vx", "vy", "ax", "ay")]
+
+
 _EGO_COLS = [EGO[k] for k in ("x", "y", "yaw", "vx", "vy", "ax", "ay")]
 
 
@@ -83,11 +93,6 @@ def ego_features(ego: np.ndarray) -> np.ndarray:
     """Eq. 1 features of the ego state vector (EGO_FIELDS layout) -> (10,) float64."""
     e = _as_ego(ego)
     return _assemble(e[_EGO_COLS], e[EGO["yaw_rate"]], e[EGO["turn_signal"]])
-
-
-def wrap_angle(a: np.ndarray) -> np.ndarray:
-    """Wrap angles [rad] to [-pi, pi)."""
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def to_ego_frame(feats: np.ndarray, ego_pose: Sequence[float], mask: np.ndarray | None = None) -> np.ndarray:

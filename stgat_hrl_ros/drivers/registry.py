@@ -7,20 +7,16 @@ from __future__ import annotations
 
 from typing import Callable, Dict, Optional
 
-from .core.sensor import FRONT_FOV_DEG, TRACK_MEMORY_S, SensorRig
+from ..config import HIERARCHICAL, POLICIES
+from ..core.perception.sensor import FRONT_FOV_DEG, TRACK_MEMORY_S, SensorRig
 
-POLICIES = ("idm", "fsm-ttc", "classical", "gat-hrl", "flat-sac", "hrl-mlp", "gat-hrl-noaeb")
-# [s] AEB shield of the learned drivers (core.control.aeb_override): brake when the ego's current
+# [s] AEB shield of the learned drivers (core.control.shield.aeb_override): brake when the ego's current
 # motion meets a predicted / constant-velocity box sooner than this. `gat-hrl-noaeb` is the pure
 # learned stack, so the table shows what the shield adds.
 AEB_TIME_S = 1.0
-# [s] standoff release of the hierarchical drivers behind that shield (core.control.StallBreaker):
+# [s] standoff release of the hierarchical drivers behind that shield (core.control.shield.StallBreaker):
 # after this long at rest with the plan asking to move, the AEB quiet and no yield line ahead, creep.
 STALL_S = 4.0
-
-
-# the policies whose SAC planner / WCSAC controller files can be given (make_driver's *_weights)
-HIERARCHICAL = ("gat-hrl", "gat-hrl-noaeb", "hrl-mlp")
 
 
 def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", memory_s: float = TRACK_MEMORY_S,
@@ -39,33 +35,32 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
     builders: Dict[str, Callable] = {
         "idm": lambda: _baselines().IDMDriver(sensor=rig, memory_s=m),
         "fsm-ttc": lambda: _baselines().FSMTTCDriver(sensor=rig, memory_s=m),
-        "classical": lambda: _stack().ClassicalStack(scenario=scenario, sensor=sensor, memory_s=m, fov_deg=f),
+        "classical": lambda: _classical().ClassicalStack(scenario=scenario, sensor=sensor, memory_s=m, fov_deg=f),
         # the learned stacks (issue 5): SAC planner + WCSAC controller, and the two ablations
-        "gat-hrl": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat", aeb_time=AEB_TIME_S,
+        "gat-hrl": lambda: _learned().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat", aeb_time=AEB_TIME_S,
                                               memory_s=m, stall_s=STALL_S, fov_deg=f, **w),
-        "gat-hrl-noaeb": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat", memory_s=m,
+        "gat-hrl-noaeb": lambda: _learned().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat", memory_s=m,
                                                     fov_deg=f, **w),
-        "hrl-mlp": lambda: _hrl().GatHrlStack(scenario=scenario, sensor=sensor, context="mlp", aeb_time=AEB_TIME_S,
+        "hrl-mlp": lambda: _learned().GatHrlStack(scenario=scenario, sensor=sensor, context="mlp", aeb_time=AEB_TIME_S,
                                               memory_s=m, stall_s=STALL_S, fov_deg=f, **w),
-        "flat-sac": lambda: _hrl().FlatSacDriver(scenario=scenario, sensor=sensor, aeb_time=AEB_TIME_S, memory_s=m,
+        "flat-sac": lambda: _learned().FlatSacDriver(scenario=scenario, sensor=sensor, aeb_time=AEB_TIME_S, memory_s=m,
                                                 fov_deg=f),
     }
-    if name not in builders:
-        known = ", ".join(sorted(builders))
-        raise ValueError(f"unknown policy {name!r}; available here: {known}")
+    if name not in POLICIES:
+        raise ValueError(f"unknown policy {name!r}; known: {', '.join(POLICIES)}")
     return builders[name]()
 
 
 def _baselines():
-    from .core import baselines
+    from . import baselines
     return baselines
 
 
-def _hrl():
-    from .core import hrl
-    return hrl
+def _learned():
+    from . import learned
+    return learned
 
 
-def _stack():
-    from .core import stack
-    return stack
+def _classical():
+    from . import classical
+    return classical

@@ -49,17 +49,36 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from ...config import WEIGHTS_DIR
+from ..geometry import wrap_angle
+
 WEIGHTS_FORMAT = "stgat_hrl_ros.stgat/1"
-WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
+
+
+
+
 DEFAULT_WEIGHTS = WEIGHTS_DIR / "stgat_default.pt"
+
+
 DEFAULT_MANIFEST = WEIGHTS_DIR / "stgat_default.json"
 
+
 N_FEATS = 10
+
+
 # fixed input scales (metres, m/s, m/s^2, rad/s): keeps inputs O(1) without data-dependent stats
 POS_SCALE = 20.0
+
+
 LOCAL_POS_SCALE = 10.0
+
+
 VEL_SCALE = 10.0
+
+
 ACC_SCALE = 3.0
+
+
 IN_DIM = 11 + 6 + 1  # ego-frame feats (yaw as cos/sin) + own-frame history + mask flag
 
 
@@ -91,12 +110,6 @@ class STGATConfig:
         if unknown:
             raise WeightsError(f"unknown STGAT config keys {sorted(unknown)}")
         return cls(**d)
-
-
-# ------------------------------------------------------------------------------------------------
-# frames and input features (numpy, float64; shared by inference and training)
-def wrap_angle(a):
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def to_frame(feats: np.ndarray, pose: np.ndarray) -> np.ndarray:
@@ -143,6 +156,8 @@ class Prepared:
 #           own (reference) frame [x, y, vx, vy, cos dyaw, sin dyaw], mask flag
 INPUT_SCALE = np.array([1 / POS_SCALE] * 2 + [1 / VEL_SCALE] * 2 + [1 / ACC_SCALE] * 2 + [1.0] * 5
                        + [1 / LOCAL_POS_SCALE] * 2 + [1 / VEL_SCALE] * 2 + [1.0] * 3, dtype=np.float32)
+
+
 _VEC = np.array([0, 1, 3, 4, 5, 6, 7, 8])
 
 
@@ -440,7 +455,7 @@ class FastSTGAT:
 # weights
 def save_weights(model: STGAT, path, extra: Optional[Dict] = None) -> str:
     """Write {format, config, state_dict, extra} (loadable with weights_only=True); returns sha256."""
-    from stgat_hrl_ros.utils import atomic_write_bytes
+    from stgat_hrl_ros.core.files import atomic_write_bytes
 
     blob = {
         "format": WEIGHTS_FORMAT,

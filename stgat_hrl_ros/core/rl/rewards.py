@@ -20,6 +20,8 @@ from typing import Dict, Union
 
 import yaml
 
+from ...config import params_file
+
 
 # ---- inputs -------------------------------------------------------------------------------------------
 @dataclass
@@ -140,19 +142,8 @@ def _build(cls, d: dict, name: str):
 
 
 def default_rewards_yaml() -> str:
-    """Path of params/rewards.yaml in a source checkout or an installed share/ directory."""
-    here = os.path.dirname(os.path.abspath(__file__))
-    candidates = [os.path.join(here, "..", "..", "params", "rewards.yaml")]
-    try:
-        from ament_index_python.packages import get_package_share_directory  # noqa: WPS433
-
-        candidates.append(os.path.join(get_package_share_directory("stgat_hrl_ros"), "params", "rewards.yaml"))
-    except Exception:  # no ROS install: only the source tree
-        pass
-    for c in candidates:
-        if os.path.isfile(c):
-            return os.path.normpath(c)
-    raise FileNotFoundError("params/rewards.yaml not found")
+    """Path of params/rewards.yaml (config.params_file: source checkout or installed share/)."""
+    return str(params_file("rewards.yaml"))
 
 
 def along_lane_speed(speed: float, heading_error: float) -> float:

@@ -22,7 +22,8 @@ from typing import Optional
 
 import numpy as np
 
-from .frenet import FrenetFrame, wrap_angle
+from ..frenet import FrenetFrame
+from ..geometry import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -219,7 +220,7 @@ def frenet_state_from_ego(frame: FrenetFrame, ego: np.ndarray, s_hint: Optional[
 
     d_dot = v sin(e), d_ddot = a sin(e) + v cos(e) (yaw_rate - kappa s_dot), e = heading error.
     """
-    from .types import EGO, EGO_FIELDS
+    from ..types import EGO, EGO_FIELDS
 
     e_vec = np.asarray(ego, dtype=np.float64)
     if e_vec.shape != (len(EGO_FIELDS),) or not np.all(np.isfinite(e_vec)):

@@ -23,8 +23,8 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from stgat_hrl_ros.core.replay import Batch
-from stgat_hrl_ros.utils import atomic_write_bytes
+from stgat_hrl_ros.core.files import atomic_write_bytes
+from stgat_hrl_ros.core.rl.replay import Batch
 
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 

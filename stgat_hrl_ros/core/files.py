@@ -1,4 +1,4 @@
-"""Small shared helpers: atomic result files, deterministic seeding, thread limits."""
+"""Files written atomically (a reader never sees half a file) and their sha256."""
 from __future__ import annotations
 
 import json

@@ -17,7 +17,7 @@ from typing import NamedTuple, Optional, Union
 import numpy as np
 import torch
 
-from stgat_hrl_ros.utils import atomic_write_bytes
+from stgat_hrl_ros.core.files import atomic_write_bytes
 
 _FIELDS = ("obs", "act", "reward", "cost", "next_obs", "done")
 

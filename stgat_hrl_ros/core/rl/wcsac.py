@@ -28,8 +28,8 @@ from typing import Dict, Optional
 import torch
 import torch.nn.functional as F
 
-from stgat_hrl_ros.core.replay import Batch
-from stgat_hrl_ros.core.sac import SAC, CheckpointError, SACConfig
+from stgat_hrl_ros.core.rl.replay import Batch
+from stgat_hrl_ros.core.rl.sac import SAC, CheckpointError, SACConfig
 
 SAFETY_FORMS = ("hinge", "cvar")
 

@@ -12,11 +12,11 @@ from typing import Optional
 
 import numpy as np
 
-from .control import SpeedController, SpeedParams, StanleyParams, make_command, stanley_steer
-from .frenet import FrenetFrame
-from .predictors import ctrv_offset
-from .sensor import TRACK_MEMORY_S, SensorRig, TrackMemory
-from .types import EGO, OBJ, Observation, Route
+from ..core.control.tracker import SpeedController, SpeedParams, StanleyParams, make_command, stanley_steer
+from ..core.frenet import FrenetFrame
+from ..core.perception.sensor import TRACK_MEMORY_S, SensorRig, TrackMemory
+from ..core.prediction.kinematic import ctrv_offset
+from ..core.types import EGO, OBJ, Observation, Route
 
 
 @dataclass

@@ -22,11 +22,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .predictors import ctrv_offset
-from .types import EGO, EGO_FIELDS, OBJ, OBJ_FIELDS
+from ..prediction.kinematic import ctrv_offset
+from ..types import EGO, EGO_FIELDS, OBJ, OBJ_FIELDS
 
 SENSOR_KINDS = ("front", "surround")
+
+
 FRONT_FOV_DEG = 90.0   # [deg] default horizontal FOV of the front camera (CARLA's camera default)
+
+
 TRACK_MEMORY_S = 2.0   # [s] default coasting time of a lost track (0 = the paper's memoryless camera)
 
 

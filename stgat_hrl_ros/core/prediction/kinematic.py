@@ -18,12 +18,19 @@ from __future__ import annotations
 import numpy as np
 
 FEAT_FIELDS = ("x", "y", "yaw", "vx", "vy", "ax", "ay", "wx", "wy", "p")
+
+
 N_FEATS = len(FEAT_FIELDS)
+
 
 # CTRV yaw-rate estimate: median over the last few valid frames, clipped to what a road vehicle
 # can do; below MIN_SPEED the heading of the velocity vector is meaningless, so the turn rate is 0.
 CTRV_WINDOW = 3
+
+
 MAX_YAW_RATE = 1.0  # [rad/s]
+
+
 MIN_SPEED = 0.5     # [m/s]
 
 

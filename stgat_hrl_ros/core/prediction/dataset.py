@@ -30,54 +30,27 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Dict, Iterable, List, Optional
+from typing import Dict, Iterable, List
 
 import numpy as np
 
-from .features import ego_features, object_features
-from .types import EGO, OBJ, OBJ_FIELDS
+from ..perception.features import ego_features, object_features
+from ..types import DT, EGO, OBJ, OBJ_FIELDS, T_F, T_H
 
 FORMAT = "stgat_hrl_ros.prediction_episode/1"
+
+
 SPLITS = ("train", "val", "test")
+
+
 SCENARIO_CODES = ("roundabout", "fiveway", "synthetic")
-T_H, T_F, DT = 10, 30, 0.1
+
+
 
 
 def split_of(seed: int) -> str:
     r = int(seed) % 10
     return "test" if r == 9 else ("val" if r == 8 else "train")
-
-
-# ------------------------------------------------------------------------------------------------
-# recording
-def record_episode(scenario: str, seed: int, policy: str = "idm", max_steps: Optional[int] = None) -> Dict:
-    """Run one sim episode with traffic and a baseline ego driver; return the episode arrays."""
-    from stgat_hrl_ros import policies
-    from stgat_hrl_ros.sim import make_env
-
-    env = make_env(scenario)
-    try:
-        obs, info = env.reset(seed=int(seed))
-        driver = policies.make_driver(policy, scenario=scenario)
-        driver.reset(info["route"], int(seed))
-        frames = [obs]
-        outcome = None
-        steps = 0
-        while True:
-            cmd = driver.act(obs)
-            obs, _, terminated, truncated, info = env.step(cmd)
-            frames.append(obs)
-            steps += 1
-            outcome = info.get("outcome")
-            if terminated or truncated or (max_steps is not None and steps >= max_steps):
-                break
-    finally:
-        if hasattr(env, "close"):
-            env.close()
-    rec = frames_to_arrays(frames)
-    rec["meta"] = dict(scenario=scenario, seed=int(seed), policy=policy, dt=float(getattr(env, "dt", DT)),
-                       outcome=outcome, split=split_of(seed), format=FORMAT)
-    return rec
 
 
 def frames_to_arrays(frames: List) -> Dict:
@@ -98,8 +71,9 @@ def frames_to_arrays(frames: List) -> Dict:
 
 
 def save_episode(path, rec: Dict) -> None:
-    from stgat_hrl_ros.utils import atomic_write_bytes
     import io
+
+    from stgat_hrl_ros.core.files import atomic_write_bytes
 
     buf = io.BytesIO()
     np.savez_compressed(buf, t=rec["t"], ego=rec["ego"], obj=rec["obj"], obj_valid=rec["obj_valid"],

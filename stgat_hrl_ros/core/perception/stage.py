@@ -1,0 +1,32 @@
+"""PerceptionStage: Observation -> Graph (the sensor rig, track memory and eq. 1 history)."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..types import T_H, Observation
+from .features import Graph, GraphHistory
+from .sensor import FRONT_FOV_DEG, TRACK_MEMORY_S, SensorRig, TrackMemory
+
+
+# ---------------------------------------------------------------------------------- perception
+class PerceptionStage:
+    """Objects + ego odometry -> the spatial-temporal graph G_{t-T_h:t} (eq. 1), sensor-filtered.
+
+    memory_s [s]: track coasting (sensor.TrackMemory), past the paper: a vehicle that left the
+    camera's view stays in the graph this long, extrapolated from where it was last seen.
+    """
+
+    def __init__(self, sensor: str = "front", T_h: int = T_H, fov_deg: float = FRONT_FOV_DEG,
+                 range_m: float = 50.0, max_agents: int = 64, memory_s: float = TRACK_MEMORY_S):
+        self.rig = SensorRig(sensor, fov_deg=fov_deg, range_m=range_m)
+        self.memory = TrackMemory(memory_s)
+        self.history = GraphHistory(T_h=T_h, max_agents=max_agents, dtype=np.float64)
+
+    def reset(self) -> None:
+        self.history.reset()
+        self.memory.reset()
+
+    def step(self, obs: Observation) -> Graph:
+        objs = self.memory.update(obs.t, self.rig.filter(obs.ego, obs.objects))
+        self.history.push(obs.t, obs.ego, objs)
+        return self.history.graph()

@@ -1,0 +1,78 @@
+"""PlannerStage: the rule-based Frenet path planner (the classical baseline beside SAC)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from ..frenet import FrenetFrame
+from ..geometry import wrap_angle
+from ..types import DT, EGO, Route
+from .trajectory import PlannedTrajectory, generate_trajectory
+
+
+# ---------------------------------------------------------------------------------- planning
+@dataclass
+class RulePlannerParams:
+    horizon: float = 3.0          # [s] plan length
+    lat_accel_max: float = 2.5    # [m/s^2] curve speed limit
+    preview: float = 25.0         # [m] curvature preview
+    d_end: float = 0.0            # [m] lateral end point: the route lane centre
+    replan_tolerance: float = 1.5 # [m] replan from the previous plan if the ego is this close to it
+
+
+class PlannerStage:
+    """Rule-based Frenet planner: lateral end point on the route lane centre, target speed from the
+    speed limit and a curvature preview; replans every `period` frames and holds the plan between.
+    The SAC planner (issue 5) plugs in behind the same `step`."""
+
+    def __init__(self, kind: str = "rule", period: int = 5, params: RulePlannerParams = RulePlannerParams(),
+                 dt: float = DT):
+        if kind != "rule":
+            raise ValueError(f"planner kind {kind!r} not available (rule)")
+        if period < 1:
+            raise ValueError(f"planner period must be >= 1 frame, got {period}")
+        self.kind, self.period, self.p, self.dt = kind, period, params, dt
+        self.route: Optional[Route] = None
+        self.frame: Optional[FrenetFrame] = None
+        self._plan: Optional[PlannedTrajectory] = None
+        self._k = 0
+        self._s: Optional[float] = None
+
+    def reset(self, route: Route) -> None:
+        self.route, self.frame = route, FrenetFrame(route.centerline)
+        self._plan, self._k, self._s = None, 0, None
+
+    def target_speed(self, s: float) -> float:
+        ss = np.linspace(s, s + self.p.preview, 12)
+        kappa = float(np.max(np.abs(self.frame.curvature_at(ss))))
+        return float(min(self.route.speed_limit, np.sqrt(self.p.lat_accel_max / max(kappa, 1e-4))))
+
+    def step(self, t: float, ego: np.ndarray, latent: np.ndarray) -> PlannedTrajectory:
+        if self.route is None:
+            raise RuntimeError("PlannerStage.step before reset(route)")
+        replan = self._plan is None or self._k % self.period == 0
+        self._k += 1
+        if not replan:
+            return self._plan
+        s, d = self.frame.to_frenet(ego[[EGO["x"], EGO["y"]]], s_hint=self._s)
+        self._s = float(s)
+        heading_err = float(wrap_angle(ego[EGO["yaw"]] - self.frame.heading_at(self._s)))
+        v = float(ego[EGO["speed"]])
+        d0, d_dot0 = float(d), v * np.sin(heading_err)
+        prev = self._plan
+        if prev is not None and prev.d is not None:
+            # Consistent replanning (Werling et al. 2010): start the lateral profile from where the
+            # previous plan says we should be now, not from the measured offset. Restarting from
+            # the measured state every 0.5 s re-anchors the reference on the tracking error, so the
+            # error is never corrected (2-5 m drifts on the ring); the tracker removes it instead.
+            tau = t - prev.t0
+            d_ref = float(np.interp(tau, prev.times, prev.d))
+            if abs(d_ref - d0) < self.p.replan_tolerance:
+                d_dot_ref = float(np.interp(tau, prev.times, np.gradient(prev.d, prev.times)))
+                d0, d_dot0 = d_ref, d_dot_ref
+        self._plan = generate_trajectory(
+            self.frame, t0=t, s0=self._s, d0=d0, d_dot0=d_dot0, v0=v,
+            d_end=self.p.d_end, v_target=self.target_speed(self._s), horizon=self.p.horizon, dt=self.dt)
+        return self._plan

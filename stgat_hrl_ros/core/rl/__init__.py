@@ -1,0 +1,1 @@
+"""Reinforcement learning: SAC, WCSAC (eq. 10), replay buffer, rewards (eqs. 11, 12)."""

@@ -1,0 +1,196 @@
+"""The learned drivers: `gat-hrl` / `hrl-mlp` / `gat-hrl-noaeb` (GatHrlStack: perception ->
+prediction -> SAC planner -> risk -> WCSAC controller) and the `flat-sac` ablation, with the
+lookup of their packaged weight files (config.WEIGHTS_DIR).
+
+Weights default to weights/hrl_{planner,controller}_<context>_{<scenario>|both}.pt, and the ST-GAT
+file must be the one the planner was trained with (matching_stgat_weights checks its sha256).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+
+from ..config import WEIGHTS_DIR
+from ..core.control.shield import aeb_override
+from ..core.control.wcsac_controller import CONTROLLER_FIELDS, WCSACController, WCSACControllerParams, action_to_command
+from ..core.flat import FLAT_OBS_DIM, flat_state
+from ..core.frenet import FrenetFrame
+from ..core.perception.sensor import FRONT_FOV_DEG, TRACK_MEMORY_S
+from ..core.perception.stage import PerceptionStage
+from ..core.pipeline import Pipeline
+from ..core.planning.rule import PlannerStage
+from ..core.planning.sac_planner import PLANNER_FIELDS, SACPlanner
+from ..core.prediction.context import CONTEXTS
+from ..core.prediction.stage import PredictionStage
+from ..core.risk import RiskStage, aeb_conflict_time
+from ..core.types import EGO, Observation, Route
+from ..core.weights import HRLWeightsError, PolicyNet
+from .classical import ClassicalStack
+
+
+def default_weights(stage: str, context: str, scenario: str) -> Path:
+    """weights/hrl_<stage>_<context>_<scenario>.pt if present, else ..._both.pt."""
+    own = WEIGHTS_DIR / f"hrl_{stage}_{context}_{scenario}.pt"
+    return own if own.is_file() else WEIGHTS_DIR / f"hrl_{stage}_{context}_both.pt"
+
+
+# ------------------------------------------------------------------------------------ loading
+@dataclass
+class HrlConfig:
+    """The files one learned stack runs on, resolved once for the in-process stack and the graph."""
+    planner_weights: Path
+    controller_weights: Path
+    controller_context: str
+    stgat_weights: Optional[Path]   # None: no ST-GAT in this stack
+
+
+def matching_stgat_weights(want: Optional[str], given=None) -> Optional[Path]:
+    """The ST-GAT weights whose c_t a policy was trained on (sha256 `want`): `given` if passed, else
+    weights/hrl_stgat_context.pt (shipped with the planner) when its sha256 matches, else the
+    committed default; raises when the chosen file's sha256 differs from the policy's record."""
+    from ..core.files import sha256_file
+    from ..core.prediction.stgat import DEFAULT_WEIGHTS
+
+    if want is None:
+        return Path(given) if given else None
+    if given is None:
+        own = WEIGHTS_DIR / "hrl_stgat_context.pt"
+        given = own if own.is_file() and sha256_file(own) == want else None
+    have = sha256_file(given or DEFAULT_WEIGHTS) if Path(given or DEFAULT_WEIGHTS).is_file() else None
+    if have != want:
+        raise HRLWeightsError(
+            f"the policy was trained on the c_t of ST-GAT weights {want[:12]}..., but the available "
+            f"ST-GAT weights are {str(have)[:12]}...: retrain it (stgat-hrl train ... --context stgat "
+            f"--prediction stgat) or pass the matching stgat_weights")
+    return Path(given or DEFAULT_WEIGHTS)
+
+
+def resolve_hrl(scenario: str, context: str = "stgat", prediction: Optional[str] = None, planner_weights=None,
+                controller_weights=None, stgat_weights=None, controller_context: Optional[str] = None) -> HrlConfig:
+    """Which planner / controller / ST-GAT files a `context` stack uses in `scenario`: the planner
+    defaults to weights/hrl_planner_<context>_<scenario|both>.pt; the controller is the one the
+    planner was trained against (its manifest's controller_context); the ST-GAT file is the one
+    whose sha256 the planner (or, failing that, the controller) records. One resolution for
+    GatHrlStack and the launcher, so the graph runs the same files as the in-process stack."""
+    if context not in CONTEXTS:
+        raise ValueError(f"context must be one of {CONTEXTS}, got {context!r}")
+    prediction = prediction or ("stgat" if context == "stgat" else "cv")
+    pw = Path(planner_weights or default_weights("planner", context, scenario))
+    pmeta = PolicyNet(pw, check_manifest=False).meta
+    cctx = controller_context or pmeta.get("controller_context") or context
+    cw = Path(controller_weights or default_weights("controller", cctx, scenario))
+    sw = None
+    if prediction == "stgat" or "stgat" in (context, cctx):
+        want = pmeta.get("stgat_sha256") or PolicyNet(cw, check_manifest=False).meta.get("stgat_sha256")
+        sw = matching_stgat_weights(want, stgat_weights)
+    return HrlConfig(pw, cw, cctx, sw)
+
+
+def _latent_dim(net: PolicyNet, fields: Sequence[str], context: str) -> int:
+    return net.obs_dim - len(fields) if context == "stgat" else 32
+
+
+def load_sac_planner(scenario: str, context: str = "stgat", weights=None, period: int = 5) -> SACPlanner:
+    """A SACPlanner on trained weights (default weights/hrl_planner_<context>_<scenario|both>.pt)."""
+    net = PolicyNet(weights or default_weights("planner", context, scenario),
+                    expect={"stage": "planner", "context": context})
+    planner = SACPlanner(net, context=context, scenario=scenario, period=period,
+                         latent_dim=_latent_dim(net, PLANNER_FIELDS, context))
+    if net.obs_dim != planner.obs_dim:
+        raise HRLWeightsError(f"planner weights expect obs {net.obs_dim}, this planner builds {planner.obs_dim}")
+    return planner
+
+
+def load_wcsac_controller(context: str = "none", weights=None, scenario: str = "both",
+                          params: Optional[WCSACControllerParams] = None) -> WCSACController:
+    """A WCSACController on trained weights (default weights/hrl_controller_<context>_<scenario|both>.pt)."""
+    net = PolicyNet(weights or default_weights("controller", context, scenario),
+                    expect={"stage": "controller", "context": context})
+    ctrl = WCSACController(net, context=context, params=params or WCSACControllerParams(),
+                           latent_dim=_latent_dim(net, CONTROLLER_FIELDS, context))
+    if net.obs_dim != ctrl.obs_dim:
+        raise HRLWeightsError(f"controller weights expect obs {net.obs_dim}, this controller builds {ctrl.obs_dim}")
+    return ctrl
+
+
+# ------------------------------------------------------------------------------------ in-process
+class GatHrlStack(ClassicalStack):
+    """`gat-hrl` (context "stgat") and `hrl-mlp` (context "mlp") in-process policies: Perception ->
+    Prediction -> SACPlanner -> Risk -> WCSACController, chained exactly like ClassicalStack.
+
+    prediction: "stgat" for gat-hrl (the risk module and c_t both come from ST-GAT); hrl-mlp
+    uses "cv" for the risk module (no ST-GAT anywhere). risk_prediction: the risk module's
+    predictor when it should differ from `prediction` (e.g. "cv": c_t from ST-GAT, boxes from CV). Weights default to
+    weights/hrl_{planner,controller}_<context>_{<scenario>|both}.pt. aeb_time [s]: the AEB shield (0 = off);
+    stall_s [s]: the standoff release behind it (core.control.shield.StallBreaker; 0 = off, needs the AEB).
+    """
+
+    def __init__(self, scenario: str = "roundabout", sensor: str = "front", context: str = "stgat",
+                 prediction: Optional[str] = None, planner_period: int = 5, planner_weights=None,
+                 controller_weights=None, stgat_weights=None, controller_context: Optional[str] = None,
+                 risk_prediction: Optional[str] = None, aeb_time: float = 0.0,
+                 memory_s: float = TRACK_MEMORY_S, stall_s: float = 0.0, fov_deg: float = FRONT_FOV_DEG):
+        prediction = prediction or ("stgat" if context == "stgat" else "cv")
+        self.name = {"stgat": "gat-hrl", "mlp": "hrl-mlp"}.get(context, f"hrl-{context}")
+        self.scenario = scenario
+        cfg = resolve_hrl(scenario, context, prediction=prediction, planner_weights=planner_weights,
+                          controller_weights=controller_weights, stgat_weights=stgat_weights,
+                          controller_context=controller_context)
+        self.stgat_weights = cfg.stgat_weights
+        # the risk module's predictor (default: the same one); "cv" with prediction "stgat" keeps c_t
+        # from ST-GAT but checks the plan against constant-velocity boxes
+        self.risk_prediction_kind = risk_prediction or prediction
+        self.context, self.controller_context = context, cfg.controller_context
+        Pipeline.__init__(
+            self, PerceptionStage(sensor=sensor, memory_s=memory_s, fov_deg=fov_deg),
+            PredictionStage(prediction, weights=cfg.stgat_weights),
+            load_sac_planner(scenario, context, cfg.planner_weights, period=planner_period),
+            RiskStage(motion_check=aeb_time > 0),
+            load_wcsac_controller(cfg.controller_context, cfg.controller_weights, scenario,
+                                  WCSACControllerParams(aeb_time=aeb_time, stall_s=stall_s)),
+            planner_context=context, controller_context=cfg.controller_context,
+            risk_prediction=(None if self.risk_prediction_kind == prediction
+                             else PredictionStage(self.risk_prediction_kind, weights=cfg.stgat_weights)))
+
+    # reset() and act(): ClassicalStack's, the same five stages chained by core.pipeline.Pipeline
+
+
+class FlatSacDriver:
+    """`flat-sac` ablation: one SAC policy from observations (ego state on the route + nearest
+    neighbours, through the same sensor rig) straight to the low-level command; no hierarchy."""
+
+    name = "flat-sac"
+
+    def __init__(self, scenario: str = "roundabout", sensor: str = "front", weights=None, aeb_time: float = 0.0,
+                 aeb_margin: float = WCSACControllerParams.aeb_margin, memory_s: float = TRACK_MEMORY_S,
+                 fov_deg: float = FRONT_FOV_DEG):
+        self.scenario = scenario
+        self.aeb_time, self.aeb_margin = float(aeb_time), float(aeb_margin)
+        self.perception = PerceptionStage(sensor=sensor, memory_s=memory_s, fov_deg=fov_deg)
+        self.net = PolicyNet(weights or default_weights("flat", "mlp", scenario), expect={"stage": "flat"})
+        if self.net.obs_dim != FLAT_OBS_DIM:
+            raise HRLWeightsError(f"flat weights expect obs {self.net.obs_dim}, need {FLAT_OBS_DIM}")
+        self._rule = PlannerStage("rule", period=1)
+
+    def reset(self, route: Route, seed: int = 0) -> None:
+        self.route, self.frame = route, FrenetFrame(route.centerline)
+        self.perception.reset()
+        self._rule.reset(route)
+        self._s = None
+
+    def observe(self, obs: Observation) -> np.ndarray:
+        graph = self._graph = self.perception.step(obs)
+        s_guess, _ = self.frame.to_frenet(obs.ego[[EGO["x"], EGO["y"]]], s_hint=self._s)
+        o, self._s = flat_state(self.frame, self.route, self.scenario, obs.ego, graph,
+                                self._rule.target_speed(float(s_guess)), self._s)
+        return o
+
+    def act(self, obs: Observation) -> np.ndarray:
+        cmd = action_to_command(self.net(self.observe(obs)))
+        if self.aeb_time > 0:
+            aeb_override(cmd, float(obs.ego[EGO["speed"]]), aeb_conflict_time(obs.ego, self._graph),
+                         self.aeb_time, self.aeb_margin)
+        return cmd

@@ -1,0 +1,1 @@
+"""Evaluation: the seeded episode runner and the records (rates, the paper's collision-free measure, tables)."""
