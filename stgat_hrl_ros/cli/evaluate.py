@@ -22,7 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fov-deg", type=float, default=None,
                    help="[deg] front camera field of view, in (0, 360] (default 90, the paper's camera)")
     p.add_argument("--time-limit-s", type=float, default=None,
-                   help="[s] episode time limit (default: the scenario's, 60 s roundabout / 45 s five-way)")
+                   help="[s] episode time limit (default: sim.DEFAULT_TIME_LIMIT_S, 120 s in both scenarios)")
     p.add_argument("--planner-weights", help="gat-hrl / hrl-mlp: another SAC planner .pt (with its .json), "
                                             "e.g. runs/<run>/weights/hrl_planner_stgat_both.pt")
     p.add_argument("--controller-weights", help="gat-hrl / hrl-mlp: another WCSAC controller .pt (with its .json)")
@@ -31,7 +31,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
     t = sub.add_parser("table", help="print evaluation records as one table (rates re-checked against "
                                      "their episodes; no-coll. = the paper's success definition)")
-    t.add_argument("--record", required=True, action="append", help="results/eval-*.json (repeatable)")
+    t.add_argument("--record", action="append", help="an evaluation record (repeatable; default: every "
+                                                       "evaluation record in results/)")
+    t.add_argument("--markdown", default=None, help="also write the records as markdown tables (docs/RESULTS.md), "
+                                                   "atomically")
     t.add_argument("--png", default=None, help="also plot success / collision-free rate against the sensor's "
                                               "field of view (surround = 360 deg), a line per scenario, policy "
                                               "and time limit")
@@ -82,17 +85,39 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_table(args: argparse.Namespace) -> int:
-    from ..evaluation.records import format_table, load_record
+    from ..evaluation.records import format_markdown, format_table, load_record
 
     try:
-        recs = [load_record(p) for p in args.record]
+        paths = args.record or committed_records()
+        recs = [load_record(p) for p in paths]
     except (OSError, ValueError) as e:
         raise SystemExit(f"stgat-hrl table: {e}")
     print(format_table(recs))
+    if args.markdown:
+        from pathlib import Path
+
+        from ..core.files import atomic_write_bytes
+
+        atomic_write_bytes(args.markdown, format_markdown([(Path(p).name, r) for p, r in zip(paths, recs)]).encode())
+        print(f"wrote {args.markdown}")
     if args.png:
         plot_fov(recs, args.png)
         print(f"wrote {args.png}")
     return 0
+
+
+def committed_records(results_dir: str = "results") -> list:
+    """Every evaluation record (evaluation.records.is_evaluation_record) under results_dir, sorted."""
+    import json
+    from pathlib import Path
+
+    from ..evaluation.records import is_evaluation_record
+
+    paths = sorted(Path(results_dir).glob("*.json"))
+    out = [str(p) for p in paths if is_evaluation_record(json.loads(p.read_text()))]
+    if not out:
+        raise OSError(f"no evaluation records in {results_dir}/")
+    return out
 
 
 def record_fov_deg(rec) -> float:

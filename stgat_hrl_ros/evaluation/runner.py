@@ -61,13 +61,15 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
              planner_weights: Optional[str] = None, controller_weights: Optional[str] = None,
              fov_deg: Optional[float] = None) -> Dict:
     """Run `episodes` seeds starting at `seed_start`; `workers` > 1 uses separate processes.
-    time_limit_s: [s] episode limit, None = the scenario's (recorded only when given).
+    time_limit_s: [s] episode limit, None = the scenario's (sim.DEFAULT_TIME_LIMIT_S); always recorded.
     fov_deg: [deg] the front camera's field of view, None = 90 (recorded only when given).
     planner_weights / controller_weights: other files for the hierarchical policies (recorded
     with their sha256 when given; checked by building one driver before any episode runs)."""
     from tqdm import tqdm
 
-    extra = {} if time_limit_s is None else {"time_limit_s": time_limit_s}
+    from ..sim import DEFAULT_TIME_LIMIT_S
+
+    extra = {"time_limit_s": DEFAULT_TIME_LIMIT_S[scenario] if time_limit_s is None else float(time_limit_s)}
     if fov_deg is not None:
         from ..core.perception.sensor import check_front_fov
 

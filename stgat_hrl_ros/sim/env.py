@@ -24,7 +24,10 @@ from .traffic import TrafficRoad
 
 DEFAULT_VEHICLES = {"roundabout": 28, "fiveway": 28}        # concurrent background vehicles (dense enough that
 # junction behaviour decides the outcome: at 16 an ego that never yields still scored ~97 %)
-DEFAULT_TIME_LIMIT_S = {"roundabout": 60.0, "fiveway": 45.0}
+# [s] the benchmark's episode limit, the same in both scenarios: a limit no driver can meet (the
+# major road's flow leaves some entries no gap for 45 s) measures the traffic, not the driver;
+# t50 / p95 of the success times keep slowness visible
+DEFAULT_TIME_LIMIT_S = {"roundabout": 120.0, "fiveway": 120.0}
 EGO_START_BEFORE_JUNCTION = 50.0   # [m] ego starts this far before the end of its entry arm
 EGO_END_AFTER_JUNCTION = 40.0      # [m] route ends this far along the exit arm
 EGO_INITIAL_SPEED = 5.0            # [m/s]
