@@ -1,5 +1,6 @@
 """Episode recording for the ST-GAT data set: drive one seeded simulator episode with a baseline
-ego driver and keep every frame (core.prediction.dataset's episode layout)."""
+ego driver and keep every frame (core.prediction.dataset's episode layout); `collect_episodes`
+writes a data set of them (behind `stgat-hrl collect`)."""
 from __future__ import annotations
 
 from typing import Dict, Optional
@@ -35,3 +36,31 @@ def record_episode(scenario: str, seed: int, policy: str = "idm", max_steps: Opt
     rec["meta"] = dict(scenario=scenario, seed=int(seed), policy=policy, dt=float(getattr(env, "dt", DT)),
                        outcome=outcome, split=split_of(seed), format=FORMAT)
     return rec
+
+
+def collect_episodes(out, scenario: str, episodes: int, seed_start: int = 0, policy: str = "idm",
+                     max_steps: Optional[int] = None, overwrite: bool = False, progress: bool = True) -> int:
+    """Record `episodes` seeded episodes of `scenario` (or "synthetic") into OUT/<split>/ (one npz
+    each, split by seed: core.prediction.dataset.split_of); existing files are kept unless
+    overwrite. Returns the number of newly written frames."""
+    from pathlib import Path
+
+    from ..core.prediction import dataset as pdata
+
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover
+        tqdm = None
+    out = Path(out)
+    seeds = range(seed_start, seed_start + episodes)
+    it = tqdm(seeds, desc=f"collect {scenario}", unit="ep") if (tqdm and progress) else seeds
+    n_frames = 0
+    for seed in it:
+        path = out / pdata.split_of(seed) / f"{scenario}_s{seed}.npz"
+        if path.exists() and not overwrite:
+            continue
+        rec = pdata.synthetic_episode(seed) if scenario == "synthetic" else record_episode(
+            scenario, seed, policy=policy, max_steps=max_steps)
+        pdata.save_episode(path, rec)
+        n_frames += len(rec["t"])
+    return n_frames

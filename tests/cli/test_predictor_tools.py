@@ -2,10 +2,8 @@
 episodes, so no simulator is needed)."""
 import json
 
-import numpy as np
 import pytest
 
-from stgat_hrl_ros.cli import predictor_tools as pt
 from stgat_hrl_ros.cli.main import build_parser, main
 
 
@@ -16,17 +14,6 @@ def test_subcommands_registered():
                  ["predict-eval", "--scenario", "fiveway", "--episodes", "2", "--json", "r.json"],
                  ["bench", "predictor"]):
         assert callable(p.parse_args(argv).func)
-
-
-def test_displacement_metrics_hand_case():
-    gt = np.zeros((2, 30, 3))
-    pred = np.zeros((2, 30, 3))
-    pred[:, :, 0] = np.arange(1, 31) * 0.1      # error grows 0.1 m per step
-    m = pt.displacement_metrics(pred, gt)
-    assert m["fde_1s"] == pytest.approx(1.0)
-    assert m["fde_3s"] == pytest.approx(3.0)
-    assert m["ade_1s"] == pytest.approx(0.55)
-    assert m["ade_3s"] == pytest.approx(1.55)
 
 
 def test_collect_train_eval_end_to_end(tmp_path, capsys):

@@ -1,4 +1,4 @@
-"""ST-GAT: masking, invariance, fast path, training, weight files."""
+"""ST-GAT: masking, invariance, fast path, weight files (training: tests/training/test_stgat_training.py)."""
 import hashlib
 import io
 import json
@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 import torch
 
-from stgat_hrl_ros.core.prediction import dataset as pdata
 from stgat_hrl_ros.core.prediction.stgat import (
     DEFAULT_MANIFEST,
     DEFAULT_WEIGHTS,
@@ -172,25 +171,6 @@ def test_untrained_net_is_constant_velocity():
     m[-1] = True
     traj, _ = STGATPredictor(STGAT()).predict(f, m)
     np.testing.assert_allclose(traj[..., :2], predict_cv(f, m)[..., :2], atol=1e-4)
-
-
-def test_tiny_training_run_loss_decreases(tmp_path):
-    from stgat_hrl_ros.cli.predictor_tools import evaluate_samples, train_predictor
-
-    train = pdata.concat_samples(pdata.build_samples(pdata.synthetic_episode(s), stride=2) for s in range(6))
-    val = pdata.concat_samples(pdata.build_samples(pdata.synthetic_episode(s), stride=4) for s in (8, 18))
-    cfg = STGATConfig()
-    torch.manual_seed(0)
-    before, _ = evaluate_samples(STGAT(cfg), val, cfg)
-    man = train_predictor(train, val, tmp_path / "w.pt", cfg=cfg, epochs=3, batch=32, steps_per_epoch=40,
-                          progress=False, patience=10)
-    hist = man["history"]
-    assert hist[-1]["train_ade"] < hist[0]["train_ade"]
-    assert man["metrics"]["val_ade_3s"] < before
-    for ext in (".pt", ".json", ".csv", ".png", ".ckpt"):
-        assert (tmp_path / ("w" + ext)).exists()
-    m = load_weights(tmp_path / "w.pt")       # manifest beside it, sha256 checked
-    assert m.cfg == cfg
 
 
 def _saved(tmp_path):
