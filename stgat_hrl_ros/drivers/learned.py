@@ -97,8 +97,9 @@ def load_sac_planner(scenario: str, context: str = "stgat", weights=None, period
     """A SACPlanner on trained weights (default weights/hrl_planner_<context>_<scenario|both>.pt)."""
     net = PolicyNet(weights or default_weights("planner", context, scenario),
                     expect={"stage": "planner", "context": context})
-    planner = SACPlanner(net, context=context, scenario=scenario, period=period,
-                         latent_dim=_latent_dim(net, PLANNER_FIELDS, context))
+    fields = tuple(net.meta.get("state_fields") or PLANNER_FIELDS)   # files without the key: map-aware
+    planner = SACPlanner(net, context=context, scenario=scenario, period=period, fields=fields,
+                         latent_dim=_latent_dim(net, fields, context))
     if net.obs_dim != planner.obs_dim:
         raise HRLWeightsError(f"planner weights expect obs {net.obs_dim}, this planner builds {planner.obs_dim}")
     return planner
@@ -109,8 +110,9 @@ def load_wcsac_controller(context: str = "none", weights=None, scenario: str = "
     """A WCSACController on trained weights (default weights/hrl_controller_<context>_<scenario|both>.pt)."""
     net = PolicyNet(weights or default_weights("controller", context, scenario),
                     expect={"stage": "controller", "context": context})
-    ctrl = WCSACController(net, context=context, params=params or WCSACControllerParams(),
-                           latent_dim=_latent_dim(net, CONTROLLER_FIELDS, context))
+    fields = tuple(net.meta.get("state_fields") or CONTROLLER_FIELDS)
+    ctrl = WCSACController(net, context=context, params=params or WCSACControllerParams(), fields=fields,
+                           latent_dim=_latent_dim(net, fields, context))
     if net.obs_dim != ctrl.obs_dim:
         raise HRLWeightsError(f"controller weights expect obs {net.obs_dim}, this controller builds {ctrl.obs_dim}")
     return ctrl

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..frenet import FrenetFrame
 from ..geometry import wrap_angle
-from ..planning.sac_planner import yield_zones
+from ..planning.sac_planner import field_index, yield_zones
 from ..planning.trajectory import PlannedTrajectory
 from ..prediction.context import context_dim, with_context
 from ..risk import RiskAssessment
@@ -46,6 +46,12 @@ CONTROLLER_FIELDS = (
 )
 
 
+# the safety-critic ablation: eq. 6 + the plan's references + c_t, without the risk module's
+# outputs, so that the eq. 10 safety critic (trained on the risk cost) must keep the car safe
+NO_RISK_CONTROLLER_FIELDS = tuple(f for f in CONTROLLER_FIELDS if f not in ("risk", "ttc", "min_dist"))
+CONTROLLER_STATES = {"map": CONTROLLER_FIELDS, "mapless": CONTROLLER_FIELDS, "norisk": NO_RISK_CONTROLLER_FIELDS}
+# (the controller never read the map: "mapless" is the same state; its StallBreaker does, see shield)
+
 CONTROLLER_ACT_DIM = 3
 
 
@@ -61,6 +67,8 @@ class WCSACControllerParams:
     aeb_margin: float = 1.0       # [m] stop this far short of that point
     stall_s: float = 0.0          # [s] standoff release (core.control.StallBreaker) after this long at
                                   #     rest; 0 = off. Needs the AEB (its motion check is the release test)
+    breaker_reads_map: bool = True  # the StallBreaker keeps still in the last 30 m before a zone where
+                                    #     the ego must yield (the route's map); False: the mapless stack
 
     def __post_init__(self):
         if self.stall_s > 0.0 and not self.aeb_time > 0.0:
@@ -108,9 +116,11 @@ class WCSACController:
     kind = "wcsac"
 
     def __init__(self, policy=None, context: str = "none", params: WCSACControllerParams = WCSACControllerParams(),
-                 dt: float = DT, latent_dim: int = 32):
+                 dt: float = DT, latent_dim: int = 32, fields=CONTROLLER_FIELDS):
         self.policy, self.context, self.p, self.dt = policy, context, params, dt
-        self.obs_dim = len(CONTROLLER_FIELDS) + context_dim(context, latent_dim)
+        self.fields = tuple(fields)   # the state's components (CONTROLLER_STATES), recorded in the weights
+        self._idx = field_index(self.fields, CONTROLLER_FIELDS, "controller")
+        self.obs_dim = len(self.fields) + context_dim(context, latent_dim)
         self._plan_id = None
         self._frame: Optional[FrenetFrame] = None
         self._plan_dv: Optional[np.ndarray] = None
@@ -123,7 +133,7 @@ class WCSACController:
         self.last_obs, self.last_errors = None, None
         self.aeb_active = False
         self.breaker.reset(None if route is None else route.centerline,
-                           [] if route is None else yield_zones(route))
+                           [] if route is None or not self.p.breaker_reads_map else yield_zones(route))
 
     def _path(self, plan: PlannedTrajectory) -> FrenetFrame:
         if self._plan_id is not plan:
@@ -146,13 +156,13 @@ class WCSACController:
         kap_pre = float(frame.curvature_at(s + max(v * self.p.preview_s, 3.0))) * L
         ttc = min(float(risk.first_conflict_time), 3.0) / 3.0
         md = min(float(risk.min_distance), 30.0) / 30.0
-        base = np.array([
+        full = np.array([
             v / V_SCALE, np.clip(D / 2.0, -5, 5), phi, np.clip(D_pre / 2.0, -5, 5), phi_pre, v_ref / V_SCALE,
             np.clip((v_ref - v) / 5.0, -3, 3), np.clip(a_ref / A_SCALE, -3, 3), np.clip(kap, -2, 2),
             np.clip(kap_pre, -2, 2), ego[EGO["steer"]] / MAX_STEER, min(float(risk.risk), 1.0), ttc, md,
             float(plan_turn_signal(plan)),
         ])
-        return with_context("controller", base, latent, self.context, self.obs_dim)
+        return with_context("controller", full[self._idx], latent, self.context, self.obs_dim)
 
     def step(self, t: float, ego: np.ndarray, plan: PlannedTrajectory, latent: np.ndarray,
              risk: RiskAssessment, action: Optional[np.ndarray] = None) -> np.ndarray:

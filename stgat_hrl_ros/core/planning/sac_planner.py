@@ -44,7 +44,21 @@ PLANNER_FIELDS = (
 )
 
 
+# the paper's mapless planner state (eq. 5 exactly): the route's Frenet frame and its id stay (the
+# paper plans in the Frenet frame of a route), nothing of the map's conflict zones, priorities or
+# curvature; the junction's structure must come from c_t
+MAPLESS_PLANNER_FIELDS = ("progress", "d", "v", "a", "phi", "signal_left", "signal_right", "route_id")
+PLANNER_STATES = {"map": PLANNER_FIELDS, "mapless": MAPLESS_PLANNER_FIELDS}
+
 PLANNER_ACT_DIM = 2
+
+
+def field_index(fields, all_fields, stage: str) -> np.ndarray:
+    """Positions of `fields` in `all_fields` (the order a state vector is assembled in)."""
+    unknown = [f for f in fields if f not in all_fields]
+    if unknown:
+        raise ValueError(f"{stage} state fields {unknown} unknown; known: {', '.join(all_fields)}")
+    return np.array([all_fields.index(f) for f in fields], dtype=np.int64)
 
 
 def yield_zones(route: Route):
@@ -81,14 +95,17 @@ class SACPlanner:
     kind = "sac"
 
     def __init__(self, policy=None, context: str = "none", scenario: str = "roundabout", period: int = 5,
-                 params: SACPlannerParams = SACPlannerParams(), dt: float = DT, latent_dim: int = 32):
+                 params: SACPlannerParams = SACPlannerParams(), dt: float = DT, latent_dim: int = 32,
+                 fields=PLANNER_FIELDS):
         if period < 1:
             raise ValueError(f"planner period must be >= 1 frame, got {period}")
         if scenario not in SCENARIO_INDEX:
             raise ValueError(f"scenario must be one of {tuple(SCENARIO_INDEX)}, got {scenario!r}")
         self.policy, self.context, self.scenario = policy, context, scenario
         self.period, self.p, self.dt = period, params, dt
-        self.obs_dim = len(PLANNER_FIELDS) + context_dim(context, latent_dim)
+        self.fields = tuple(fields)   # the state's components (PLANNER_STATES), recorded in the weights
+        self._idx = field_index(self.fields, PLANNER_FIELDS, "planner")
+        self.obs_dim = len(self.fields) + context_dim(context, latent_dim)
         self._rule = PlannerStage("rule", period=1, params=RulePlannerParams(horizon=params.horizon,
                                   lat_accel_max=params.lat_accel_max, preview=params.preview), dt=dt)
         self.route: Optional[Route] = None
@@ -122,12 +139,12 @@ class SACPlanner:
         yd, inside = yield_features(self._yield, s, self.p.yield_range)
         sc = np.zeros(2)
         sc[SCENARIO_INDEX[self.scenario]] = 1.0
-        base = np.array([
+        full = np.array([
             s / max(L, 1.0), (L - s) / 100.0, d / self.route.lane_width, ego[EGO["speed"]] / V_SCALE,
             np.clip(a_lon / A_SCALE, -3, 3), phi, float(self.route.turn > 0), float(self.route.turn < 0),
             self.route.route_id / 25.0, self._rule.target_speed(s) / V_SCALE, min(yd, 1.0), inside, *sc,
         ])
-        return with_context("planner", base, latent, self.context, self.obs_dim)
+        return with_context("planner", full[self._idx], latent, self.context, self.obs_dim)
 
     def action_to_targets(self, action: np.ndarray):
         """policy action in [-1, 1]^2 -> (d_end [m], v_target [m/s])."""
