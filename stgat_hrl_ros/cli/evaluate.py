@@ -27,6 +27,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                                             "e.g. runs/<run>/weights/hrl_planner_stgat_both.pt")
     p.add_argument("--controller-weights", help="gat-hrl / hrl-mlp: another WCSAC controller .pt (with its .json)")
     p.add_argument("--graph", action="store_true", help="run through the ROS 2 node graph (launcher)")
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="in-process episodes in local processes (--workers) or as Ray tasks")
+    p.add_argument("--ray-address", default=None, help="an existing Ray cluster (default: a local one)")
     p.add_argument("--json", required=True, help="output path (written atomically)")
     p.set_defaults(func=run)
     t = sub.add_parser("table", help="print evaluation records as one table (rates re-checked against "
@@ -74,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
         try:
             rec = evaluate(args.scenario, args.policy, args.episodes, args.seed_start, workers=args.workers,
                            vehicles=args.vehicles, sensor=args.sensor, memory_s=memory_s,
-                           time_limit_s=args.time_limit_s, fov_deg=args.fov_deg, **weights)
+                           time_limit_s=args.time_limit_s, fov_deg=args.fov_deg, backend=args.backend,
+                           ray_address=args.ray_address, **weights)
         except (ValueError, OSError, RuntimeError) as e:
             if not any(weights.values()):
                 raise

@@ -1,11 +1,15 @@
-"""The episode runner behind `stgat-hrl evaluate`: seeded episodes, optional worker processes, and
-the result record (evaluation.records) shared with the ROS bridge's JSON output."""
+"""The episode runner behind `stgat-hrl evaluate` and the node graph's bridge: seeded episodes
+(drive_episode, which the bridge drives with the graph as its driver), optional worker processes,
+and the result record (evaluation.records) both write."""
 from __future__ import annotations
 
+import hashlib
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from typing import Dict, Iterable, List, Optional
+from typing import Callable, Dict, Iterable, List, Optional
+
+import numpy as np
 
 from ..core.perception.sensor import TRACK_MEMORY_S
 from .records import summarise
@@ -25,55 +29,85 @@ class EpisodeSpec:
     fov_deg: Optional[float] = None          # [deg] front camera FOV, None = core.sensor.FRONT_FOV_DEG
 
 
-def drive_episode(env, driver, seed: int) -> Dict:
+def build_driver(spec: EpisodeSpec):
+    """The driver `spec` names (drivers.registry.make_driver), not yet reset."""
+    from ..drivers.registry import make_driver
+
+    fov = {} if spec.fov_deg is None else {"fov_deg": spec.fov_deg}
+    return make_driver(spec.policy, scenario=spec.scenario, sensor=spec.sensor, memory_s=spec.memory_s,
+                       planner_weights=spec.planner_weights, controller_weights=spec.controller_weights, **fov)
+
+
+def drive_episode(env, driver, seed: int, on_obs: Optional[Callable] = None, command_sha256: bool = False) -> Dict:
     """Reset `env` and `driver` with `seed` and drive to the outcome.
-    Returns {seed, outcome, sim_time_s, steps} (one entry of episodes_detail)."""
+    on_obs(obs, info): called with every observation: the reset's (before driver.reset), then each
+    step's. command_sha256: also return the sha256 of the float64 commands applied, in order
+    (equal digests = bit-identical episodes).
+    Returns {seed, outcome, sim_time_s, steps[, command_sha256]} (one entry of episodes_detail)."""
     obs, info = env.reset(seed=seed)
+    if on_obs is not None:
+        on_obs(obs, info)
     driver.reset(info["route"], seed)
+    digest = hashlib.sha256() if command_sha256 else None
     steps = 0
     while True:
-        obs, _, terminated, truncated, info = env.step(driver.act(obs))
+        cmd = driver.act(obs)
+        if digest is not None:
+            digest.update(np.ascontiguousarray(cmd, dtype=np.float64).tobytes())
+        obs, _, terminated, truncated, info = env.step(cmd)
         steps += 1
+        if on_obs is not None:
+            on_obs(obs, info)
         if terminated or truncated:
             break
-    return {"seed": seed, "outcome": info["outcome"], "sim_time_s": round(float(info["sim_time_s"]), 3),
-            "steps": steps}
+    out = {"seed": seed, "outcome": info["outcome"], "sim_time_s": round(float(info["sim_time_s"]), 3),
+           "steps": steps}
+    if digest is not None:
+        out["command_sha256"] = digest.hexdigest()
+    return out
 
 
 def run_episode(spec: EpisodeSpec) -> Dict:
     """Drive one seeded episode (fresh env and driver) to its outcome; see drive_episode."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    from ..drivers.registry import make_driver
     from ..sim import make_env
 
     env = make_env(spec.scenario, vehicles=spec.vehicles, time_limit_s=spec.time_limit_s)
-    fov = {} if spec.fov_deg is None else {"fov_deg": spec.fov_deg}
-    driver = make_driver(spec.policy, scenario=spec.scenario, sensor=spec.sensor, memory_s=spec.memory_s,
-                         planner_weights=spec.planner_weights, controller_weights=spec.controller_weights, **fov)
-    result = drive_episode(env, driver, spec.seed)
+    result = drive_episode(env, build_driver(spec), spec.seed)
     env.close()
     return result
+
+
+def run_conditions(scenario: str, sensor: str = "front", time_limit_s: Optional[float] = None,
+                   fov_deg: Optional[float] = None) -> Dict:
+    """What an evaluation record (in-process or the node graph's) says about how its episodes ran:
+    the time limit in force (sim.DEFAULT_TIME_LIMIT_S when none is given) and the front camera's
+    FOV [deg] only when one is given (checked against the sensor: ValueError)."""
+    from ..sim import DEFAULT_TIME_LIMIT_S
+
+    out = {"time_limit_s": DEFAULT_TIME_LIMIT_S[scenario] if time_limit_s is None else float(time_limit_s)}
+    if fov_deg is not None:
+        from ..core.perception.sensor import check_front_fov
+
+        out["fov_deg"] = check_front_fov(sensor, fov_deg)
+    return out
 
 
 def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers: int = 1,
              vehicles: Optional[int] = None, sensor: str = "front", progress: bool = True,
              memory_s: float = TRACK_MEMORY_S, time_limit_s: Optional[float] = None,
              planner_weights: Optional[str] = None, controller_weights: Optional[str] = None,
-             fov_deg: Optional[float] = None) -> Dict:
+             fov_deg: Optional[float] = None, backend: str = "local", ray_address: Optional[str] = None) -> Dict:
     """Run `episodes` seeds starting at `seed_start`; `workers` > 1 uses separate processes.
+    backend "ray": the episodes run as Ray tasks (scaleout.ray_map; a local cluster of `workers`
+    cores, or the cluster at ray_address), the record identical to the local backend's.
     time_limit_s: [s] episode limit, None = the scenario's (sim.DEFAULT_TIME_LIMIT_S); always recorded.
     fov_deg: [deg] the front camera's field of view, None = 90 (recorded only when given).
     planner_weights / controller_weights: other files for the hierarchical policies (recorded
     with their sha256 when given; checked by building one driver before any episode runs)."""
     from tqdm import tqdm
 
-    from ..sim import DEFAULT_TIME_LIMIT_S
-
-    extra = {"time_limit_s": DEFAULT_TIME_LIMIT_S[scenario] if time_limit_s is None else float(time_limit_s)}
-    if fov_deg is not None:
-        from ..core.perception.sensor import check_front_fov
-
-        extra["fov_deg"] = check_front_fov(sensor, fov_deg)   # checked before any episode
+    extra = run_conditions(scenario, sensor, time_limit_s, fov_deg)   # the FOV checked before any episode
     if planner_weights or controller_weights:
         from ..core.files import sha256_file
         from ..drivers.registry import make_driver
@@ -94,7 +128,13 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
             bar.update(1)
             bar.set_postfix(success=f"{sum(d['outcome'] == 'success' for d in details) / len(details):.3f}")
 
-    if workers <= 1:
+    if backend not in ("local", "ray"):
+        raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}")
+    if backend == "ray":
+        from ..scaleout import ray_map
+
+        _tick(ray_map(run_episode, specs, workers=max(1, workers), address=ray_address))
+    elif workers <= 1:
         _tick(run_episode(s) for s in specs)
     else:
         with ProcessPoolExecutor(max_workers=workers) as pool:
