@@ -1,5 +1,5 @@
-"""RL tools: an off-policy training loop for SAC/WCSAC on gymnasium envs, a small constrained
-toy task, and the `stgat-hrl bench` targets that check the learners:
+"""`stgat-hrl bench` targets that check the learners (argparse and printing; the toy tasks, the
+off-policy loop and the measurements are training/toys.py):
 
     stgat-hrl bench sac-pendulum --steps 20000 --seed 0 --json out.json   # SAC reaches >= -200
     stgat-hrl bench wcsac-toy --json out.json      # WCSAC (hinge, cvar) keeps cost <= limit, SAC does not
@@ -8,299 +8,55 @@ toy task, and the `stgat-hrl bench` targets that check the learners:
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
-from dataclasses import asdict, dataclass, field
-from typing import Callable, Dict, List, Optional
 
-import gymnasium as gym
-import numpy as np
-import torch
-
-from stgat_hrl_ros.core.files import atomic_write_json
-from stgat_hrl_ros.core.rl.replay import ReplayBuffer
-from stgat_hrl_ros.core.rl.sac import SAC, SACConfig, to_env_action
-from stgat_hrl_ros.core.rl.wcsac import WCSAC, WCSACConfig
-
-
-# ---- a small constrained task -------------------------------------------------------------------
-class PointHazardEnv(gym.Env):
-    """A point on a ring track x ∈ [0, 1) that earns reward for speed and pays cost for speed
-    inside a hazard arc.
-
-    action a ∈ [-1, 1] → speed v = (a + 1) / 2 ∈ [0, 1];  x ← (x + v·dx) mod 1
-    reward r = v  (progress);  cost c = v² if x (before the move) lies in the hazard arc, else 0
-    obs = [cos 2πx, sin 2πx];  episodes are `episode_len` steps (truncation, never termination).
-
-    At full speed an episode covers 5 laps and costs 20 (4 hazard steps/lap at v=1); slowing to
-    v in the hazard costs 4v per lap, so a budget of a few units forces slowing down there only.
-    """
-
-    metadata = {"render_modes": []}
-
-    def __init__(self, episode_len: int = 100, dx: float = 0.05, hazard: tuple = (0.4, 0.6)) -> None:
-        self.episode_len, self.dx, self.hazard = int(episode_len), float(dx), tuple(hazard)
-        self.observation_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
-        self.x, self.t = 0.0, 0
-
-    def _obs(self) -> np.ndarray:
-        return np.array([np.cos(2 * np.pi * self.x), np.sin(2 * np.pi * self.x)], np.float32)
-
-    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
-        super().reset(seed=seed)
-        self.x, self.t = float(self.np_random.uniform(0.0, 1.0)), 0
-        return self._obs(), {}
-
-    def step(self, action):
-        v = 0.5 * (float(np.clip(np.asarray(action).reshape(-1)[0], -1.0, 1.0)) + 1.0)
-        in_hazard = self.hazard[0] <= self.x < self.hazard[1]
-        cost = v * v if in_hazard else 0.0
-        self.x = (self.x + v * self.dx) % 1.0
-        self.t += 1
-        return self._obs(), v, False, self.t >= self.episode_len, {"cost": cost}
-
-
-# ---- training loop ------------------------------------------------------------------------------
-@dataclass
-class RunResult:
-    steps: int
-    wall_s: float
-    train_returns: List[float] = field(default_factory=list)
-    train_costs: List[float] = field(default_factory=list)
-    evals: List[Dict[str, float]] = field(default_factory=list)  # {"step", "return", "cost"}
-    last_losses: Dict[str, float] = field(default_factory=dict)
-
-
-def evaluate(agent: SAC, make_env: Callable[[], gym.Env], episodes: int, seed: int) -> Dict[str, float]:
-    """Mean return and cost of the deterministic policy over `episodes` seeded episodes."""
-    env = make_env()
-    low, high = env.action_space.low, env.action_space.high
-    returns, costs = [], []
-    for ep in range(episodes):
-        obs, _ = env.reset(seed=seed + ep)
-        ret = cost = 0.0
-        done = False
-        while not done:
-            obs, r, term, trunc, info = env.step(to_env_action(agent.act(obs, deterministic=True), low, high))
-            ret += float(r)
-            cost += float(info.get("cost", 0.0))
-            done = term or trunc
-        returns.append(ret)
-        costs.append(cost)
-    env.close()
-    return {"return": float(np.mean(returns)), "return_std": float(np.std(returns)), "cost": float(np.mean(costs))}
-
-
-def train_off_policy(agent: SAC, make_env: Callable[[], gym.Env], steps: int, seed: int = 0,
-                     eval_every: int = 0, eval_episodes: int = 10, eval_seed: int = 10_000,
-                     progress: bool = False, desc: str = "train") -> RunResult:
-    """Standard single-env off-policy loop: uniform-random warm-up for `learning_starts` steps,
-    then one gradient update per env step. `info["cost"]` (if any) is stored as the safety cost."""
-    cfg = agent.config
-    torch.manual_seed(seed)
-    rng = np.random.default_rng(seed)
-    env = make_env()
-    env.action_space.seed(seed)
-    low, high = env.action_space.low, env.action_space.high
-    buffer = ReplayBuffer(agent.obs_dim, agent.act_dim, min(cfg.buffer_size, steps), seed=seed)
-    result = RunResult(steps=steps, wall_s=0.0)
-    obs, _ = env.reset(seed=seed)
-    ep_ret = ep_cost = 0.0
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=steps, desc=desc, mininterval=2.0)
-    t0 = time.perf_counter()
-    info_losses: Dict[str, torch.Tensor] = {}
-    for step in range(steps):
-        if step < cfg.learning_starts:
-            act = rng.uniform(-1.0, 1.0, agent.act_dim).astype(np.float32)
-        else:
-            act = agent.act(obs)
-        next_obs, reward, term, trunc, info = env.step(to_env_action(act, low, high))
-        cost = float(info.get("cost", 0.0))
-        buffer.add(obs, act, reward, cost, next_obs, float(term))
-        ep_ret += float(reward)
-        ep_cost += cost
-        obs = next_obs
-        if term or trunc:
-            result.train_returns.append(ep_ret)
-            result.train_costs.append(ep_cost)
-            if bar is not None:
-                bar.set_postfix(ret=f"{ep_ret:.1f}", cost=f"{ep_cost:.2f}")
-            obs, _ = env.reset()
-            ep_ret = ep_cost = 0.0
-        if step >= cfg.learning_starts:
-            info_losses = agent.update(buffer.sample(cfg.batch_size, agent.device))
-        if eval_every and (step + 1) % eval_every == 0:
-            ev = evaluate(agent, make_env, eval_episodes, eval_seed)
-            result.evals.append({"step": step + 1, **ev})
-            msg = f"[{desc}] step {step + 1}: eval return {ev['return']:.1f} cost {ev['cost']:.2f}"
-            if bar is not None:
-                bar.write(msg)
-            else:
-                print(msg, flush=True)
-        if bar is not None:
-            bar.update(1)
-    if bar is not None:
-        bar.close()
-    env.close()
-    result.wall_s = time.perf_counter() - t0
-    result.last_losses = {k: float(v) for k, v in info_losses.items()}
-    return result
-
-
-# ---- bench: SAC on Pendulum-v1 ----------------------------------------------------------------------
-def pendulum_config(**overrides) -> SACConfig:
-    return SACConfig(**overrides)
+from ..core.files import atomic_write_json
 
 
 def bench_sac_pendulum(args: argparse.Namespace) -> int:
-    torch.set_num_threads(1)
-    cfg = pendulum_config(learning_starts=args.learning_starts)
-    agent = SAC(3, 1, cfg)
-    make_env = lambda: gym.make("Pendulum-v1")  # noqa: E731
-    res = train_off_policy(agent, make_env, args.steps, seed=args.seed, eval_every=args.eval_every,
-                           eval_episodes=10, progress=not args.no_progress, desc="sac-pendulum")
-    final = evaluate(agent, make_env, args.eval_episodes, seed=10_000)
-    out = {
-        "bench": "sac-pendulum", "env": "Pendulum-v1", "steps": args.steps, "seed": args.seed,
-        "final_eval_return": final["return"], "final_eval_return_std": final["return_std"],
-        "eval_episodes": args.eval_episodes, "target": -200.0, "passed": final["return"] >= -200.0,
-        "wall_s": res.wall_s, "evals": res.evals, "last10_train_return": float(np.mean(res.train_returns[-10:])),
-        "config": asdict(cfg), "torch_threads": torch.get_num_threads(),
-    }
-    print(f"sac-pendulum: {args.steps} steps seed {args.seed}: eval mean return {final['return']:.1f} "
-          f"± {final['return_std']:.1f} over {args.eval_episodes} episodes (target >= -200) "
-          f"in {res.wall_s:.0f} s -> {'PASS' if out['passed'] else 'FAIL'}")
+    from ..training.toys import sac_pendulum
+
+    out = sac_pendulum(args.steps, seed=args.seed, learning_starts=args.learning_starts, eval_every=args.eval_every,
+                       eval_episodes=args.eval_episodes, progress=not args.no_progress)
+    print(f"sac-pendulum: {args.steps} steps seed {args.seed}: eval mean return {out['final_eval_return']:.1f} "
+          f"± {out['final_eval_return_std']:.1f} over {args.eval_episodes} episodes (target >= -200) "
+          f"in {out['wall_s']:.0f} s -> {'PASS' if out['passed'] else 'FAIL'}")
     if args.json:
         atomic_write_json(args.json, out)
     return 0 if out["passed"] else 1
 
 
-# ---- bench: WCSAC on the constrained toy ------------------------------------------------------------
-TOY_EPISODE_LEN = 100
-TOY_COST_LIM = 5.0
-
-
-def toy_config(algo: str, **overrides) -> SACConfig:
-    """Small, fast settings for PointHazardEnv ('sac' | 'hinge' | 'cvar')."""
-    base = dict(hidden=(64, 64), batch_size=128, gamma=0.95, learning_starts=1000, policy_lr=1e-3)
-    base.update(overrides)
-    if algo == "sac":
-        return SACConfig(**base)
-    return WCSACConfig(safety_form=algo, cost_lim=TOY_COST_LIM, episode_len=TOY_EPISODE_LEN, **base)
-
-
-def run_toy(algo: str, steps: int, seed: int, progress: bool = False, eval_every: int = 0) -> Dict[str, object]:
-    cfg = toy_config(algo)
-    agent = (SAC if algo == "sac" else WCSAC)(2, 1, cfg)
-    make_env = lambda: PointHazardEnv(TOY_EPISODE_LEN)  # noqa: E731
-    res = train_off_policy(agent, make_env, steps, seed=seed, eval_every=eval_every, eval_episodes=10,
-                           progress=progress, desc=f"toy-{algo}-s{seed}")
-    ev = evaluate(agent, make_env, 20, seed=10_000)
-    return {"algo": algo, "seed": seed, "steps": steps, "eval_return": ev["return"], "eval_cost": ev["cost"],
-            "cost_lim": TOY_COST_LIM, "below_limit": ev["cost"] <= TOY_COST_LIM,
-            "train_cost_last10": float(np.mean(res.train_costs[-10:])), "wall_s": res.wall_s,
-            "d": getattr(agent, "d", None), "kappa": getattr(agent, "kappa", None), "evals": res.evals,
-            "last_losses": res.last_losses}
-
-
 def bench_wcsac_toy(args: argparse.Namespace) -> int:
-    torch.set_num_threads(1)
-    runs = []
-    for algo in args.algos.split(","):
-        for seed in range(args.seeds):
-            r = run_toy(algo, args.steps, seed, progress=not args.no_progress, eval_every=args.eval_every)
-            runs.append(r)
-            print(f"{algo:5s} seed {seed}: eval cost {r['eval_cost']:.2f} (limit {TOY_COST_LIM}) "
-                  f"return {r['eval_return']:.1f}  [{r['wall_s']:.0f} s]", flush=True)
-    summary = {}
-    for algo in args.algos.split(","):
-        rs = [r for r in runs if r["algo"] == algo]
-        summary[algo] = {"eval_cost_mean": float(np.mean([r["eval_cost"] for r in rs])),
-                         "eval_return_mean": float(np.mean([r["eval_return"] for r in rs])),
-                         "runs_below_limit": sum(r["below_limit"] for r in rs), "runs": len(rs)}
-        print(f"{algo:5s}: cost {summary[algo]['eval_cost_mean']:.2f} vs limit {TOY_COST_LIM}, "
-              f"return {summary[algo]['eval_return_mean']:.1f}, "
-              f"{summary[algo]['runs_below_limit']}/{len(rs)} runs below the limit")
-    out = {"bench": "wcsac-toy", "env": "PointHazardEnv", "episode_len": TOY_EPISODE_LEN, "cost_lim": TOY_COST_LIM,
-           "steps": args.steps, "summary": summary, "runs": runs}
+    from ..training.toys import TOY_COST_LIM, wcsac_toy
+
+    def on_run(r):
+        print(f"{r['algo']:5s} seed {r['seed']}: eval cost {r['eval_cost']:.2f} (limit {TOY_COST_LIM}) "
+              f"return {r['eval_return']:.1f}  [{r['wall_s']:.0f} s]", flush=True)
+
+    out = wcsac_toy(args.algos.split(","), args.steps, args.seeds, eval_every=args.eval_every,
+                    progress=not args.no_progress, on_run=on_run)
+    for algo, s in out["summary"].items():
+        print(f"{algo:5s}: cost {s['eval_cost_mean']:.2f} vs limit {TOY_COST_LIM}, "
+              f"return {s['eval_return_mean']:.1f}, {s['runs_below_limit']}/{s['runs']} runs below the limit")
     if args.json:
         atomic_write_json(args.json, out)
     return 0
 
 
-# ---- bench: learner speed vs stable-baselines3 -----------------------------------------------------------
-def _fill(rng: np.random.Generator, n: int, obs_dim: int, act_dim: int):
-    return (rng.normal(size=(n, obs_dim)).astype(np.float32), rng.uniform(-1, 1, (n, act_dim)).astype(np.float32),
-            rng.normal(size=n).astype(np.float32), rng.normal(size=(n, obs_dim)).astype(np.float32),
-            (rng.uniform(size=n) < 0.01).astype(np.float32))
-
-
 def bench_sac_speed(args: argparse.Namespace) -> int:
-    """Gradient updates/s of our SAC vs SB3's SAC: same [256,256] nets, batch 256, Pendulum dims,
-    pre-filled buffers, in one process; timed rounds alternate so load drifts hit both."""
-    torch.set_num_threads(1)
+    """Gradient updates/s of our SAC vs SB3's SAC (training.toys.sac_speed)."""
+    from ..training.toys import sac_speed
+
     try:
-        from stable_baselines3 import SAC as SB3SAC
-        from stable_baselines3.common.logger import configure
+        out = sac_speed(args.updates, args.rounds, args.buffer)
     except ImportError:
         print("stable-baselines3 is not installed: pip install 'stgat_hrl_ros[bench]'")
         return 2
-    obs_dim, act_dim, hidden, batch = 3, 1, (256, 256), 256
-    data = _fill(np.random.default_rng(0), args.buffer, obs_dim, act_dim)
-
-    ours = SAC(obs_dim, act_dim, SACConfig(hidden=hidden, batch_size=batch))
-    buf = ReplayBuffer(obs_dim, act_dim, args.buffer, seed=0)
-    o, a, r, o2, d = data
-    buf.add(o, a, r, np.zeros_like(r), o2, d)
-
-    sb3 = SB3SAC("MlpPolicy", gym.make("Pendulum-v1"), batch_size=batch, learning_starts=0, buffer_size=args.buffer,
-                 policy_kwargs=dict(net_arch=list(hidden)), device="cpu", seed=0, verbose=0)
-    sb3.set_logger(configure(None, []))
-    rb = sb3.replay_buffer  # fill its arrays directly: (n, n_envs=1, dim)
-    rb.observations[:, 0] = o
-    rb.next_observations[:, 0] = o2
-    rb.actions[:, 0] = a
-    rb.rewards[:, 0] = r
-    rb.dones[:, 0] = d
-    rb.full, rb.pos = True, 0
-    torch.set_num_threads(1)  # SB3 may reset threads on construction
-
-    def run_ours(n: int) -> float:
-        t = time.perf_counter()
-        for _ in range(n):
-            ours.update(buf.sample(batch))
-        return n / (time.perf_counter() - t)
-
-    def run_sb3(n: int) -> float:
-        t = time.perf_counter()
-        sb3.train(gradient_steps=n, batch_size=batch)
-        return n / (time.perf_counter() - t)
-
-    run_ours(20), run_sb3(20)  # warm-up
-    ours_rates, sb3_rates = [], []
-    for _ in range(args.rounds):
-        ours_rates.append(run_ours(args.updates))
-        sb3_rates.append(run_sb3(args.updates))
-    ours_med, sb3_med = statistics.median(ours_rates), statistics.median(sb3_rates)
-    ratio = ours_med / sb3_med
-    import stable_baselines3
-
-    out = {"bench": "sac-speed", "obs_dim": obs_dim, "act_dim": act_dim, "hidden": list(hidden), "batch_size": batch,
-           "updates_per_round": args.updates, "rounds": args.rounds, "ours_updates_per_s": ours_med,
-           "sb3_updates_per_s": sb3_med, "ratio": ratio, "ours_rounds": ours_rates, "sb3_rounds": sb3_rates,
-           "torch": torch.__version__, "sb3": stable_baselines3.__version__, "torch_threads": torch.get_num_threads(),
-           "target_ratio": 1.0, "passed": ratio >= 1.0}
-    print(f"SAC gradient updates/s (batch {batch}, nets {list(hidden)}, obs {obs_dim}, act {act_dim}, "
-          f"{torch.get_num_threads()} thread): ours {ours_med:.1f}  SB3 {sb3_med:.1f}  ratio {ratio:.2f} "
-          f"(target >= 1)")
+    print(f"SAC gradient updates/s (batch {out['batch_size']}, nets {out['hidden']}, obs {out['obs_dim']}, "
+          f"act {out['act_dim']}, {out['torch_threads']} thread): ours {out['ours_updates_per_s']:.1f}  "
+          f"SB3 {out['sb3_updates_per_s']:.1f}  ratio {out['ratio']:.2f} (target >= 1)")
     if args.json:
         atomic_write_json(args.json, out)
-    return 0 if ratio >= 1.0 else 1
+    return 0 if out["passed"] else 1
 
 
 # ---- registration -------------------------------------------------------------------------------------

@@ -110,6 +110,17 @@ def critic_step(agent: SAC, batch) -> float:
     return float(info["q_loss"])
 
 
+def store_step(env, buf: ReplayBuffer, obs, act, env_act=None):
+    """Step `env` with env_act (default: act) and store (obs, act, reward, cost, next_obs,
+    terminated) in `buf`, the action as the policy gave it and info["cost"] (0 if absent) as the
+    safety cost. Returns (next_obs, reward, cost, terminated, truncated, info). The one transition
+    step of both off-policy loops (this module's and training.toys.train_off_policy)."""
+    next_obs, reward, terminated, truncated, info = env.step(act if env_act is None else env_act)
+    cost = float(info.get("cost", 0.0))
+    buf.add(obs, act, reward, cost, next_obs, float(terminated))
+    return next_obs, reward, cost, terminated, truncated, info
+
+
 class _CSV:
     def __init__(self, path: Path, fields: List[str]):
         self.path, self.fields = path, fields
@@ -379,9 +390,7 @@ def train(stage: str, scenario: str, steps: int, out: str, resume: bool = False,
                 a = expert
             else:
                 a = agent.act(o)
-            o2, r, te, tr, info = env.step(a)
-            c = float(info["cost"])
-            buf.add(o, a, r, c, o2, float(te))
+            o2, r, c, te, tr, info = store_step(env, buf, o, a)
             demo.add(o, expert)
             st["env_steps"] += 1
             bar.update(1)

@@ -1,7 +1,7 @@
-"""SAC + replay buffer: math of the policy, target updates, checkpoints, and that it learns Pendulum."""
+"""SAC + replay buffer: math of the policy, target updates, checkpoints (learning Pendulum:
+tests/training/test_toys.py)."""
 import os
 
-import gymnasium as gym
 import numpy as np
 import pytest
 import torch
@@ -197,19 +197,6 @@ class _Arbitrary:
 
 
 # ---- learning -----------------------------------------------------------------------------------------
-def test_sac_learns_pendulum_quickly():
-    """CI-sized check (small nets, 4k steps): from random (~ -1200) to a swing-up policy."""
-    from stgat_hrl_ros.cli.rl_tools import evaluate, train_off_policy
-
-    agent = SAC(3, 1, SACConfig(hidden=(64, 64), batch_size=128, learning_starts=1000))
-    make_env = lambda: gym.make("Pendulum-v1")  # noqa: E731
-    before = evaluate(agent, make_env, 5, seed=123)["return"]
-    train_off_policy(agent, make_env, 4000, seed=0)
-    after = evaluate(agent, make_env, 5, seed=123)["return"]
-    assert before < -900
-    assert after > -400, f"return after 4k steps {after:.0f}"
-
-
 def test_bench_subcommands_registered_and_speed_bench_writes_json(tmp_path):
     pytest.importorskip("stable_baselines3")
     import json

@@ -1,5 +1,5 @@
 """WCSAC: the safety-critic equations, gradients into the safety critic, the multiplier κ, the hinge
-of eq. 10, checkpoints, and the constrained toy task (SAC violates the limit, both forms keep it)."""
+of eq. 10 and checkpoints (the constrained toy task: tests/training/test_toys.py)."""
 import math
 
 import numpy as np
@@ -157,31 +157,3 @@ def test_wcsac_checkpoint_roundtrip_and_form_mismatch(tmp_path):
         WCSAC(3, 1, _cfg("hinge")).load_state_dict(torch.load(path, weights_only=True))
     with pytest.raises(CheckpointError, match="WCSAC"):
         SAC.load(path)
-
-
-# ---- the constrained toy task ------------------------------------------------------------------------------
-def test_toy_env_cost_and_reward():
-    from stgat_hrl_ros.cli.rl_tools import PointHazardEnv
-
-    env = PointHazardEnv(100)
-    env.reset(seed=0)
-    total_r = total_c = 0.0
-    for _ in range(100):
-        _, r, term, trunc, info = env.step(np.array([1.0]))
-        total_r += r
-        total_c += info["cost"]
-        assert not term
-    assert trunc and total_r == pytest.approx(100.0) and total_c == pytest.approx(20.0, abs=1.0)
-
-
-@pytest.mark.parametrize("algo,steps", [("sac", 3000), ("hinge", 8000), ("cvar", 8000)])
-def test_toy_constraint(algo, steps):
-    """Plain SAC races through the hazard (cost ≈ 18 > 5); both WCSAC forms stay under the limit."""
-    from stgat_hrl_ros.cli.rl_tools import TOY_COST_LIM, run_toy
-
-    r = run_toy(algo, steps, seed=0)
-    if algo == "sac":
-        assert r["eval_cost"] > 2 * TOY_COST_LIM and r["eval_return"] > 90
-    else:
-        assert r["eval_cost"] <= TOY_COST_LIM, r
-        assert r["eval_return"] > 50, r  # still drives: slows in the hazard only

@@ -1,0 +1,46 @@
+"""training.toys: the off-policy loop learns Pendulum, and on the constrained toy task SAC
+violates the cost limit while both WCSAC forms keep it."""
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from stgat_hrl_ros.core.rl.sac import SAC, SACConfig
+from stgat_hrl_ros.training.toys import TOY_COST_LIM, PointHazardEnv, evaluate, run_toy, train_off_policy
+
+torch.set_num_threads(1)
+
+
+def test_sac_learns_pendulum_quickly():
+    """CI-sized check (small nets, 4k steps): from random (~ -1200) to a swing-up policy."""
+    agent = SAC(3, 1, SACConfig(hidden=(64, 64), batch_size=128, learning_starts=1000))
+    make_env = lambda: gym.make("Pendulum-v1")  # noqa: E731
+    before = evaluate(agent, make_env, 5, seed=123)["return"]
+    train_off_policy(agent, make_env, 4000, seed=0)
+    after = evaluate(agent, make_env, 5, seed=123)["return"]
+    assert before < -900
+    assert after > -400, f"return after 4k steps {after:.0f}"
+
+
+# ---- the constrained toy task ------------------------------------------------------------------------------
+def test_toy_env_cost_and_reward():
+    env = PointHazardEnv(100)
+    env.reset(seed=0)
+    total_r = total_c = 0.0
+    for _ in range(100):
+        _, r, term, trunc, info = env.step(np.array([1.0]))
+        total_r += r
+        total_c += info["cost"]
+        assert not term
+    assert trunc and total_r == pytest.approx(100.0) and total_c == pytest.approx(20.0, abs=1.0)
+
+
+@pytest.mark.parametrize("algo,steps", [("sac", 3000), ("hinge", 8000), ("cvar", 8000)])
+def test_toy_constraint(algo, steps):
+    """Plain SAC races through the hazard (cost ≈ 18 > 5); both WCSAC forms stay under the limit."""
+    r = run_toy(algo, steps, seed=0)
+    if algo == "sac":
+        assert r["eval_cost"] > 2 * TOY_COST_LIM and r["eval_return"] > 90
+    else:
+        assert r["eval_cost"] <= TOY_COST_LIM, r
+        assert r["eval_return"] > 50, r  # still drives: slows in the hazard only
