@@ -1,149 +1,35 @@
-"""`stgat-hrl collisions`: why did the collisions of an evaluation record happen?
+"""`stgat-hrl collisions` and `stgat-hrl outcomes-by-entry` (argparse and printing; the replay and
+the classification are evaluation/failures.py):
 
     stgat-hrl collisions --record results/eval-fiveway-gat-hrl.json [--json out.json]
-
-Replays every collision episode of the record (same policy, scenario, sensor and seed: episodes
-are deterministic) and classifies the crash from the last frame before it:
-
-    blind_spot   the partner (nearest vehicle) was in the front camera's view for at most half of
-                 the last second, or for less than 1 s in all (it appeared too late to react to)
-    creep        the ego moved at < 1 m/s into a partner standing still (< 0.2 m/s)
-    visible      anything else (the partner was seen and moving)
-
-with the partner's bearing in the ego frame [deg], both speeds [m/s] and the frames it was seen,
-and where it came from: both routes (entry -> exit arm), the partner's entry arm counted from the
-ego's in the map's arm order (`arm_offset`; five-way: +1/+2 lie to the right, +3/+4 to the
-left; +1 and +4 are the adjacent arms, about 108 deg off the ego's heading at its stop line)
-and whether the partner had right of way over the ego where their routes meet.
-The camera used for "in view" is the paper's front rig (90 deg, 50 m) whatever sensor the policy
-drove with, so the same question is asked of every record.
+    stgat-hrl outcomes-by-entry --record results/eval-fiveway-gat-hrl.json [--record ...] [--json out.json]
 """
 from __future__ import annotations
 
 import argparse
 import json
-from collections import Counter
-from typing import Dict, List, Sequence
-
-
-def classify(ego_speed: float, other_speed: float, seen_last_s: int, seen_frames: int) -> str:
-    """Crash class from the frame before the crash (seen_last_s: frames of the last 10 in view,
-    seen_frames: frames in view in the whole episode; 10 frames = 1 s)."""
-    if seen_last_s <= 5 or seen_frames < 10:
-        return "blind_spot"
-    if ego_speed < 1.0 and other_speed < 0.2:
-        return "creep"
-    return "visible"
-
-
-def partner_origin(smap, ego_route: int, partner_route: int) -> Dict:
-    """Routes, arm offset and right of way of a crash partner (sim.network.ScenarioMap tables)."""
-    er, pr = smap.routes[ego_route], smap.routes[partner_route]
-    zones = smap.z_valid[partner_route, ego_route]
-    return {"ego_route": f"{er.entry}->{er.exit}", "partner_route": f"{pr.entry}->{pr.exit}",
-            "arm_offset": int((pr.entry_arm - er.entry_arm) % len(smap.arms)),
-            "partner_right_of_way": bool((zones & smap.z_prio[partner_route, ego_route]).any())}
-
-
-def replay(scenario: str, policy: str, sensor: str, seed: int, vehicles=None) -> Dict:
-    import numpy as np
-
-    from ..core.perception.sensor import SensorRig
-    from ..core.types import EGO, OBJ
-    from ..drivers.registry import make_driver
-    from ..sim import make_env
-
-    env = make_env(scenario, vehicles=vehicles)
-    rig = SensorRig("front")
-    drv = make_driver(policy, scenario=scenario, sensor=sensor)
-    obs, info = env.reset(seed=seed)
-    drv.reset(info["route"], seed)
-    seen: Dict[int, List[bool]] = {}
-    while True:
-        vis = rig.visible(obs.ego, obs.objects) if len(obs.objects) else np.zeros(0, bool)
-        for i, o in enumerate(obs.objects):
-            seen.setdefault(int(o[OBJ["id"]]), []).append(bool(vis[i]))
-        prev = obs
-        road = env.road
-        routes = dict(zip(road.ids.tolist(), road.r.tolist()))   # traffic id -> route, this frame
-        obs, _, term, trunc, info = env.step(drv.act(obs))
-        if term or trunc:
-            break
-    env.close()
-    out = {"seed": seed, "outcome": info["outcome"]}
-    if info["outcome"] != "collision" or not len(prev.objects):
-        return out
-    e, o = prev.ego, prev.objects
-    d = np.hypot(o[:, OBJ["x"]] - e[EGO["x"]], o[:, OBJ["y"]] - e[EGO["y"]])
-    i = int(np.argmin(d))
-    bearing = np.arctan2(o[i, OBJ["y"]] - e[EGO["y"]], o[i, OBJ["x"]] - e[EGO["x"]]) - e[EGO["yaw"]]
-    s = seen.get(int(o[i, OBJ["id"]]), [])
-    v_other = float(np.hypot(o[i, OBJ["vx"]], o[i, OBJ["vy"]]))
-    out.update(t=round(float(prev.t), 2), ego_speed=round(float(e[EGO["speed"]]), 2), other_speed=round(v_other, 2),
-               bearing_deg=round(float(np.degrees((bearing + np.pi) % (2 * np.pi) - np.pi)), 1),
-               seen_last_s=int(sum(s[-10:])), seen_frames=int(sum(s)), tracked_frames=len(s))
-    out["kind"] = classify(out["ego_speed"], v_other, out["seen_last_s"], out["seen_frames"])
-    pid = int(o[i, OBJ["id"]])
-    if pid in routes:
-        out.update(partner_origin(env.smap, env._ego_route_idx, routes[pid]))
-    return out
 
 
 def _run(args: argparse.Namespace) -> int:
-    import os
+    from ..evaluation.failures import classify_collisions
 
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
     rec = json.load(open(args.record))
-    seeds = [d["seed"] for d in rec["episodes_detail"] if d["outcome"] == "collision"]
-    rows = []
-    for seed in seeds:
-        r = replay(rec["scenario"], rec["policy"], rec.get("sensor", "front"), seed, rec.get("vehicles"))
-        if r["outcome"] != "collision":
-            raise RuntimeError(f"seed {seed} replayed as {r['outcome']}, the record says collision: the policy, "
-                               f"weights or simulator changed since the record was written")
-        rows.append(r)
-        print(f"{seed}  {r['kind']:10s} t={r['t']:5.1f} s  ego {r['ego_speed']:4.1f} m/s  other {r['other_speed']:4.1f} "
-              f"m/s  bearing {r['bearing_deg']:6.1f} deg  in view {r['seen_last_s']}/10 (ever {r['seen_frames']})  "
-              f"{r.get('ego_route')} hit by {r.get('partner_route')} (arm +{r.get('arm_offset')}, "
-              f"{'its' if r.get('partner_right_of_way') else 'not its'} right of way)")
-    counts = dict(Counter(r["kind"] for r in rows))
-    origins = {"arm_offset": dict(sorted(Counter(r.get("arm_offset") for r in rows).items(), key=str)),
-               "partner_right_of_way": sum(bool(r.get("partner_right_of_way")) for r in rows)}
+
+    def on_row(r):
+        print(f"{r['seed']}  {r['kind']:10s} t={r['t']:5.1f} s  ego {r['ego_speed']:4.1f} m/s  other "
+              f"{r['other_speed']:4.1f} m/s  bearing {r['bearing_deg']:6.1f} deg  in view {r['seen_last_s']}/10 "
+              f"(ever {r['seen_frames']})  {r.get('ego_route')} hit by {r.get('partner_route')} "
+              f"(arm +{r.get('arm_offset')}, {'its' if r.get('partner_right_of_way') else 'not its'} right of way)")
+
+    res = classify_collisions(rec, on_row)
+    rows, counts, origins = res["collisions"], res["counts"], res["origins"]
     print(f"{rec['scenario']} {rec['policy']} ({rec.get('sensor', 'front')}): {len(rows)} collisions: {counts}; "
           f"partner's arm offset {origins['arm_offset']}, partner had right of way {origins['partner_right_of_way']}")
     if args.json:
         from ..core.files import atomic_write_json
 
-        atomic_write_json(args.json, {"record": args.record, "counts": counts, "origins": origins, "collisions": rows})
+        atomic_write_json(args.json, {"record": args.record, **res})
     return 0
-
-
-def entry_arms(scenario: str, seeds) -> Dict[int, str]:
-    """The ego's entry arm per seed (the route is fixed by the reset, no driving needed)."""
-    from ..sim import make_env
-
-    env = make_env(scenario)
-    out = {int(s): env.reset(seed=int(s))[1]["route"].entry for s in seeds}
-    env.close()
-    return out
-
-
-def outcomes_by_entry(records: List[Dict], entries: Dict[int, str], major: Sequence[str] = ()) -> List[Dict]:
-    """Per record and entry group (the arm, or 'major road' / 'minor arms' when `major` names the
-    major road's arms): successes / episodes."""
-    rows = []
-    for rec in records:
-        groups: Dict[str, List[int]] = {}
-        for d in rec["episodes_detail"]:
-            arm = entries[d["seed"]]
-            g = ("major road" if arm in major else "minor arms") if major else arm
-            groups.setdefault(g, [0, 0])
-            groups[g][0] += d["outcome"] == "success"
-            groups[g][1] += 1
-        rows.append({"policy": rec["policy"], "sensor": rec.get("sensor", "front"), "memory_s": rec.get("memory_s"),
-                     "groups": {g: {"success": v[0], "episodes": v[1], "rate": v[0] / v[1]}
-                                for g, v in sorted(groups.items())}})
-    return rows
 
 
 def _run_by_entry(args: argparse.Namespace) -> int:
@@ -152,6 +38,7 @@ def _run_by_entry(args: argparse.Namespace) -> int:
     if len(scen) != 1:
         raise SystemExit(f"records of one scenario please, got {sorted(scen)}")
     scenario = scen.pop()
+    from ..evaluation.failures import entry_arms, outcomes_by_entry
     from ..sim.network import FIVEWAY_ARMS, FIVEWAY_MAJOR
 
     major = [FIVEWAY_ARMS[k] for k in FIVEWAY_MAJOR] if scenario == "fiveway" else []

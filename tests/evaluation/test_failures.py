@@ -1,7 +1,7 @@
 """Collision classes of `stgat-hrl collisions` (thresholds documented in the module)."""
 import pytest
 
-from stgat_hrl_ros.cli.failure_tools import classify
+from stgat_hrl_ros.evaluation.failures import classify
 
 
 @pytest.mark.parametrize("ego,other,seen,ever,kind", [
@@ -20,7 +20,7 @@ def test_classify(ego, other, seen, ever, kind):
 def test_partner_origin_on_the_fiveway_map():
     """The crash partner's arm, counted from the ego's, and its right of way (five-way: the major
     road east <-> west has priority over a minor-arm left turn; arm +4 is the adjacent left arm)."""
-    from stgat_hrl_ros.cli.failure_tools import partner_origin
+    from stgat_hrl_ros.evaluation.failures import partner_origin
     from stgat_hrl_ros.sim.network import get_map
 
     smap = get_map("fiveway")
@@ -34,7 +34,7 @@ def test_partner_origin_on_the_fiveway_map():
 
 
 def test_outcomes_by_entry_groups_major_and_minor_arms():
-    from stgat_hrl_ros.cli.failure_tools import outcomes_by_entry
+    from stgat_hrl_ros.evaluation.failures import outcomes_by_entry
 
     rec = {"policy": "p", "episodes_detail": [{"seed": 1, "outcome": "success"}, {"seed": 2, "outcome": "collision"},
                                               {"seed": 3, "outcome": "success"}, {"seed": 4, "outcome": "timeout"}]}
@@ -47,7 +47,7 @@ def test_outcomes_by_entry_groups_major_and_minor_arms():
 
 
 def test_entry_arms_are_fixed_by_the_reset():
-    from stgat_hrl_ros.cli.failure_tools import entry_arms
+    from stgat_hrl_ros.evaluation.failures import entry_arms
 
     a = entry_arms("fiveway", [100000, 100001, 100047])
     assert a == entry_arms("fiveway", [100047, 100001, 100000])
