@@ -20,6 +20,16 @@ from ..config import SCENARIOS
 from ..core.types import EGO_FIELDS, OBJ_FIELDS, ConflictZone, Observation, Route
 from .ego import EgoVehicle
 from .network import RAIL_DS, ScenarioMap, get_map
+from .signals import (
+    DEFAULT_INTENT,
+    INTENTS,
+    NEVER_SIGNAL_SHARE,
+    SIGNAL_DISTANCE_M,
+    WRONG_SIGNAL_SHARE,
+    SignalParams,
+    TurnSignals,
+    episode_key,
+)
 from .traffic import TrafficRoad
 
 DEFAULT_VEHICLES = {"roundabout": 28, "fiveway": 28}        # concurrent background vehicles (dense enough that
@@ -42,11 +52,18 @@ class ScenarioEnv(AbstractEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, scenario: str, vehicles: Optional[int] = None, time_limit_s: Optional[float] = None,
-                 render_mode: Optional[str] = None, config: Optional[dict] = None) -> None:
+                 render_mode: Optional[str] = None, config: Optional[dict] = None, intent: str = DEFAULT_INTENT,
+                 signal_distance_m: float = SIGNAL_DISTANCE_M, never_signal_share: float = NEVER_SIGNAL_SHARE,
+                 wrong_signal_share: float = WRONG_SIGNAL_SHARE) -> None:
         if scenario not in SCENARIOS:
             raise ValueError(f"scenario must be one of {SCENARIOS}, got {scenario!r}")
+        if intent not in INTENTS:
+            raise ValueError(f"intent must be one of {INTENTS}, got {intent!r}")
+        self.intent = intent
         self.scenario = scenario
         self.smap: ScenarioMap = get_map(scenario)
+        self.signals = TurnSignals(self.smap, SignalParams.from_kwargs(signal_distance_m, never_signal_share,
+                                                                       wrong_signal_share))
         self.vehicles_target = DEFAULT_VEHICLES[scenario] if vehicles is None else int(vehicles)
         if self.vehicles_target < 0:
             raise ValueError("vehicles must be >= 0")
@@ -95,6 +112,7 @@ class ScenarioEnv(AbstractEnv):
         self.done = False
         self.outcome = None
         rng = self.np_random
+        self.signals.reset(episode_key(rng))   # reads the generator's state, draws nothing
         smap = self.smap
         ri = int(rng.integers(len(smap.routes)))
         spec = smap.routes[ri]
@@ -230,8 +248,17 @@ class ScenarioEnv(AbstractEnv):
             objs[:, 8] = -v * road.k[sel]
             objs[:, 9] = road.L[sel]
             objs[:, 10] = road.W[sel]
-            objs[:, 11] = self.smap.route_turn[road.r[sel]]
+            objs[:, 11] = self._intent(road, sel)
         return Observation(t=float(self.time), ego=e, objects=objs, frame=self.frame, outcome=self.outcome)
+
+    def _intent(self, road: TrafficRoad, sel: np.ndarray) -> np.ndarray:
+        """The objects' turn_signal field: the indicator they show (intent="signal",
+        sim/signals.py), their route's turn ("oracle") or 0 ("none")."""
+        if self.intent == "oracle":
+            return self.smap.route_turn[road.r[sel]]
+        if self.intent == "none":
+            return np.zeros(len(sel))
+        return self.signals.observe(road.r[sel], road.s[sel], road.ids[sel])
 
     # ------------------------------------------------------------------ rendering
     def render(self):
@@ -260,7 +287,18 @@ class ScenarioEnv(AbstractEnv):
 
 
 def make_env(scenario: str, vehicles: Optional[int] = None, time_limit_s: Optional[float] = None,
-             render_mode: Optional[str] = None, **config) -> ScenarioEnv:
-    """Build a scenario env. `vehicles`: concurrent background vehicles (DEFAULT_VEHICLES)."""
+             render_mode: Optional[str] = None, intent: str = DEFAULT_INTENT,
+             signal_distance_m: float = SIGNAL_DISTANCE_M, never_signal_share: float = NEVER_SIGNAL_SHARE,
+             wrong_signal_share: float = WRONG_SIGNAL_SHARE, **config) -> ScenarioEnv:
+    """Build a scenario env. `vehicles`: concurrent background vehicles (DEFAULT_VEHICLES).
+
+    What the objects' turn_signal field carries (sim/signals.py): intent="signal" (default) the
+    indicator each vehicle shows, on from `signal_distance_m` [m] (default 30) of arc length
+    before its junction entry until it is on its exit arm; a share `never_signal_share` of the
+    vehicles (default 0.0) never signals and a share `wrong_signal_share` (default 0.0) shows a
+    wrong direction, each vehicle's class fixed per episode seed. intent="oracle": the route's
+    turn at every frame (the true intent, which no sensor sees); intent="none": 0 for everyone.
+    The traffic drives the same in all three: only the observation differs."""
     return ScenarioEnv(scenario, vehicles=vehicles, time_limit_s=time_limit_s, render_mode=render_mode,
-                       config=config or None)
+                       config=config or None, intent=intent, signal_distance_m=signal_distance_m,
+                       never_signal_share=never_signal_share, wrong_signal_share=wrong_signal_share)
