@@ -102,7 +102,10 @@ def test_stall_breaker_creeps_after_stall_s_for_hold_s():
     c = cmds[first]
     assert c[CMD["throttle"]] == pytest.approx(A_LAUNCH / MAX_ACCEL)   # the launch the AEB checked
     assert c[CMD["steer"]] == pytest.approx(make_command(0.1, 0, 0, 0)[CMD["steer"]])  # steering kept
-    assert b.releases >= 1 and b.p.a_creep == A_LAUNCH
+    assert b.p.a_creep == A_LAUNCH
+    # a creep lasts hold_s (30 frames); the ego here never moves, so it is still stalled and the
+    # next release starts on frame 69: two releases in 8 s, every frame from the 40th on acting
+    assert b.releases == 2 and all(acting[first:])
 
 
 @pytest.mark.parametrize("what", ["aeb", "box_on_launch", "plan_stops", "before_yield_zone", "moving_fast"])

@@ -226,20 +226,125 @@ def test_gat_hrl_refuses_foreign_stgat_weights(tmp_path):
         GatHrlStack(scenario="fiveway", context="stgat", stgat_weights=foreign)
 
 
-@pytest.mark.skipif(not _shipped("hrl_planner_stgat_both.pt", "hrl_controller_stgat_both.pt"),
-                    reason="trained weights not present")
-def test_stall_breaker_ends_a_standoff_of_the_shipped_stack():
-    """Five-way seed 100280, surround sensor: the ego has the right of way, a car beside it yields
-    to it and the learned controller brakes for the conflict its plan predicts -- both wait until
-    the time limit. With the breaker (policies.STALL_S) the ego creeps off and finishes."""
-    from stgat_hrl_ros.drivers.registry import AEB_TIME_S, STALL_S
-    from stgat_hrl_ros.evaluation.runner import drive_episode
+# ------------------------------------------------------------------ standoff release on the shipped stack
+# torch's float results differ between CPUs and a learned episode in traffic is chaotic, so no
+# outcome, step count or release count of one is recorded here (nor a seed picked for what it did
+# on one CPU). The standoff is made instead: the shipped gat-hrl stack (ST-GAT, SAC planner, risk
+# with the AEB's motion check, WCSAC steering) on a five-way route with the right of way
+# everywhere, behind a controller that keeps braking (the learned throttle replaced by full brake)
+# -- what the learned controller does when it brakes for a conflict its plan predicts. Without
+# the breaker the ego stands on its entry lane, so the traffic around it does not depend on the CPU
+# either. The breaker's conditions are checked frame by frame on the inputs it was given, and the
+# same run without it must stay in the standoff.
+def _right_of_way_seed(scenario="fiveway"):
+    """The first seed >= 100000 whose ego route has no zone where the ego must yield (simulator
+    resets only, no learned model involved)."""
     from stgat_hrl_ros.sim import make_env
 
-    out = {}
-    for stall in (0.0, STALL_S):
-        drv = GatHrlStack(scenario="fiveway", sensor="surround", aeb_time=AEB_TIME_S, stall_s=stall)
-        r = drive_episode(make_env("fiveway"), drv, 100280)
-        out[stall] = (r["outcome"], drv.controller.breaker.releases)
-    assert out[0.0] == ("timeout", 0)
-    assert out[STALL_S][0] == "success" and out[STALL_S][1] >= 1
+    env = make_env(scenario, vehicles=0)
+    for seed in range(100000, 100200):
+        _, info = env.reset(seed=seed)
+        zones = info["route"].conflict_zones
+        if zones and all(z.ego_has_priority for z in zones):
+            return seed
+    pytest.fail("no five-way route with the right of way everywhere in 200 seeds")
+
+
+def _standoff_run(stall_s, seed, vehicles=0, time_limit_s=20.0):
+    """The shipped stack behind a braking controller, every StallBreaker.apply call recorded:
+    dicts of t, v (ego speed), plan_v, mct (motion conflict time), aeb, acted, before/after (command)."""
+    from stgat_hrl_ros.drivers.registry import AEB_TIME_S
+    from stgat_hrl_ros.sim import make_env
+
+    drv = GatHrlStack(scenario="fiveway", sensor="surround", aeb_time=AEB_TIME_S, stall_s=stall_s)
+    learned = drv.controller.policy
+
+    def braking(obs):
+        a = np.array(learned(obs), dtype=np.float64)
+        a[1] = -1.0                                  # the learned steering, full brake
+        return a
+
+    drv.controller.policy = braking
+    breaker, rows = drv.controller.breaker, []
+    apply = breaker.apply
+
+    def recorded(cmd, t, ego, plan_v_max, mct, aeb):
+        before = cmd.copy()
+        acted = apply(cmd, t, ego, plan_v_max, mct, aeb)
+        rows.append(dict(t=t, v=float(ego[EGO["speed"]]), plan_v=plan_v_max, mct=mct, aeb=aeb, acted=acted,
+                         before=before, after=cmd.copy()))
+        return acted
+
+    breaker.apply = recorded
+    env = make_env("fiveway", vehicles=vehicles, time_limit_s=time_limit_s)
+    obs, info = env.reset(seed=seed)
+    drv.reset(info["route"], seed)
+    while True:
+        obs, _, term, trunc, info = env.step(drv.act(obs))
+        if term or trunc:
+            return rows, breaker, info
+
+
+def _standoff_conditions(r, breaker):
+    """StallBreaker's release test on one recorded call (these routes have no yield zone)."""
+    return (not r["aeb"] and not np.isfinite(r["mct"]) and r["plan_v"] >= breaker.PLAN_GO_V
+            and r["v"] < breaker.p.v_creep)
+
+
+def _longest_unreleased_standoff(rows, breaker):
+    """Most consecutive frames at rest with the conditions holding and the breaker not acting."""
+    run = best = 0
+    for r in rows:
+        run = run + 1 if r["v"] < breaker.STALL_V and _standoff_conditions(r, breaker) and not r["acted"] else 0
+        best = max(best, run)
+    return best
+
+
+@pytest.mark.skipif(not _shipped("hrl_planner_stgat_both.pt", "hrl_controller_stgat_both.pt"),
+                    reason="trained weights not present")
+@pytest.mark.parametrize("vehicles", [0, None], ids=["empty", "traffic"])
+def test_stall_breaker_ends_a_standoff_of_the_shipped_stack(vehicles):
+    """On an empty road and in traffic: without the breaker the standoff lasts to the time limit;
+    with it the commands are the same until it acts, it acts only when its conditions hold (after
+    stall_s at rest), changes only the pedals, the ego moves after each creep frame and gets further."""
+    from stgat_hrl_ros.core.types import MAX_ACCEL
+    from stgat_hrl_ros.drivers.registry import STALL_S
+
+    seed = _right_of_way_seed()
+    on, breaker, on_info = _standoff_run(STALL_S, seed, vehicles)
+    off, off_breaker, off_info = _standoff_run(0.0, seed, vehicles)
+    stall_frames = round(STALL_S / 0.1)
+
+    # without the breaker: once stopped the ego never moves again although the breaker's conditions
+    # hold (the plan asks to go, nothing is in the way) -- the standoff lasts to the time limit
+    assert off_info["outcome"] == "timeout" and off_breaker.releases == 0 and not any(r["acted"] for r in off)
+    k_stop = next(k for k, r in enumerate(off) if r["v"] < breaker.STALL_V)
+    assert all(r["v"] < breaker.STALL_V for r in off[k_stop:])
+    assert _longest_unreleased_standoff(off, breaker) > 2 * stall_frames, "the forced standoff missed the conditions"
+
+    # with it: the same commands up to its first release, stall_s after the ego stopped
+    first = next(k for k, r in enumerate(on) if r["acted"])
+    assert all(np.array_equal(a["after"], b["after"]) for a, b in zip(on[:first], off[:first]))
+    assert first >= k_stop + stall_frames - 1
+    assert not np.array_equal(on[first]["after"], off[first]["after"])
+    assert breaker.releases >= 1
+
+    stall = 0
+    for k, r in enumerate(on):
+        stall = stall + 1 if r["v"] < breaker.STALL_V else 0
+        if not r["acted"]:
+            assert np.array_equal(r["after"], r["before"]), k       # the driver's command untouched
+            continue
+        assert _standoff_conditions(r, breaker), (k, r)              # it acts only in a standoff
+        if not on[k - 1]["acted"]:
+            assert stall >= stall_frames, (k, stall)                 # a release starts after stall_s at rest
+        assert r["after"][CMD["brake"]] == 0.0                       # the creep replaces the pedals only
+        assert r["after"][CMD["throttle"]] >= breaker.p.a_creep / MAX_ACCEL - 1e-12
+        assert r["after"][[CMD["steer"], CMD["turn_signal"]]].tolist() == \
+            r["before"][[CMD["steer"], CMD["turn_signal"]]].tolist()
+        if k + 1 < len(on):
+            assert on[k + 1]["v"] > r["v"], k                        # after it acts the ego moves
+    # a standoff whose conditions hold never lasts much beyond stall_s, and the ego got further
+    assert _longest_unreleased_standoff(on, breaker) <= stall_frames + 1
+    assert max(r["v"] for r in on[first:]) > breaker.STALL_V
+    assert on_info["route_s"] > off_info["route_s"] + 1.0
