@@ -107,6 +107,7 @@ def test_table_cli(tmp_path):
     assert r.returncode != 0 and "missing.json" in r.stderr
 
 
+@pytest.mark.slow      # a gat-hrl evaluation and three CLI runs
 def test_other_weights_are_recorded_with_their_sha256_and_refused_where_they_do_not_apply(tmp_path):
     import subprocess
     import sys

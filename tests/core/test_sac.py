@@ -134,6 +134,7 @@ def test_update_moves_targets_by_tau_and_returns_tensors():
     assert all(p.grad is None or torch.isfinite(p.grad).all() for p in agent.critic.parameters())
 
 
+@pytest.mark.slow      # a training run (800 updates)
 def test_critics_regress_one_step_reward():
     """γ = 0: Q_j(s, a) must converge to r(s, a) = -(a - s)^2."""
     torch.manual_seed(0)

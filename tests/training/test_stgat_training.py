@@ -1,4 +1,5 @@
 """training.stgat: a tiny ST-GAT training run on synthetic episodes writes every output and learns."""
+import pytest
 import torch
 
 from stgat_hrl_ros.core.prediction import dataset as pdata
@@ -8,6 +9,7 @@ from stgat_hrl_ros.training.stgat import evaluate_samples, train_predictor
 torch.set_num_threads(1)
 
 
+@pytest.mark.slow      # a training run
 def test_tiny_training_run_loss_decreases(tmp_path):
     train = pdata.concat_samples(pdata.build_samples(pdata.synthetic_episode(s), stride=2) for s in range(6))
     val = pdata.concat_samples(pdata.build_samples(pdata.synthetic_episode(s), stride=4) for s in (8, 18))

@@ -11,6 +11,7 @@ from stgat_hrl_ros.training.toys import TOY_COST_LIM, PointHazardEnv, evaluate, 
 torch.set_num_threads(1)
 
 
+@pytest.mark.slow      # a training run
 def test_sac_learns_pendulum_quickly():
     """CI-sized check (small nets, 4k steps): from random (~ -1200) to a swing-up policy."""
     agent = SAC(3, 1, SACConfig(hidden=(64, 64), batch_size=128, learning_starts=1000))
@@ -35,6 +36,7 @@ def test_toy_env_cost_and_reward():
     assert trunc and total_r == pytest.approx(100.0) and total_c == pytest.approx(20.0, abs=1.0)
 
 
+@pytest.mark.slow      # training runs
 @pytest.mark.parametrize("algo,steps", [("sac", 3000), ("hinge", 8000), ("cvar", 8000)])
 def test_toy_constraint(algo, steps):
     """Plain SAC races through the hazard (cost ≈ 18 > 5); both WCSAC forms stay under the limit."""

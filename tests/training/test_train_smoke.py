@@ -10,6 +10,8 @@ from stgat_hrl_ros.core.control.wcsac_controller import CONTROLLER_FIELDS
 from stgat_hrl_ros.core.weights import PolicyNet
 from stgat_hrl_ros.training.loop import train
 
+pytestmark = pytest.mark.slow      # training runs
+
 
 def _rows(p):
     with open(p) as fh:
