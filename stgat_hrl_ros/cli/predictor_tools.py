@@ -25,7 +25,8 @@ def cmd_collect(args) -> int:
     from ..training.recording import collect_episodes
 
     n_frames = collect_episodes(args.out, args.scenario, args.episodes, args.seed_start, policy=args.policy,
-                                max_steps=args.max_steps, overwrite=args.overwrite)
+                                max_steps=args.max_steps, overwrite=args.overwrite, intent=args.intent,
+                                signal=_signal_kwargs(args))
     print(f"collect: {args.episodes} episodes of {args.scenario} ({n_frames} new frames) -> {args.out}")
     return 0
 
@@ -58,7 +59,8 @@ def cmd_predict_eval(args) -> int:
     try:
         res = predict_eval(args.scenario, args.episodes, args.seed_start, weights=args.weights, policy=args.policy,
                            stride=args.stride, max_nodes=args.max_nodes, radius=args.radius,
-                           data_cache=args.data_cache, allow_seen=args.allow_seen, sensor=args.sensor)
+                           data_cache=args.data_cache, allow_seen=args.allow_seen, sensor=args.sensor,
+                           intent=args.intent, signal=_signal_kwargs(args))
     except SeenSeedsError as e:
         raise SystemExit(f"predict-eval: {e}")
     atomic_write_json(args.json, res)
@@ -92,6 +94,24 @@ def cmd_bench(args) -> int:
 
 
 # ------------------------------------------------------------------------------------------------
+def _signal_kwargs(args) -> dict:
+    """make_env's signal parameters that were given on the command line."""
+    return {k: getattr(args, k) for k in ("signal_distance_m", "never_signal_share", "wrong_signal_share")
+            if getattr(args, k) is not None}
+
+
+def _add_intent_args(p) -> None:
+    p.add_argument("--intent", default="signal", choices=["signal", "oracle", "none"],
+                   help="what the other vehicles' turn_signal (eq. 1's p) carries: signal = the indicator "
+                        "they show (sim/signals.py, default), oracle = their route's turn, none = 0")
+    p.add_argument("--signal-distance-m", type=float, default=None,
+                   help="[m] indicator on this far before the junction entry (default 30)")
+    p.add_argument("--never-signal-share", type=float, default=None,
+                   help="share of vehicles that never signal (default 0)")
+    p.add_argument("--wrong-signal-share", type=float, default=None,
+                   help="share of vehicles that signal the wrong way (default 0)")
+
+
 def register(sub) -> None:
     p = sub.add_parser("collect", help="record sim episodes for trajectory prediction (npz)")
     p.add_argument("--scenario", required=True, help="roundabout | fiveway | synthetic")
@@ -101,6 +121,7 @@ def register(sub) -> None:
     p.add_argument("--policy", default="idm")
     p.add_argument("--max-steps", type=int, default=None)
     p.add_argument("--overwrite", action="store_true")
+    _add_intent_args(p)
     p.set_defaults(func=cmd_collect)
 
     p = sub.add_parser("train-predictor", help="train the ST-GAT on collected episodes")
@@ -139,6 +160,7 @@ def register(sub) -> None:
     p.add_argument("--sensor", default="none", choices=["none", "front", "surround"],
                    help="none: ground-truth graph of all vehicles within --radius (default); "
                         "front/surround: the graph a core/sensor.py rig would see (history masked too)")
+    _add_intent_args(p)
     p.set_defaults(func=cmd_predict_eval)
 
 

@@ -8,7 +8,7 @@ import os
 import time
 from dataclasses import asdict
 from pathlib import Path
-from typing import Dict, Sequence
+from typing import Dict, Optional, Sequence
 
 import numpy as np
 
@@ -87,18 +87,21 @@ class SeenSeedsError(ValueError):
 
 def predict_eval(scenario: str, episodes: int, seed_start: int = DEFAULT_EVAL_SEED_START, weights=None,
                  policy: str = "idm", stride: int = 2, max_nodes: int = 16, radius: float = 50.0,
-                 data_cache=None, allow_seen: bool = False, sensor: str = "none") -> Dict:
+                 data_cache=None, allow_seen: bool = False, sensor: str = "none", intent: str = "signal",
+                 signal=None) -> Dict:
     """ADE / FDE of stgat (`weights`, default the committed ones), cv and ctrv on `episodes` freshly
     simulated seeds from `seed_start` (or the synthetic scenario), plus the inference time.
     Seeds the weights' manifest lists as training / validation data are refused (SeenSeedsError)
     unless allow_seen. data_cache: a directory to reuse / store the simulated episodes.
     sensor: "none" = the ground-truth graph within `radius`; "front" / "surround" = what that
-    sensor rig would see (history masked too). Returns the JSON record."""
+    sensor rig would see (history masked too). intent / signal: what the objects' turn_signal
+    (eq. 1's p) carries, sim.make_env's intent ("signal" | "oracle" | "none") and signal
+    parameters (training.recording.record_episode); cached episodes must match. Returns the JSON record."""
     import json
 
     from ..core.prediction import dataset as pdata
     from ..core.prediction.stgat import DEFAULT_WEIGHTS, STGATPredictor, load_weights
-    from ..training.recording import record_episode
+    from ..training.recording import episode_intent, record_episode
 
     weights = Path(weights) if weights else None
     model = load_weights(weights)
@@ -117,10 +120,16 @@ def predict_eval(scenario: str, episodes: int, seed_start: int = DEFAULT_EVAL_SE
         if data_cache:
             p = Path(data_cache) / f"{scenario}_s{seed}.npz"
             if p.exists():
-                recs.append(pdata.load_episode(p))
+                rec = pdata.load_episode(p)
+                if scenario != "synthetic" and (episode_intent(rec["meta"]) != intent or
+                                                rec["meta"].get("signal") != _signal_meta(intent, signal)):
+                    raise ValueError(f"{p} was recorded with intent {episode_intent(rec['meta'])!r} "
+                                     f"{rec['meta'].get('signal') or ''}, not {intent!r} {signal or ''}: "
+                                     "use another --data-cache")
+                recs.append(rec)
                 continue
         rec = (pdata.synthetic_episode(seed) if scenario == "synthetic"
-               else record_episode(scenario, seed, policy=policy))
+               else record_episode(scenario, seed, policy=policy, intent=intent, signal=signal))
         if data_cache:
             pdata.save_episode(Path(data_cache) / f"{scenario}_s{seed}.npz", rec)
         recs.append(rec)
@@ -140,8 +149,19 @@ def predict_eval(scenario: str, episodes: int, seed_start: int = DEFAULT_EVAL_SE
     res["vs_ctrv_ade_3s"] = 1.0 - b["ade_3s"] / res["ctrv"]["ade_3s"]
     res.update(scenario=scenario, seeds=seeds, policy=policy, weights=str(weights or "default"),
                weights_sha256=manifest.get("sha256"), stride=stride, radius_m=radius,
-               max_nodes=max_nodes, sensor=sensor)
+               max_nodes=max_nodes, sensor=sensor, intent=intent)
+    if intent == "signal":
+        res["signal"] = _signal_meta(intent, signal)
     return res
+
+
+def _signal_meta(intent: str, signal) -> Optional[Dict]:
+    """The signal parameters an episode of `intent` is recorded with (None unless "signal")."""
+    if intent != "signal":
+        return None
+    from ..sim.signals import SignalParams
+
+    return asdict(SignalParams.from_kwargs(**(signal or {})))
 
 
 # ------------------------------------------------------------------------------------------------

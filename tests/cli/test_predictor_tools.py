@@ -12,19 +12,25 @@ def test_subcommands_registered():
     for argv in (["collect", "--scenario", "roundabout", "--episodes", "1", "--out", "x"],
                  ["train-predictor", "--data", "d", "--out", "w.pt"],
                  ["predict-eval", "--scenario", "fiveway", "--episodes", "2", "--json", "r.json"],
+                 ["collect", "--scenario", "fiveway", "--episodes", "1", "--out", "x", "--intent", "oracle"],
+                 ["predict-eval", "--scenario", "fiveway", "--episodes", "2", "--json", "r.json", "--intent", "none",
+                  "--never-signal-share", "0.2"],
                  ["bench", "predictor"]):
         assert callable(p.parse_args(argv).func)
 
 
 def test_collect_train_eval_end_to_end(tmp_path, capsys):
     data, w = tmp_path / "data", tmp_path / "w" / "m.pt"
-    assert main(["collect", "--scenario", "synthetic", "--episodes", "10", "--seed-start", "0",
-                 "--out", str(data)]) == 0
+    # split by seed range: train < 50000 <= val < 100000 <= test
+    for n, start in ((8, 0), (1, 50000), (1, 100000)):
+        assert main(["collect", "--scenario", "synthetic", "--episodes", str(n), "--seed-start", str(start),
+                     "--out", str(data)]) == 0
     assert {p.name for p in data.iterdir()} == {"train", "val", "test"}
+    assert [p.name for p in (data / "test").iterdir()] == ["synthetic_s100000.npz"]
     assert main(["train-predictor", "--data", str(data), "--out", str(w), "--epochs", "2",
                  "--steps-per-epoch", "20", "--batch", "16", "--stride", "3"]) == 0
     man = json.loads(w.with_suffix(".json").read_text())
-    assert man["data"]["seeds"]["val"]["synthetic"] == [8]
+    assert man["data"]["seeds"]["val"]["synthetic"] == [50000]
     assert set(man["metrics"]) >= {"val_ade_3s", "val_fde_3s", "epochs_run"}
     out = tmp_path / "eval.json"
     # seeds that were used in training are refused

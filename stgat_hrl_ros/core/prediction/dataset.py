@@ -11,8 +11,10 @@ map frame, REP-103, SI units; written by `stgat-hrl collect`):
     obj_ids    (M,)          int64    the vehicles' ids (column order of obj / obj_valid)
     meta       ()            str      JSON: scenario, seed, policy, dt, outcome, split, format
 
-Split by seed (deterministic): seed % 10 == 9 -> "test", == 8 -> "val", else "train".
-`predict-eval` additionally runs on fresh seeds that never went into any split.
+Split by seed range (the project's protocol, config.py): seed < 50000 -> "train",
+50000 <= seed < 100000 -> "val", seed >= 100000 -> "test". (Data sets collected before this rule
+were split by seed % 10: 9 -> test, 8 -> val; stgat_default.pt's manifest lists its seeds.)
+`predict-eval` runs on fresh test-range seeds that never went into any split.
 
 Training sample (`build_samples`, one per recorded frame t with a full T_h history window):
 
@@ -34,6 +36,7 @@ from typing import Dict, Iterable, List
 
 import numpy as np
 
+from ...config import TEST_SEED_START, VALIDATION_SEED_START
 from ..perception.features import ego_features, object_features
 from ..types import DT, EGO, OBJ, OBJ_FIELDS, T_F, T_H
 
@@ -49,8 +52,11 @@ SCENARIO_CODES = ("roundabout", "fiveway", "synthetic")
 
 
 def split_of(seed: int) -> str:
-    r = int(seed) % 10
-    return "test" if r == 9 else ("val" if r == 8 else "train")
+    """train < VALIDATION_SEED_START <= val < TEST_SEED_START <= test (config.py)."""
+    s = int(seed)
+    if s < 0:
+        raise ValueError(f"seeds are >= 0, got {s}")
+    return "test" if s >= TEST_SEED_START else ("val" if s >= VALIDATION_SEED_START else "train")
 
 
 def frames_to_arrays(frames: List) -> Dict:
