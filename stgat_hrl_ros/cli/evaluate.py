@@ -23,6 +23,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="[deg] front camera field of view, in (0, 360] (default 90, the paper's camera)")
     p.add_argument("--time-limit-s", type=float, default=None,
                    help="[s] episode time limit (default: sim.DEFAULT_TIME_LIMIT_S, 120 s in both scenarios)")
+    p.add_argument("--intent", choices=("signal", "oracle", "none"), default="signal",
+                   help="what the other vehicles' turn_signal (eq. 1's p) carries: signal = the indicators "
+                        "they show (sim/signals.py, default), oracle = their route's turn (what they will do), "
+                        "none = 0; recorded in the JSON when not signal; in-process only")
     p.add_argument("--planner-weights", help="gat-hrl / hrl-mlp: another SAC planner .pt (with its .json), "
                                             "e.g. runs/<run>/weights/hrl_planner_stgat_both.pt")
     p.add_argument("--controller-weights", help="gat-hrl / hrl-mlp: another WCSAC controller .pt (with its .json)")
@@ -66,6 +70,8 @@ def run(args: argparse.Namespace) -> int:
     if args.graph and any(weights.values()):
         raise SystemExit("--planner-weights / --controller-weights are in-process only (the graph runs the "
                          "packaged files; copy a retrained pair into stgat_hrl_ros/weights/ to run it there)")
+    if args.graph and args.intent != "signal":
+        raise SystemExit("--intent is in-process only (the graph's bridge runs the default: signal)")
     if args.graph:
         from ..ros.launcher import run_graph
 
@@ -78,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
             rec = evaluate(args.scenario, args.policy, args.episodes, args.seed_start, workers=args.workers,
                            vehicles=args.vehicles, sensor=args.sensor, memory_s=memory_s,
                            time_limit_s=args.time_limit_s, fov_deg=args.fov_deg, backend=args.backend,
-                           ray_address=args.ray_address, **weights)
+                           ray_address=args.ray_address, intent=args.intent, **weights)
         except (ValueError, OSError, RuntimeError) as e:
             if not any(weights.values()):
                 raise

@@ -27,6 +27,7 @@ class EpisodeSpec:
     planner_weights: Optional[str] = None    # other SAC planner / WCSAC controller files (policies.make_driver)
     controller_weights: Optional[str] = None
     fov_deg: Optional[float] = None          # [deg] front camera FOV, None = core.sensor.FRONT_FOV_DEG
+    intent: str = "signal"                   # the objects' turn_signal: sim.make_env intent (signal | oracle | none)
 
 
 def build_driver(spec: EpisodeSpec):
@@ -72,24 +73,31 @@ def run_episode(spec: EpisodeSpec) -> Dict:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from ..sim import make_env
 
-    env = make_env(spec.scenario, vehicles=spec.vehicles, time_limit_s=spec.time_limit_s)
+    env = make_env(spec.scenario, vehicles=spec.vehicles, time_limit_s=spec.time_limit_s, intent=spec.intent)
     result = drive_episode(env, build_driver(spec), spec.seed)
     env.close()
     return result
 
 
 def run_conditions(scenario: str, sensor: str = "front", time_limit_s: Optional[float] = None,
-                   fov_deg: Optional[float] = None) -> Dict:
+                   fov_deg: Optional[float] = None, intent: str = "signal") -> Dict:
     """What an evaluation record (in-process or the node graph's) says about how its episodes ran:
-    the time limit in force (sim.DEFAULT_TIME_LIMIT_S when none is given) and the front camera's
-    FOV [deg] only when one is given (checked against the sensor: ValueError)."""
+    the time limit in force (sim.DEFAULT_TIME_LIMIT_S when none is given), the front camera's
+    FOV [deg] only when one is given (checked against the sensor: ValueError) and the intent the
+    objects carry (sim.make_env) only when it is not the default "signal" (records without it
+    from before sim/signals.py existed carry the route's turn, i.e. "oracle")."""
     from ..sim import DEFAULT_TIME_LIMIT_S
+    from ..sim.signals import DEFAULT_INTENT, INTENTS
 
     out = {"time_limit_s": DEFAULT_TIME_LIMIT_S[scenario] if time_limit_s is None else float(time_limit_s)}
     if fov_deg is not None:
         from ..core.perception.sensor import check_front_fov
 
         out["fov_deg"] = check_front_fov(sensor, fov_deg)
+    if intent not in INTENTS:
+        raise ValueError(f"intent must be one of {INTENTS}, got {intent!r}")
+    if intent != DEFAULT_INTENT:
+        out["intent"] = intent
     return out
 
 
@@ -97,17 +105,20 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
              vehicles: Optional[int] = None, sensor: str = "front", progress: bool = True,
              memory_s: float = TRACK_MEMORY_S, time_limit_s: Optional[float] = None,
              planner_weights: Optional[str] = None, controller_weights: Optional[str] = None,
-             fov_deg: Optional[float] = None, backend: str = "local", ray_address: Optional[str] = None) -> Dict:
+             fov_deg: Optional[float] = None, backend: str = "local", ray_address: Optional[str] = None,
+             intent: str = "signal") -> Dict:
     """Run `episodes` seeds starting at `seed_start`; `workers` > 1 uses separate processes.
     backend "ray": the episodes run as Ray tasks (scaleout.ray_map; a local cluster of `workers`
     cores, or the cluster at ray_address), the record identical to the local backend's.
     time_limit_s: [s] episode limit, None = the scenario's (sim.DEFAULT_TIME_LIMIT_S); always recorded.
     fov_deg: [deg] the front camera's field of view, None = 90 (recorded only when given).
+    intent: what the other vehicles' turn_signal carries (sim.make_env: "signal" = their indicators,
+    "oracle" = their route's turn, "none" = 0; recorded when not "signal").
     planner_weights / controller_weights: other files for the hierarchical policies (recorded
     with their sha256 when given; checked by building one driver before any episode runs)."""
     from tqdm import tqdm
 
-    extra = run_conditions(scenario, sensor, time_limit_s, fov_deg)   # the FOV checked before any episode
+    extra = run_conditions(scenario, sensor, time_limit_s, fov_deg, intent)   # FOV / intent checked before any episode
     if planner_weights or controller_weights:
         from ..core.files import sha256_file
         from ..drivers.registry import make_driver
@@ -118,7 +129,7 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
             if path:
                 extra[key] = {"path": str(path), "sha256": sha256_file(path)}
     specs = [EpisodeSpec(scenario, policy, seed_start + i, vehicles, sensor, memory_s, time_limit_s,
-                         planner_weights, controller_weights, extra.get("fov_deg")) for i in range(episodes)]
+                         planner_weights, controller_weights, extra.get("fov_deg"), intent) for i in range(episodes)]
     bar = tqdm(total=len(specs), desc=f"{policy}@{scenario}", disable=not progress, unit="ep")
     details: List[Dict] = []
 
