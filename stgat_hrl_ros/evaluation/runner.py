@@ -28,15 +28,19 @@ class EpisodeSpec:
     controller_weights: Optional[str] = None
     fov_deg: Optional[float] = None          # [deg] front camera FOV, None = core.sensor.FRONT_FOV_DEG
     intent: str = "signal"                   # the objects' turn_signal: sim.make_env intent (signal | oracle | none)
+    stress: tuple = ()                       # ((name, level), ...): evaluation.stress (traffic + sensing)
 
 
 def build_driver(spec: EpisodeSpec):
     """The driver `spec` names (drivers.registry.make_driver), not yet reset."""
     from ..drivers.registry import make_driver
 
+    from .stress import split_stress
+
     fov = {} if spec.fov_deg is None else {"fov_deg": spec.fov_deg}
     return make_driver(spec.policy, scenario=spec.scenario, sensor=spec.sensor, memory_s=spec.memory_s,
-                       planner_weights=spec.planner_weights, controller_weights=spec.controller_weights, **fov)
+                       planner_weights=spec.planner_weights, controller_weights=spec.controller_weights,
+                       sensing=split_stress(dict(spec.stress))[1], **fov)
 
 
 def drive_episode(env, driver, seed: int, on_obs: Optional[Callable] = None, command_sha256: bool = False) -> Dict:
@@ -65,6 +69,8 @@ def drive_episode(env, driver, seed: int, on_obs: Optional[Callable] = None, com
            "steps": steps}
     if digest is not None:
         out["command_sha256"] = digest.hexdigest()
+    if info.get("stress"):
+        out["stress"] = info["stress"]      # what the traffic stresses did (sim/stress.py report)
     return out
 
 
@@ -73,7 +79,10 @@ def run_episode(spec: EpisodeSpec) -> Dict:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from ..sim import make_env
 
-    env = make_env(spec.scenario, vehicles=spec.vehicles, time_limit_s=spec.time_limit_s, intent=spec.intent)
+    from .stress import split_stress
+
+    env = make_env(spec.scenario, vehicles=spec.vehicles, time_limit_s=spec.time_limit_s, intent=spec.intent,
+                   stress=split_stress(dict(spec.stress))[0])
     result = drive_episode(env, build_driver(spec), spec.seed)
     env.close()
     return result
@@ -106,7 +115,7 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
              memory_s: float = TRACK_MEMORY_S, time_limit_s: Optional[float] = None,
              planner_weights: Optional[str] = None, controller_weights: Optional[str] = None,
              fov_deg: Optional[float] = None, backend: str = "local", ray_address: Optional[str] = None,
-             intent: str = "signal") -> Dict:
+             intent: str = "signal", stress: Optional[Dict[str, float]] = None) -> Dict:
     """Run `episodes` seeds starting at `seed_start`; `workers` > 1 uses separate processes.
     backend "ray": the episodes run as Ray tasks (scaleout.ray_map; a local cluster of `workers`
     cores, or the cluster at ray_address), the record identical to the local backend's.
@@ -115,8 +124,12 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
     intent: what the other vehicles' turn_signal carries (sim.make_env: "signal" = their indicators,
     "oracle" = their route's turn, "none" = 0; recorded when not "signal").
     planner_weights / controller_weights: other files for the hierarchical policies (recorded
-    with their sha256 when given; checked by building one driver before any episode runs)."""
+    with their sha256 when given; checked by building one driver before any episode runs).
+    stress: {name: level} (evaluation.stress: traffic and sensing stresses), recorded as `stress`
+    when given, with the stalled-car results counted (`stalled_counts`) when it has `stalled`."""
     from tqdm import tqdm
+
+    from .stress import check_stress, stall_counts
 
     extra = run_conditions(scenario, sensor, time_limit_s, fov_deg, intent)   # FOV / intent checked before any episode
     if planner_weights or controller_weights:
@@ -129,7 +142,8 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
             if path:
                 extra[key] = {"path": str(path), "sha256": sha256_file(path)}
     specs = [EpisodeSpec(scenario, policy, seed_start + i, vehicles, sensor, memory_s, time_limit_s,
-                         planner_weights, controller_weights, extra.get("fov_deg"), intent) for i in range(episodes)]
+                         planner_weights, controller_weights, extra.get("fov_deg"), intent,
+                         tuple(check_stress(stress or {}).items())) for i in range(episodes)]
     bar = tqdm(total=len(specs), desc=f"{policy}@{scenario}", disable=not progress, unit="ep")
     details: List[Dict] = []
 
@@ -151,5 +165,9 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
         with ProcessPoolExecutor(max_workers=workers) as pool:
             _tick(pool.map(run_episode, specs, chunksize=max(1, len(specs) // (workers * 8))))
     bar.close()
+    if stress is not None:
+        extra["stress"] = check_stress(stress)
+        if "stalled" in stress:
+            extra["stalled_counts"] = stall_counts(details)
     return summarise(scenario, policy, seed_start, details, sensor=sensor, vehicles=vehicles, memory_s=memory_s,
                      **extra)
