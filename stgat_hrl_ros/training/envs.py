@@ -25,6 +25,7 @@ import numpy as np
 from ..core.control.tracker import ControllerStage
 from ..core.control.wcsac_controller import (
     CONTROLLER_ACT_DIM,
+    CONTROLLER_FIELDS,
     WCSACController,
     action_to_command,
     command_to_action,
@@ -34,7 +35,8 @@ from ..core.flat import FLAT_OBS_DIM, flat_state
 from ..core.frenet import FrenetFrame
 from ..core.perception.stage import PerceptionStage
 from ..core.planning.rule import PlannerStage
-from ..core.planning.sac_planner import PLANNER_ACT_DIM, SACPlanner
+from ..core.planning.lanes import lane_speed_gain
+from ..core.planning.sac_planner import PLANNER_ACT_DIM, PLANNER_FIELDS, SACPlanner
 from ..core.prediction.context import context_vector
 from ..core.prediction.stage import PredictionStage
 from ..core.risk import RiskStage
@@ -86,11 +88,12 @@ class ControllerEnv(gym.Env):
     def __init__(self, scenarios: Sequence[str] = ("roundabout",), context: str = "none", prediction: str = "cv",
                  sensor: str = "front", vehicles: Optional[int] = None, time_limit_s: Optional[float] = None,
                  perturb_plans: float = 0.0, stgat_weights=None,
-                 seed: int = 0):
+                 seed: int = 0, state_fields: Sequence[str] = CONTROLLER_FIELDS):
         self.world = _World(scenarios, prediction, sensor, vehicles, time_limit_s, stgat_weights)
         self.context = context
         self.perturb_plans = float(perturb_plans)
-        self.controller = WCSACController(None, context=context, latent_dim=self.world.latent_dim)
+        self.controller = WCSACController(None, context=context, latent_dim=self.world.latent_dim,
+                                          fields=state_fields)
         self.expert = ControllerStage("stanley")
         self.obs_dim = self.controller.obs_dim
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.obs_dim,), np.float32)
@@ -170,7 +173,8 @@ class PlannerEnv(gym.Env):
                  sensor: str = "front", vehicles: Optional[int] = None, time_limit_s: Optional[float] = None,
                  controller_policy=None, controller_context: str = "none",
                  period: int = 5, stgat_weights=None, seed: int = 0, terminal: Optional[Dict[str, float]] = None,
-                 lat_acc_max: float = 4.0, path_reward_overrides: Optional[Dict[str, float]] = None):
+                 lat_acc_max: float = 4.0, path_reward_overrides: Optional[Dict[str, float]] = None,
+                 state_fields: Sequence[str] = PLANNER_FIELDS):
         self.world = _World(scenarios, prediction, sensor, vehicles, time_limit_s, stgat_weights)
         self.context, self.controller_context, self.period = context, controller_context, period
         self.terminal_w = terminal or {"success": 10.0, "collision": 20.0, "timeout": 5.0}
@@ -178,10 +182,14 @@ class PlannerEnv(gym.Env):
         self.path_w = R.path_weights(path_reward_overrides)
         self.controller_policy = controller_policy
         ld = self.world.latent_dim
-        self.planner = SACPlanner(None, context=context, scenario=self.world.scenarios[0], period=period, latent_dim=ld)
+        self.planner = SACPlanner(None, context=context, scenario=self.world.scenarios[0], period=period, latent_dim=ld,
+                                  fields=state_fields)
+        self._field = {f: i for i, f in enumerate(self.planner.fields)}
         self.obs_dim = self.planner.obs_dim
         if controller_policy is not None:
-            self.controller = WCSACController(controller_policy, context=controller_context, latent_dim=ld)
+            fields = tuple(getattr(controller_policy, "meta", {}).get("state_fields") or CONTROLLER_FIELDS)
+            self.controller = WCSACController(controller_policy, context=controller_context, latent_dim=ld,
+                                              fields=fields)
         else:
             self.controller = ControllerStage("stanley")
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.obs_dim,), np.float32)
@@ -210,10 +218,14 @@ class PlannerEnv(gym.Env):
 
     def step(self, action):
         w, obs = self.world, self._obs
-        v_start = float(obs.ego[EGO["speed"]])
         plan0 = self.planner.step(obs.t, obs.ego, self._c_p, action=np.asarray(action, np.float64))
-        d_start = float(self.planner.last_obs[2]) * self.route.lane_width
+        W = self.route.lane_width
+        d_start = float(self.planner.last_obs[self._field["d"]]) * W
+        s_start = float(self.planner.last_obs[self._field["progress"]]) * max(self.planner.frame.length, 1.0)
         d_end, _ = self.planner.action_to_targets(action)
+        # r_lane2's speed gain: what the target lane allows against the current one (core.planning.lanes)
+        gain = lane_speed_gain(self.planner.frame, self._graph, s_start, W * round(d_start / W), W * round(d_end / W),
+                               W, self.planner.v_max)
         risk0 = w.risk.step(plan0, self._pred, obs.ego)
         fr = plan_frame(plan0)
         sum_D, sum_cost, n = 0.0, 0.0, 0
@@ -235,13 +247,13 @@ class PlannerEnv(gym.Env):
                 break
         self._obs = obs
         state = self.planner.state(obs.ego, self._c_p)
-        d_now, phi_now = float(state[2]) * self.route.lane_width, float(state[5])
+        d_now, phi_now = float(state[self._field["d"]]) * W, float(state[self._field["phi"]])
         lane_changed = abs(d_end - d_start) > 0.5 * self.route.lane_width
         self._t_since_change = 0.0 if lane_changed else self._t_since_change + n * 0.1
         reward, terms = R.planner_reward(
             self.terminal_w, outcome=outcome, lane_changed=lane_changed,
             kept_lane=abs(d_now) < 0.5 * self.route.lane_width, speed=float(obs.ego[EGO["speed"]]),
-            heading_error=phi_now, speed_gain=float(obs.ego[EGO["speed"]]) - v_start,
+            heading_error=phi_now, speed_gain=gain,
             plan_collides=risk0.conflict, plan_infeasible=R.plan_lateral_accel(plan0) > self.lat_acc_max,
             route_deviation=abs(float(plan0.d[-1])) if plan0.d is not None else 0.0,
             time_since_lane_change=self._t_since_change if not lane_changed else self._t_prev_change,

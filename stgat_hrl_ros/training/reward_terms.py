@@ -11,7 +11,8 @@ Interpretations (stgat_hrl_ros/training/README.md):
               |D| < 0.5 m, or the route's end.  impact_speed: ego speed at the collision.
               lateral_velocity: body-frame side-slip speed.
   planner     lane_changed: |d_end - d_start| > half a lane.  kept_lane: |d| < half a lane after
-              the step.  speed_gain: speed change over the step.  plan_collides: the risk module
+              the step.  speed_gain: the speed the target lane allows minus the current lane's at
+              decision time (core.planning.lanes.lane_speed_gain).  plan_collides: the risk module
               finds an overlap on the plan at decision time (RiskAssessment.conflict).
               plan_infeasible: the plan's lateral acceleration v * dyaw/dt exceeds `lat_acc_max`.
               route_deviation: |d| at the plan's end.  tracking_error: mean |D| over the step.
