@@ -1,18 +1,14 @@
 """ament_python / pip package for the GAT-HRL driving stack."""
 import glob
 import os
+import runpy
 
 from setuptools import find_packages, setup
 
-PACKAGE = "stgat_hrl_ros"
-NODES = [
-    "sim_bridge_node",
-    "perception_node",
-    "prediction_node",
-    "risk_node",
-    "planner_node",
-    "controller_node",
-]
+# the node list is config.py's (read without importing the package: nothing is installed yet)
+_CONFIG = runpy.run_path("stgat_hrl_ros/config.py")
+PACKAGE = _CONFIG["PACKAGE"]
+NODES = _CONFIG["NODES"]
 
 
 def _files(pattern: str) -> list:
@@ -58,6 +54,6 @@ setup(
             "stgat-hrl = stgat_hrl_ros.cli.main:main",
             "stgat-hrl-launch = stgat_hrl_ros.ros.launcher:main",
         ]
-        + [f"{n} = {PACKAGE}.ros.{n}:main" for n in NODES],
+        + [f"{n} = {PACKAGE}.ros.nodes.{n}:main" for n in NODES],
     },
 )

@@ -1,8 +1,7 @@
 """`stgat-hrl-launch`: start the six nodes as separate processes and run N episodes.
 
     stgat-hrl-launch --scenario roundabout --episodes 20 --seed-start 100000 --json out.json
-
-Each node runs as its own process (`python -m stgat_hrl_ros.ros.<node> --ros-args --params-file
+Each node runs as its own process (`python -m stgat_hrl_ros.ros.nodes.<node> --ros-args --params-file
 params/<scenario>.yaml --params-file <overrides>`), in its own session so that a terminal's
 Ctrl-C reaches only the launcher, which then stops the nodes: SIGINT to each process group,
 SIGKILL after a timeout, never by name. A stage node that dies is restarted (counted; more than
@@ -26,11 +25,8 @@ from typing import Dict, List, Optional, Sequence
 
 import yaml
 
-PACKAGE = "stgat_hrl_ros"
-STAGES = ("perception_node", "prediction_node", "planner_node", "risk_node", "controller_node")
-BRIDGE = "sim_bridge_node"
-NODES = STAGES + (BRIDGE,)
-CONTAINER = "stage_container"
+from ..config import BRIDGE_NODE, CONTAINER_NODE, NODES, PACKAGE, SCENARIOS, SENSORS, STAGE_NODES, share_dir
+from .transport import EXECUTORS
 
 # policy -> stage kinds (the same stages the in-process policy of that name chains)
 POLICY_PARAMS: Dict[str, Dict[str, Dict[str, object]]] = {
@@ -45,7 +41,7 @@ POLICY_PARAMS: Dict[str, Dict[str, Dict[str, object]]] = {
 
 def policy_params(policy: str, scenario: str) -> Dict[str, Dict[str, object]]:
     """Node parameters that make the graph run the in-process policy `policy`: the stage kinds,
-    and for the learned stack the weight files core.hrl.resolve_hrl picks for GatHrlStack (so the
+    and for the learned stack the weight files drivers.learned.resolve_hrl picks for GatHrlStack (so the
     graph can never run other files than the in-process evaluation)."""
     if policy not in POLICY_PARAMS:
         raise ValueError(f"policy {policy!r} has no node graph; available: {sorted(POLICY_PARAMS)}")
@@ -66,19 +62,6 @@ def policy_params(policy: str, scenario: str) -> Dict[str, Dict[str, object]]:
                                            "stall_s": STALL_S if policy == "gat-hrl" else 0.0}
         out["risk_node"]["motion_check"] = policy == "gat-hrl"
     return out
-
-
-def params_dir() -> Path:
-    """params/ of the installed package (ament index) when present, else of this source tree."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        p = Path(get_package_share_directory(PACKAGE)) / "params"
-        if p.is_dir():
-            return p
-    except Exception:  # noqa: BLE001 - not installed through colcon / no AMENT_PREFIX_PATH
-        pass
-    return Path(__file__).resolve().parents[2] / "params"
 
 
 def graph_env(base: Optional[Dict[str, str]] = None) -> Dict[str, str]:
@@ -118,9 +101,12 @@ class GraphLauncher:
                  max_restarts: int = 3, log_dir: Optional[str] = None, env: Optional[Dict[str, str]] = None,
                  verbose: bool = True, stop_timeout: float = 5.0, container: bool = False,
                  memory_s: Optional[float] = None, busy_poll_us: Optional[int] = None,
-                 fov_deg: Optional[float] = None):
+                 fov_deg: Optional[float] = None, executor: Optional[str] = None):
         if policy not in POLICY_PARAMS:
             raise ValueError(f"policy {policy!r} has no node graph; available: {sorted(POLICY_PARAMS)}")
+        if executor is not None and executor not in EXECUTORS:
+            raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
+        self.executor = executor
         self.scenario, self.episodes, self.seed_start = scenario, int(episodes), int(seed_start)
         self.json_path = str(Path(json_path).resolve()) if json_path else ""
         self.policy, self.vehicles, self.sensor, self.memory_s = policy, vehicles, sensor, memory_s
@@ -128,7 +114,7 @@ class GraphLauncher:
 
         # [deg] None: the parameter files' (90)
         self.fov_deg = None if fov_deg is None else check_front_fov(sensor, fov_deg)
-        scen = params_dir() / f"{scenario}.yaml"
+        scen = share_dir("params") / f"{scenario}.yaml"
         if not scen.is_file():
             raise FileNotFoundError(f"no parameter file for scenario {scenario!r}: {scen}")
         self.params_files = [str(scen)] + [str(Path(p).resolve()) for p in params_files]
@@ -139,15 +125,13 @@ class GraphLauncher:
         self.verbose = verbose
         self.stop_timeout = stop_timeout
         self.procs: Dict[str, subprocess.Popen] = {}
-        # container: the five stage nodes in one process (ros/container.py), the bridge apart
-        self.units = ((CONTAINER,) if container else STAGES)
-        # the stage nodes' busy_poll_us (ros/dataloop.py): off unless asked for -- it saved ~0.6 ms a
-        # frame in the container on a quiet host, nothing on a contended one, and costs the
-        # six-process layout 1.3-1.9 ms (README "Node graph")
+        # container: the five stage nodes in one process (ros/nodes/container.py), the bridge apart
+        self.units = ((CONTAINER_NODE,) if container else STAGE_NODES)
+        # the stage nodes' busy_poll_us (transport.EventLoop.busy_poll): off unless asked for
         if busy_poll_us is not None and busy_poll_us < 0:
             raise ValueError(f"busy_poll_us must be >= 0, got {busy_poll_us}")
         self.busy_poll_us = busy_poll_us
-        self.restarts: Dict[str, int] = {n: 0 for n in self.units + (BRIDGE,)}
+        self.restarts: Dict[str, int] = {n: 0 for n in self.units + (BRIDGE_NODE,)}
         self._tmp = tempfile.TemporaryDirectory(prefix="stgat_hrl_launch_")
         self._logs: List = []
 
@@ -160,20 +144,23 @@ class GraphLauncher:
         node_params: Dict[str, Dict[str, object]] = {n: {} for n in NODES}
         for node, kv in policy_params(self.policy, self.scenario).items():
             node_params[node].update(kv)
-        node_params[BRIDGE].update(scenario=self.scenario, episodes=self.episodes, seed_start=self.seed_start,
+        node_params[BRIDGE_NODE].update(scenario=self.scenario, episodes=self.episodes, seed_start=self.seed_start,
                                    results_json=self.json_path, policy=self.policy, sensor=self.sensor)
         if self.vehicles is not None:
-            node_params[BRIDGE]["vehicles"] = int(self.vehicles)
+            node_params[BRIDGE_NODE]["vehicles"] = int(self.vehicles)
         node_params["perception_node"]["sensor"] = self.sensor
         if self.busy_poll_us is not None:
-            for n in STAGES:
+            for n in STAGE_NODES:
                 node_params[n]["busy_poll_us"] = int(self.busy_poll_us)
+        if self.executor is not None:
+            for n in NODES:
+                node_params[n]["executor"] = self.executor
         if self.memory_s is not None:
             node_params["perception_node"]["memory_s"] = float(self.memory_s)
-            node_params[BRIDGE]["memory_s"] = float(self.memory_s)
+            node_params[BRIDGE_NODE]["memory_s"] = float(self.memory_s)
         if self.fov_deg is not None:
             node_params["perception_node"]["fov_deg"] = float(self.fov_deg)
-            node_params[BRIDGE]["fov_deg"] = float(self.fov_deg)   # recorded in the evaluation record
+            node_params[BRIDGE_NODE]["fov_deg"] = float(self.fov_deg)   # recorded in the evaluation record
         for node, kv in self.overrides.items():
             node_params.setdefault(node, {}).update(kv)
         doc = {n: {"ros__parameters": kv} for n, kv in node_params.items() if kv}
@@ -183,10 +170,10 @@ class GraphLauncher:
 
     # ---------------------------------------------------------------- processes
     def command(self, node: str, override: str) -> List[str]:
-        if node == CONTAINER:
-            cmd = [sys.executable, "-m", f"{PACKAGE}.ros.container", *STAGES, "--ros-args"]
+        if node == CONTAINER_NODE:
+            cmd = [sys.executable, "-m", f"{PACKAGE}.ros.nodes.container", *STAGE_NODES, "--ros-args"]
         else:
-            cmd = [sys.executable, "-m", f"{PACKAGE}.ros.{node}", "--ros-args"]
+            cmd = [sys.executable, "-m", f"{PACKAGE}.ros.nodes.{node}", "--ros-args"]
         for p in self.params_files + [override]:
             cmd += ["--params-file", p]
         return cmd
@@ -210,17 +197,17 @@ class GraphLauncher:
         try:
             for n in self.units:
                 self._start(n, override)
-            self._start(BRIDGE, override)
+            self._start(BRIDGE_NODE, override)
             self.say(f"started {', '.join(f'{n} (pid {p.pid})' for n, p in self.procs.items())}")
             while True:
                 time.sleep(0.2)
-                b = self.procs[BRIDGE].poll()
+                b = self.procs[BRIDGE_NODE].poll()
                 if b is not None:
                     rc = b
                     if b == 0:
                         self.say("episodes done")
                     else:
-                        self.say(f"{BRIDGE} exited with {b}: failure")
+                        self.say(f"{BRIDGE_NODE} exited with {b}: failure")
                     break
                 failed = False
                 for n in self.units:
@@ -270,17 +257,20 @@ def run_graph(scenario: str, policy: str, episodes: int, seed_start: int, json_p
               vehicles: Optional[int] = None, sensor: str = "front", params_files: Sequence[str] = (),
               overrides: Optional[Dict[str, Dict[str, object]]] = None, camera: bool = False,
               log_dir: Optional[str] = None, verbose: bool = True, max_restarts: int = 3,
-              container: bool = False, memory_s: Optional[float] = None, fov_deg: Optional[float] = None) -> dict:
+              container: bool = False, memory_s: Optional[float] = None, fov_deg: Optional[float] = None,
+              executor: Optional[str] = None) -> dict:
     """Run the evaluation through the node graph; returns the record the bridge wrote to json_path
     (the same record as the in-process `stgat_hrl_ros.evaluation.evaluate`). The camera is off
     by default (nothing consumes it in an evaluation). container: the five stage nodes share one
-    process (ros/container.py). Raises RuntimeError on failure."""
-    ov = {BRIDGE: {"camera_enabled": bool(camera)}}
+    process (ros/nodes/container.py). executor: the nodes' event loop (transport.EXECUTORS; None = the
+    parameter files'). Raises RuntimeError on failure."""
+    ov = {BRIDGE_NODE: {"camera_enabled": bool(camera)}}
     for n, kv in (overrides or {}).items():
         ov.setdefault(n, {}).update(kv)
     lau = GraphLauncher(scenario, episodes, seed_start, json_path, policy=policy, params_files=params_files,
                         vehicles=vehicles, sensor=sensor, overrides=ov, log_dir=log_dir, verbose=verbose,
-                        max_restarts=max_restarts, container=container, memory_s=memory_s, fov_deg=fov_deg)
+                        max_restarts=max_restarts, container=container, memory_s=memory_s, fov_deg=fov_deg,
+                        executor=executor)
     rc = lau.run()
     if rc != 0:
         raise RuntimeError(f"node graph run failed (exit {rc}); restarts: {lau.restarts}")
@@ -293,14 +283,14 @@ def run_graph(scenario: str, policy: str, episodes: int, seed_start: int, json_p
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="stgat-hrl-launch", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--scenario", required=True, choices=("roundabout", "fiveway"))
+    p.add_argument("--scenario", required=True, choices=SCENARIOS)
     p.add_argument("--episodes", type=int, default=1)
     p.add_argument("--seed-start", type=int, default=100_000)
     p.add_argument("--json", default="", help="evaluation record path (written atomically by the bridge)")
     p.add_argument("--policy", default="classical", choices=sorted(POLICY_PARAMS))
     p.add_argument("--params-file", action="append", default=[], help="extra ROS parameter file(s), applied last")
     p.add_argument("--vehicles", type=int, default=None)
-    p.add_argument("--sensor", default="front", choices=("front", "surround"))
+    p.add_argument("--sensor", default="front", choices=SENSORS)
     p.add_argument("--memory-s", type=float, default=None,
                    help="[s] perception track coasting (default: the parameter file's, 2.0; 0 = off)")
     p.add_argument("--fov-deg", type=float, default=None,
@@ -310,11 +300,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-restarts", type=int, default=3)
     p.add_argument("--log-dir", default=None, help="write each node's output to <dir>/<node>.log")
     p.add_argument("--container", action="store_true",
-                   help="run the five stage nodes in one process (ros/container.py); the bridge stays separate")
+                   help="run the five stage nodes in one process (ros/nodes/container.py); the bridge stays separate")
     p.add_argument("--busy-poll-us", type=int, default=None,
                    help="[us] stage nodes poll this long for the next frame before they block (keeps their "
                         "core awake; try 3000 with --container, which has a core to itself; default: the "
                         "parameter files' 0)")
+    p.add_argument("--executor", default=None, choices=EXECUTORS,
+                   help="every node's event loop: dataloop (ros/dataloop.py, the default) or rclpy (rclpy's "
+                        "SingleThreadedExecutor)")
     return p
 
 
@@ -323,17 +316,18 @@ def main(argv: Optional[List[str]] = None) -> int:
     if args.episodes < 1:
         print("--episodes must be >= 1", file=sys.stderr)
         return 2
-    ov: Dict[str, Dict[str, object]] = {BRIDGE: {}}
+    ov: Dict[str, Dict[str, object]] = {BRIDGE_NODE: {}}
     if args.mode:
-        ov[BRIDGE]["mode"] = args.mode
+        ov[BRIDGE_NODE]["mode"] = args.mode
     if args.no_camera:
-        ov[BRIDGE]["camera_enabled"] = False
+        ov[BRIDGE_NODE]["camera_enabled"] = False
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     try:
         lau = GraphLauncher(args.scenario, args.episodes, args.seed_start, args.json or None, policy=args.policy,
                             params_files=args.params_file, vehicles=args.vehicles, sensor=args.sensor, overrides=ov,
                             max_restarts=args.max_restarts, log_dir=args.log_dir, container=args.container,
-                            memory_s=args.memory_s, busy_poll_us=args.busy_poll_us, fov_deg=args.fov_deg)
+                            memory_s=args.memory_s, busy_poll_us=args.busy_poll_us, fov_deg=args.fov_deg,
+                            executor=args.executor)
     except ValueError as e:
         print(f"stgat-hrl-launch: {e}", file=sys.stderr)
         return 2

@@ -5,7 +5,7 @@ import time
 
 def node_cmd(module: str, *ros_args: str):
     """argv that runs one node module with ROS arguments."""
-    return [sys.executable, "-m", f"stgat_hrl_ros.ros.{module}", "--ros-args", *ros_args]
+    return [sys.executable, "-m", f"stgat_hrl_ros.ros.nodes.{module}", "--ros-args", *ros_args]
 
 
 def spin_until(node, pred, timeout: float, step: float = 0.02) -> bool:
@@ -21,19 +21,34 @@ def spin_until(node, pred, timeout: float, step: float = 0.02) -> bool:
 
 
 def command_digest(env, driver, seed: int):
-    """Drive one seeded episode in-process: (sha256 of the applied float64 commands, outcome,
-    sim time [s] rounded to 1 ms, steps) -- what the bridge records per seed."""
-    import hashlib
+    """Drive one seeded episode in-process (evaluation.runner.drive_episode, the loop the bridge
+    runs): (sha256 of the applied float64 commands, outcome, sim time [s] rounded to 1 ms, steps)
+    -- what the bridge records per seed."""
+    from stgat_hrl_ros.evaluation.runner import drive_episode
 
-    import numpy as np
+    d = drive_episode(env, driver, seed, command_sha256=True)
+    return d["command_sha256"], d["outcome"], d["sim_time_s"], d["steps"]
 
-    obs, info = env.reset(seed=seed)
-    driver.reset(info["route"], seed)
-    h, steps = hashlib.sha256(), 0
-    while True:
-        cmd = driver.act(obs)
-        h.update(np.ascontiguousarray(cmd, dtype=np.float64).tobytes())
-        obs, _, term, trunc, info = env.step(cmd)
-        steps += 1
-        if term or trunc:
-            return h.hexdigest(), info["outcome"], round(float(info["sim_time_s"]), 3), steps
+
+def launch_episode(tmp_path, scenario: str, seed: int, time_limit: float, *args: str, timeout: float = 240):
+    """`stgat-hrl-launch` for one episode of `seed` in `scenario` (time limit [s], no camera, node
+    logs in tmp_path/logs) with the extra `args`; the evaluation record it wrote. Fails with the
+    launcher's output and the logs' tails unless it exited 0."""
+    import json
+    import subprocess
+
+    from stgat_hrl_ros.ros.launcher import stop_process
+
+    over = tmp_path / "over.yaml"
+    over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {time_limit}\n")
+    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", scenario, "--episodes", "1",
+           "--seed-start", str(seed), "--json", str(tmp_path / "e.json"), "--params-file", str(over), "--no-camera",
+           "--log-dir", str(tmp_path / "logs"), *args]
+    p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        out, _ = p.communicate(timeout=timeout)
+    finally:
+        stop_process(p)
+    logs = {f.name: f.read_text()[-2000:] for f in (tmp_path / "logs").glob("*.log")}
+    assert p.returncode == 0, (out[-3000:], logs)
+    return json.loads((tmp_path / "e.json").read_text())

@@ -10,8 +10,8 @@ from stgat_hrl_ros.core.perception.features import FEATURE_FIELDS, Graph
 from stgat_hrl_ros.core.planning.trajectory import PlannedTrajectory
 from stgat_hrl_ros.core.risk import RiskAssessment
 from stgat_hrl_ros.core.types import CMD_FIELDS, EGO_FIELDS, OBJ_FIELDS, ConflictZone, Route
-from stgat_hrl_ros.ros import codec
-from stgat_hrl_ros.ros.codec import CodecError
+from stgat_hrl_ros.ros import codecs as codec
+from stgat_hrl_ros.ros.codecs import CodecError
 
 REPO = Path(__file__).resolve().parents[2]
 RNG = np.random.default_rng(0)

@@ -1,11 +1,11 @@
-"""common.LocalBus (the container's in-process delivery): a stage's value reaches the local
+"""localbus.LocalBus (the container's in-process delivery): a stage's value reaches the local
 subscribers as the same object, its DDS message is encoded only when it goes to DDS, and a
 bridge message fanned out to several nodes is decoded once per decoder."""
 from types import SimpleNamespace
 
 from rclpy.qos import DurabilityPolicy
 
-from stgat_hrl_ros.ros.common import LocalBus
+from stgat_hrl_ros.ros.localbus import LocalBus
 
 
 class _Pub:

@@ -4,7 +4,7 @@ import numpy as np
 from ros_helpers import node_cmd, spin_until  # noqa: E402
 
 from stgat_hrl_ros.core.types import EGO_FIELDS, OBJ_FIELDS
-from stgat_hrl_ros.ros import codec
+from stgat_hrl_ros.ros import codecs as codec
 
 
 def _ego():

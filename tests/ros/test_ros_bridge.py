@@ -5,10 +5,10 @@ the wall clock without waiting."""
 import json
 
 import numpy as np
-from ros_helpers import node_cmd, spin_until  # noqa: E402
+from ros_helpers import command_digest, node_cmd, spin_until  # noqa: E402
 
 from stgat_hrl_ros.core.types import EGO_FIELDS
-from stgat_hrl_ros.ros import codec
+from stgat_hrl_ros.ros import codecs as codec
 
 
 def _bridge(procs, tmp_path, *extra):
@@ -75,31 +75,20 @@ def test_real_time_bridge_steps_on_the_wall_clock(procs, rclpy_node, tmp_path):
 
 
 def _in_process_digest(scenario, seed, time_limit):
-    import hashlib
-
     from stgat_hrl_ros.drivers.classical import ClassicalStack
     from stgat_hrl_ros.sim import make_env
 
-    env = make_env(scenario, time_limit_s=time_limit)
-    drv = ClassicalStack(scenario=scenario)
-    obs, info = env.reset(seed=seed)
-    drv.reset(info["route"], seed)
-    h = hashlib.sha256()
-    while True:
-        cmd = drv.act(obs)
-        h.update(np.ascontiguousarray(cmd, dtype=np.float64).tobytes())
-        obs, _, term, trunc, info = env.step(cmd)
-        if term or trunc:
-            return h.hexdigest()
+    return command_digest(make_env(scenario, time_limit_s=time_limit), ClassicalStack(scenario=scenario), seed)[0]
 
 
 def test_stage_nodes_survive_a_bridge_restart(procs, tmp_path):
     """`ros2 run` style: the stage nodes keep running while the bridge is started twice; the
     second run (its clock starts again at 1 s) still reproduces the in-process episode."""
-    from stgat_hrl_ros.ros.launcher import STAGES, params_dir, stop_process
+    from stgat_hrl_ros.config import STAGE_NODES, share_dir
+    from stgat_hrl_ros.ros.launcher import stop_process
 
-    params = str(params_dir() / "fiveway.yaml")
-    for n in STAGES:
+    params = str(share_dir("params") / "fiveway.yaml")
+    for n in STAGE_NODES:
         procs(node_cmd(n, "--params-file", params))
     for run, seed in enumerate((21, 22)):
         out = tmp_path / f"run{run}.json"

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from stgat_hrl_ros.ros.launcher import NODES
+from stgat_hrl_ros.config import NODES
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -43,8 +43,9 @@ def test_installed_node_runs_and_reads_the_installed_schemas(install):
     pkg = install / "stgat_hrl_ros"
     site = next((pkg / "lib").glob("python3*/site-packages"))
     env = dict(os.environ, AMENT_PREFIX_PATH=str(pkg), PYTHONPATH=str(site))
-    r = subprocess.run([sys.executable, "-c", "from stgat_hrl_ros.ros import codec, launcher; "
-                        "print(codec.schema_dir()); print(launcher.params_dir()); print(codec.__file__)"],
+    r = subprocess.run([sys.executable, "-c", "from stgat_hrl_ros import config; from stgat_hrl_ros.ros import codecs; "
+                        "print(config.share_dir('msg_schemas')); print(config.share_dir('params')); "
+                        "print(codecs.__file__); codecs.load_schemas()"],
                        env=env, capture_output=True, text=True, timeout=60, cwd=str(install))
     assert r.returncode == 0, r.stderr
     schema_dir, params_dir, module = r.stdout.split()

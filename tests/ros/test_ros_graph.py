@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from ros_helpers import command_digest  # noqa: E402
 
-from stgat_hrl_ros.ros import codec
+from stgat_hrl_ros.ros import codecs as codec
 
 SCENARIO, SEEDS, VEHICLES, TIME_LIMIT = "roundabout", (3, 4), 20, 8.0
 PER_FRAME = ("/sim/ego/state", "/sim/objects", "/sim/ego/odometry", "/perception/graph",
@@ -54,8 +54,8 @@ def graph_run(tmp_path_factory, rclpy_node):
         while time.monotonic() < end and not pred():
             loop.spin_once(0.02)
     js = tmp / "graph.json"
-    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", SCENARIO, "--episodes", str(len(SEEDS)),
-           "--seed-start", str(SEEDS[0]), "--json", str(js), "--vehicles", str(VEHICLES), "--params-file", str(over),
+    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", SCENARIO, "--policy", "classical",
+           "--episodes", str(len(SEEDS)), "--seed-start", str(SEEDS[0]), "--json", str(js), "--vehicles", str(VEHICLES), "--params-file", str(over),
            "--log-dir", str(tmp / "logs")]
     p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:

@@ -11,7 +11,7 @@ import time
 
 from ros_helpers import command_digest, spin_until  # noqa: E402
 
-from stgat_hrl_ros.ros import codec
+from stgat_hrl_ros.ros import codecs as codec
 from stgat_hrl_ros.ros.launcher import stop_process
 
 
@@ -19,8 +19,8 @@ def _launch(tmp_path, episodes, time_limit):
     over = tmp_path / "over.yaml"
     over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {time_limit}\n"
                     "controller_node:\n  ros__parameters:\n    stale_timeout_s: 0.3\n    diagnostics_period_s: 0.3\n")
-    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", "fiveway", "--episodes", str(episodes),
-           "--seed-start", "11", "--json", str(tmp_path / "out.json"), "--params-file", str(over), "--no-camera",
+    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", "fiveway", "--policy", "classical",
+           "--episodes", str(episodes), "--seed-start", "11", "--json", str(tmp_path / "out.json"), "--params-file", str(over), "--no-camera",
            "--log-dir", str(tmp_path / "logs")]
     p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines = []
@@ -104,8 +104,8 @@ def test_container_layout_reproduces_the_in_process_episode(tmp_path, rclpy_node
     over = tmp_path / "over.yaml"
     # settle_s: a synchronous 6 s episode takes < 1 s of wall time; give the observer's discovery time
     over.write_text("sim_bridge_node:\n  ros__parameters:\n    time_limit_s: 6.0\n    settle_s: 3.0\n")
-    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", "fiveway", "--episodes", "1",
-           "--seed-start", "11", "--json", str(tmp_path / "c.json"), "--params-file", str(over), "--no-camera",
+    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", "fiveway", "--policy", "classical",
+           "--episodes", "1", "--seed-start", "11", "--json", str(tmp_path / "c.json"), "--params-file", str(over), "--no-camera",
            "--container", "--busy-poll-us", "3000"]   # polling the wait set must not change a bit
     p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines = []
@@ -128,12 +128,13 @@ def test_container_layout_reproduces_the_in_process_episode(tmp_path, rclpy_node
 
 _CLOCKS = """
 import rclpy
-from stgat_hrl_ros.ros.common import enable_local_bus
-from stgat_hrl_ros.ros.container import CONTAINABLE, _factories
+from stgat_hrl_ros.config import STAGE_NODES
+from stgat_hrl_ros.ros.nodes.container import _factories
+from stgat_hrl_ros.ros.transport import enable_local_bus
 from stgat_hrl_ros.ros.dataloop import data_loop
 rclpy.init(args=["x", "--ros-args", "-p", "use_sim_time:=true"])
 enable_local_bus()
-nodes = [_factories()[n]() for n in CONTAINABLE]
+nodes = [_factories()[n]() for n in STAGE_NODES]
 loop = data_loop()
 subs = [s for s in loop.subscriptions if s.topic_name == "/clock"]
 hidden = [s for n in nodes for s in n.subscriptions if s.topic_name == "/clock"]   # left to an executor
@@ -161,7 +162,8 @@ def test_busy_poll_option_reaches_every_stage_node_and_only_them(tmp_path):
     import pytest
     import yaml
 
-    from stgat_hrl_ros.ros.launcher import STAGES, GraphLauncher
+    from stgat_hrl_ros.config import STAGE_NODES as STAGES
+    from stgat_hrl_ros.ros.launcher import GraphLauncher
 
     def params(**kw):
         lau = GraphLauncher("roundabout", 1, 0, str(tmp_path / "x.json"), verbose=False, **kw)

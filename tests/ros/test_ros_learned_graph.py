@@ -63,7 +63,7 @@ def test_gat_hrl_graph_reproduces_the_in_process_episode(tmp_path, scenario, see
 def test_learned_node_refuses_corrupt_weights_naming_the_parameter(tmp_path, node, kind, param):
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a torch file")
-    r = subprocess.run([sys.executable, "-m", f"stgat_hrl_ros.ros.{node}", "--ros-args", "-p", f"kind:={kind}",
+    r = subprocess.run([sys.executable, "-m", f"stgat_hrl_ros.ros.nodes.{node}", "--ros-args", "-p", f"kind:={kind}",
                         "-p", f"{param}:={bad}"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2, r.stdout + r.stderr
     assert param in r.stderr and "not a loadable weights file" in r.stderr

@@ -4,7 +4,7 @@ import subprocess
 import pytest
 from ros_helpers import node_cmd  # noqa: E402
 
-from stgat_hrl_ros.ros.launcher import params_dir
+from stgat_hrl_ros.config import share_dir
 
 
 def _run(module, *ros_args, timeout=60):
@@ -37,16 +37,16 @@ def test_stall_breaker_without_the_aeb_is_refused():
 def test_bad_value_in_params_file_is_refused(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("risk_node:\n  ros__parameters:\n    risk.d_floor_m: 0.0\n")
-    rc, out = _run("risk_node", "--params-file", str(params_dir() / "roundabout.yaml"), "--params-file", str(bad))
+    rc, out = _run("risk_node", "--params-file", str(share_dir("params") / "roundabout.yaml"), "--params-file", str(bad))
     assert rc == 2 and "invalid parameter 'risk.d_floor_m'" in out, out
 
 
 def test_parameter_descriptors_have_ranges_and_descriptions():
     import rclpy
 
-    from stgat_hrl_ros.ros.planner_node import PlannerNode
+    from stgat_hrl_ros.ros.nodes.planner_node import PlannerNode
 
-    rclpy.init(args=["--ros-args", "--params-file", str(params_dir() / "fiveway.yaml")])
+    rclpy.init(args=["--ros-args", "--params-file", str(share_dir("params") / "fiveway.yaml")])
     try:
         node = PlannerNode()
         d = node.describe_parameters(["period", "kind", "rule.horizon"])

@@ -9,24 +9,88 @@ publish frame k, wait for the command stamped k (`command_timeout_s` -> core.typ
 counted as sync_timeouts), then step. mode = real_time: step every env.dt / real_time_factor of
 wall time with the newest command (safe command when none arrived for `command_timeout_s`).
 
-Runs `episodes` episodes with seeds seed_start, seed_start + 1, ... and writes the same record as
-`stgat-hrl evaluate` (stgat_hrl_ros.evaluation.summarise) atomically to `results_json`, then exits 0.
+Runs `episodes` episodes with seeds seed_start, seed_start + 1, ... through the evaluation runner
+(evaluation.runner.drive_episode, with the graph as its driver: GraphDriver) and writes the same
+record as `stgat-hrl evaluate` (evaluation.records.summarise, run_conditions) atomically to
+`results_json`, plus `mode` and `graph` (per-seed command_sha256 among it), then exits 0.
 """
 from __future__ import annotations
 
-import hashlib
 import sys
 import time
 from typing import Dict, List, Optional
 
 import numpy as np
 
-from ..core.perception.sensor import TRACK_MEMORY_S
-from ..core.types import safe_command
-from . import codec
-from .codec import CodecError
-from .common import STAGE_NODES, Diagnostics, all_matched, create_publisher, declare, declare_busy_poll, run_node
-from .dataloop import LoopNode, data_loop
+from ...config import SCENARIOS, STAGE_NODES
+from ...core.perception.sensor import TRACK_MEMORY_S
+from ...core.types import safe_command
+from ..codecs.control import decode_command
+from ..codecs.primitives import NS_PER_S, header_ns, seconds_to_ns
+from ..codecs.schema import CodecError, schema, takes_raw
+from ..codecs.sim import (
+    encode_clock,
+    encode_ego_state,
+    encode_image,
+    encode_objects,
+    encode_odometry,
+    encode_route,
+    encode_status,
+)
+from ..diagnostics import Diagnostics, all_matched
+from ..node import declare_event_loop, run_node
+from ..params import ParameterError, declare
+from ..transport import LoopNode, create_publisher, event_loop
+
+
+class GraphDriver:
+    """The node graph as the driver of evaluation.runner.drive_episode: reset(route, seed) publishes
+    the episode's latched route, act(obs) publishes frame `obs` and returns the command the graph
+    sends for it (synchronous mode: waits for it; real_time: the newest at the end of the tick).
+    With the bridge's latency_baseline, `shadow` -- the in-process driver of the recorded policy,
+    built by the runner -- is timed on each frame just before the frame is published, and frames
+    where its command differs from the graph's are counted."""
+
+    def __init__(self, bridge: "SimBridgeNode"):
+        self.bridge = bridge
+        self.shadow = None
+        self.shadow_ms: List[float] = []            # in-process act() per frame [ms]
+        self.shadow_mismatches = 0                  # frames whose in-process command != the graph's
+        self.tick = 0.0
+
+    def reset(self, route, seed: int) -> None:
+        b = self.bridge
+        b.publish_route(route, seed)
+        if b.latency_log and b.latency_baseline:
+            from ...evaluation.runner import EpisodeSpec, build_driver
+
+            self.shadow = build_driver(EpisodeSpec(b.scenario, b.policy, seed, sensor=b.sensor, memory_s=b.memory_s,
+                                                   fov_deg=b.fov_deg or None))
+            self.shadow.reset(route, seed)
+        self.tick = time.monotonic()
+
+    def _time_shadow(self, obs) -> Optional[np.ndarray]:
+        if self.shadow is None:
+            return None
+        t0 = time.perf_counter()
+        cmd = self.shadow.act(obs)
+        self.shadow_ms.append((time.perf_counter() - t0) * 1e3)
+        return np.asarray(cmd, dtype=np.float64)
+
+    def act(self, obs) -> np.ndarray:
+        b = self.bridge
+        stamp = b.stamp(obs)
+        shadow_cmd = self._time_shadow(obs)
+        b.publish_frame(stamp, obs)
+        if b.mode == "synchronous":
+            cmd = b.command_sync(stamp)
+        else:
+            self.tick += b.dt / b.real_time_factor
+            cmd = b.command_real_time(stamp, self.tick)
+        if shadow_cmd is not None and not np.array_equal(shadow_cmd, cmd):
+            self.shadow_mismatches += 1
+        b.commands = {s: c for s, c in b.commands.items() if s > stamp}
+        return cmd
 
 
 class SimBridgeNode(LoopNode):
@@ -34,10 +98,9 @@ class SimBridgeNode(LoopNode):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        from ..sim import SCENARIOS
-
+        declare_event_loop(self)
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
-        self.scenario = p("scenario", "roundabout", "scenario to run", choices=SCENARIOS)
+        self.scenario = p("scenario", SCENARIOS[0], "scenario to run", choices=SCENARIOS)
         self.vehicles = p("vehicles", -1, "concurrent background vehicles (-1 = the scenario's default)", lo=-1,
                           hi=500)
         self.time_limit_s = p("time_limit_s", 0.0, "[s] episode time limit (0 = the scenario's default)",
@@ -62,7 +125,9 @@ class SimBridgeNode(LoopNode):
         self.camera_downsample = p("camera_downsample", 2, "publish every N-th pixel row/column (640x480 / 2 = 320x240, "
                                    "small enough for Fast DDS shared memory)", lo=1, hi=16)
         self.results_json = p("results_json", "", "path of the evaluation record ('' = do not write)")
-        self.policy = p("policy", "classical", "policy name recorded in the evaluation record")
+        # the stage nodes' own defaults are the classical stages; params/*.yaml and the launcher set the policy
+        self.policy = p("policy", "classical", "policy name recorded in the evaluation record (and the "
+                        "in-process driver of latency_baseline)")
         self.sensor = p("sensor", "front", "sensor name recorded in the evaluation record")
         self.memory_s = p("memory_s", TRACK_MEMORY_S, "[s] perception track memory recorded in the evaluation record",
                           lo=0.0, hi=60.0)
@@ -73,18 +138,22 @@ class SimBridgeNode(LoopNode):
                                   "with latency_log: also time the `policy` stack called in-process on each frame, "
                                   "just before the frame is published (same inputs, same machine load; bench graph)")
         period = p("diagnostics_period_s", 1.0, "[s] wall-clock period of /diagnostics", lo=0.05, hi=60.0)
-        declare_busy_poll(self)
         self.require_nodes = [n for n in self.require_nodes if n]
+        from ...evaluation.runner import run_conditions
 
-        from ..sim import make_env
+        try:   # what the record says about the run: a given FOV is checked against the sensor here
+            self.conditions = run_conditions(self.scenario, self.sensor, self.time_limit_s or None,
+                                             self.fov_deg or None)
+        except ValueError as e:
+            raise ParameterError("fov_deg", str(e)) from None
+
+        from ...sim import make_env
 
         try:
             self.env = make_env(self.scenario, vehicles=None if self.vehicles < 0 else self.vehicles,
                                 time_limit_s=self.time_limit_s or None,
                                 render_mode="rgb_array" if self.camera_enabled else None)
         except ValueError as e:
-            from .common import ParameterError
-
             raise ParameterError("scenario", str(e)) from None
         self.dt = float(self.env.dt)
 
@@ -99,14 +168,13 @@ class SimBridgeNode(LoopNode):
         self.pub_route_info = pub("/sim/ego/route_info")
         self.pub_status = pub("/sim/status")
         self.pub_image = pub("/sim/camera/image")
-        sch = codec.schema("/control/command")
-        # frame path: taken by the data loop, not an executor (ros/dataloop.py)
-        self.sub_cmd = data_loop().subscribe(self, sch.msg_class(), sch.topic, self._on_command, sch.qos_profile(),
-                                             raw=codec.takes_raw(sch))
-        dsch = codec.schema("/diagnostics")
+        sch = schema("/control/command")
+        self.sub_cmd = event_loop().subscribe(self, sch.msg_class(), sch.topic, self._on_command, sch.qos_profile(),
+                                              raw=takes_raw(sch))
+        dsch = schema("/diagnostics")
         self.peer_ready: Dict[str, bool] = {}
         self.peer_values: Dict[str, Dict[str, str]] = {}
-        self.sub_diag = data_loop().subscribe(self, dsch.msg_class(), dsch.topic, self._on_diag, dsch.qos_profile())
+        self.sub_diag = event_loop().subscribe(self, dsch.msg_class(), dsch.topic, self._on_diag, dsch.qos_profile())
         self.diag.set_ready_fn(lambda: all_matched([self.sub_cmd], [self.pub_state, self.pub_objects]))
 
         self.commands: Dict[int, np.ndarray] = {}
@@ -114,22 +182,22 @@ class SimBridgeNode(LoopNode):
         self.latest_cmd: Optional[tuple] = None     # (stamp_ns, cmd, wall time)
         self.published_at: Dict[int, float] = {}
         self.latencies_ms: List[float] = []
-        self.baseline_ms: List[float] = []          # latency_baseline: in-process act() per frame [ms]
-        self.baseline_mismatches = 0                # frames whose in-process command != the graph's
-        self._baseline = None
+        self.base_ns = NS_PER_S                     # run-clock stamp of the current episode's t = 0
+        self.episode, self.seed, self.done = 0, self.seed_start, 0   # the current episode, episodes finished
+        self.obs = None                             # the env's latest observation
 
     # ---------------------------------------------------------------- callbacks
     def _on_command(self, msg) -> None:
         now = time.perf_counter()
-        sch = codec.schema("/control/command")
+        sch = schema("/control/command")
         try:
             if isinstance(msg, bytes):
                 msg = sch.from_cdr(msg)
-            cmd = codec.decode_command(msg)
+            cmd = decode_command(msg)
         except CodecError as e:
             self.diag.reject(sch.topic, e)
             return
-        s = codec.header_ns(msg)
+        s = header_ns(msg)
         self.commands[s] = cmd
         self.cmd_arrival[s] = now
         self.latest_cmd = (s, cmd, time.monotonic())
@@ -151,7 +219,7 @@ class SimBridgeNode(LoopNode):
             rem = end - time.monotonic()
             if rem <= 0:
                 return
-            data_loop().spin_once(timeout_sec=min(rem, 0.05))
+            event_loop().spin_once(timeout_sec=min(rem, 0.05))
 
     def _wait_ready(self) -> bool:
         deadline = time.monotonic() + self.startup_timeout_s
@@ -168,38 +236,41 @@ class SimBridgeNode(LoopNode):
                 self.get_logger().error(f"stage nodes not ready after {self.startup_timeout_s} s: {missing}"
                                         f"{'' if own else ' (no /control/command publisher)'}")
                 return False
-            data_loop().spin_once(timeout_sec=0.05)
+            event_loop().spin_once(timeout_sec=0.05)
 
-    def _time_baseline(self, obs) -> Optional[np.ndarray]:
-        """latency_baseline: the in-process stack's act(obs) on this frame, timed [ms]; its command
-        (the graph must send the same one: counted if not)."""
-        if self._baseline is None:
-            return None
-        t0 = time.perf_counter()
-        cmd = self._baseline.act(obs)
-        self.baseline_ms.append((time.perf_counter() - t0) * 1e3)
-        return np.asarray(cmd, dtype=np.float64)
+    def stamp(self, obs) -> int:
+        """The run-clock stamp [ns] of an observation of the current episode."""
+        return self.base_ns + seconds_to_ns(obs.t)
 
-    def _publish_frame(self, stamp_ns: int, obs, episode: int, seed: int, done: int) -> None:
-        m_obj = codec.encode_objects(stamp_ns, obs.objects, cdr=True)
-        m_state = codec.encode_ego_state(stamp_ns, obs.t, obs.frame, episode, obs.ego, cdr=True)
+    def publish_route(self, route, seed: int) -> None:
+        """The episode's latched route pair, stamped with its first frame (self.obs: the reset's)."""
+        path, rinfo = encode_route(self.stamp(self.obs), route, episode=self.episode, seed=seed)
+        self.pub_route.publish(path)
+        self.pub_route_info.publish(rinfo)
+        self.diag.values.update(episode=str(self.episode), seed=str(seed))
+
+    def publish_frame(self, stamp_ns: int, obs) -> None:
+        episode, seed, done = self.episode, self.seed, self.done
+        m_obj = encode_objects(stamp_ns, obs.objects, cdr=True)
+        m_state = encode_ego_state(stamp_ns, obs.t, obs.frame, episode, obs.ego, cdr=True)
         self.published_at[stamp_ns] = time.perf_counter()
         self.pub_objects.publish(m_obj)
         self.pub_state.publish(m_state)
-        # /clock after the two topics the pipeline starts from: every node's loop would
-        # otherwise wake for the clock first (one wait-set round) before it can take the frame. Nothing in the data path reads a node clock (stamps are copied
-        # from the inputs); the clock reaches k within the same frame.
-        self.pub_clock.publish(codec.encode_clock(stamp_ns))
-        self.pub_odom.publish(codec.encode_odometry(stamp_ns, obs.ego))
-        self.pub_status.publish(codec.encode_status(stamp_ns, episode, seed, obs.frame, obs.t, None, done,
-                                                    self.episodes, self.diag.counters["sync_timeouts"]))
+        # /clock after the two topics the pipeline starts from: every node's loop would otherwise
+        # wake for the clock first (one wait-set round) before it can take the frame. Nothing in the
+        # data path reads a node clock (stamps are copied from the inputs); the clock reaches k
+        # within the same frame.
+        self.pub_clock.publish(encode_clock(stamp_ns))
+        self.pub_odom.publish(encode_odometry(stamp_ns, obs.ego))
+        self.pub_status.publish(encode_status(stamp_ns, episode, seed, obs.frame, obs.t, None, done,
+                                              self.episodes, self.diag.counters["sync_timeouts"]))
         if self.camera_enabled and obs.frame % self.camera_period == 0:
             img = self.env.render()
             if img is not None:
                 k = self.camera_downsample
-                self.pub_image.publish(codec.encode_image(stamp_ns, img[::k, ::k] if k > 1 else img))
+                self.pub_image.publish(encode_image(stamp_ns, img[::k, ::k] if k > 1 else img))
 
-    def _command_sync(self, stamp_ns: int) -> np.ndarray:
+    def command_sync(self, stamp_ns: int) -> np.ndarray:
         deadline = time.monotonic() + self.command_timeout_s
         while stamp_ns not in self.commands:
             rem = deadline - time.monotonic()
@@ -209,10 +280,10 @@ class SimBridgeNode(LoopNode):
                 self.get_logger().warning(f"no command for frame stamp {stamp_ns} within "
                                           f"{self.command_timeout_s} s: safe command", throttle_duration_sec=1.0)
                 return safe_command()
-            data_loop().spin_once(timeout_sec=min(rem, 0.05))
+            event_loop().spin_once(timeout_sec=min(rem, 0.05))
         return self.commands.pop(stamp_ns)
 
-    def _command_real_time(self, stamp_ns: int, tick_end: float) -> np.ndarray:
+    def command_real_time(self, stamp_ns: int, tick_end: float) -> np.ndarray:
         self._spin_until(tick_end)
         if stamp_ns in self.commands:
             return self.commands.pop(stamp_ns)
@@ -226,82 +297,52 @@ class SimBridgeNode(LoopNode):
             rem = t_end - time.monotonic()
             if rem <= 0:
                 return
-            data_loop().spin_once(timeout_sec=min(rem, 0.05))
+            event_loop().spin_once(timeout_sec=min(rem, 0.05))
 
     # ---------------------------------------------------------------- the run
+    def _on_obs(self, obs, info) -> None:
+        """drive_episode's observer: every observation of the env (the reset's, then each step's)."""
+        self.obs = obs
+        self.diag.values["frame"] = str(obs.frame)
+
     def run(self) -> int:
-        from ..core.files import atomic_write_json
-        from ..evaluation.records import summarise
+        from ...core.files import atomic_write_json
+        from ...evaluation.records import summarise
+        from ...evaluation.runner import drive_episode
 
         log = self.get_logger()
         if not self._wait_ready():
             return 1
         log.info(f"{self.scenario}: {self.episodes} episode(s) from seed {self.seed_start}, mode {self.mode}")
-        base_ns = codec.NS_PER_S
+        driver = GraphDriver(self)
         details: List[dict] = []
         digests: Dict[str, str] = {}
-        period = self.dt / self.real_time_factor
+        self.base_ns = NS_PER_S
         for e in range(self.episodes):
-            seed = self.seed_start + e
-            obs, info = self.env.reset(seed=seed)
-            stamp = base_ns + codec.seconds_to_ns(obs.t)
-            path, rinfo = codec.encode_route(stamp, info["route"], episode=e, seed=seed)
-            self.pub_route.publish(path)
-            self.pub_route_info.publish(rinfo)
-            self.diag.values.update(episode=str(e), seed=str(seed))
-            if self.latency_log and self.latency_baseline:
-                from ..drivers.registry import make_driver
-
-                fov = {"fov_deg": self.fov_deg} if self.fov_deg else {}
-                self._baseline = make_driver(self.policy, self.scenario, self.sensor, self.memory_s, **fov)
-                self._baseline.reset(info["route"], seed)
-            steps = 0
-            digest = hashlib.sha256()
-            tick = time.monotonic()
-            while True:
-                stamp = base_ns + codec.seconds_to_ns(obs.t)
-                base_cmd = self._time_baseline(obs)
-                self._publish_frame(stamp, obs, e, seed, len(details))
-                if self.mode == "synchronous":
-                    cmd = self._command_sync(stamp)
-                else:
-                    tick += period
-                    cmd = self._command_real_time(stamp, tick)
-                if base_cmd is not None and not np.array_equal(base_cmd, cmd):
-                    self.baseline_mismatches += 1
-                self.commands = {s: c for s, c in self.commands.items() if s > stamp}
-                digest.update(np.ascontiguousarray(cmd, dtype=np.float64).tobytes())
-                obs, _, terminated, truncated, info = self.env.step(cmd)
-                steps += 1
-                self.diag.values["frame"] = str(obs.frame)
-                if terminated or truncated:
-                    break
-            outcome, sim_time = info["outcome"], float(info["sim_time_s"])
-            end_stamp = base_ns + codec.seconds_to_ns(obs.t)
-            self.pub_clock.publish(codec.encode_clock(end_stamp))
-            self.pub_status.publish(codec.encode_status(end_stamp, e, seed, obs.frame, obs.t, outcome,
-                                                        len(details) + 1, self.episodes,
-                                                        self.diag.counters["sync_timeouts"]))
-            digests[str(seed)] = digest.hexdigest()
-            details.append({"seed": seed, "outcome": outcome, "sim_time_s": round(sim_time, 3), "steps": steps})
+            self.episode, self.seed, self.done = e, self.seed_start + e, len(details)
+            d = drive_episode(self.env, driver, self.seed, on_obs=self._on_obs, command_sha256=True)
+            digests[str(self.seed)] = d.pop("command_sha256")
+            obs = self.obs
+            end_stamp = self.stamp(obs)
+            self.pub_clock.publish(encode_clock(end_stamp))
+            self.pub_status.publish(encode_status(end_stamp, e, self.seed, obs.frame, obs.t, d["outcome"],
+                                                  len(details) + 1, self.episodes,
+                                                  self.diag.counters["sync_timeouts"]))
+            details.append(d)
             self.diag.count("episodes_done")
-            succ = sum(d["outcome"] == "success" for d in details) / len(details)
-            log.info(f"[episode {e + 1}/{self.episodes}] seed {seed}: {outcome} after {sim_time:.1f} s "
-                     f"({steps} frames); success so far {100 * succ:.1f} %; "
+            succ = sum(x["outcome"] == "success" for x in details) / len(details)
+            log.info(f"[episode {e + 1}/{self.episodes}] seed {self.seed}: {d['outcome']} after "
+                     f"{d['sim_time_s']:.1f} s ({d['steps']} frames); success so far {100 * succ:.1f} %; "
                      f"sync timeouts {self.diag.counters['sync_timeouts']}")
-            base_ns = end_stamp + codec.NS_PER_S
+            self.base_ns = end_stamp + NS_PER_S
         self._spin_for(1.2)  # deliver the final status; collect the nodes' last 1 Hz diagnostics
         self.diag.publish()
         peers = {n: {k: int(v) for k, v in vals.items() if k in ("frames", "rejected_total", "stage_errors",
                                                                   "stale_brakes") and v.lstrip("-").isdigit()}
                  for n, vals in sorted(self.peer_values.items())}
-        # a time limit / camera FOV is recorded only when one was given, as in the in-process record
-        given = {"time_limit_s": self.time_limit_s} if self.time_limit_s else {}
-        if self.fov_deg:
-            given["fov_deg"] = self.fov_deg
         rec = summarise(self.scenario, self.policy, self.seed_start, details, sensor=self.sensor,
                         memory_s=self.memory_s, vehicles=None if self.vehicles < 0 else self.vehicles, mode=self.mode,
-                        **given,
+                        **self.conditions,
                         graph={"sync_timeouts": self.diag.counters["sync_timeouts"],
                                "late_commands": self.diag.counters["late_commands"],
                                "rejected_commands": self.diag.counters["rejected_total"],
@@ -316,8 +357,8 @@ class SimBridgeNode(LoopNode):
             log.info(f"wrote {self.results_json}")
         if self.latency_log:
             atomic_write_json(self.latency_log, {"latency_ms": self.latencies_ms, "vehicles": self.vehicles,
-                                                 "scenario": self.scenario, "in_process_ms": self.baseline_ms,
-                                                 "in_process_mismatches": self.baseline_mismatches})
+                                                 "scenario": self.scenario, "in_process_ms": driver.shadow_ms,
+                                                 "in_process_mismatches": driver.shadow_mismatches})
         return 0
 
 

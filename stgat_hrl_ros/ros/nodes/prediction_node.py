@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import sys
 
-from . import codec
-from .common import PipelineNode, build_stage, declare, run_node
+from ..codecs.perception import decode_graph
+from ..codecs.prediction import encode_markers, encode_prediction
+from ..node import PipelineNode, run_node
+from ..params import build_stage, declare, weights_file
 
 
 class PredictionNode(PipelineNode):
@@ -16,21 +18,22 @@ class PredictionNode(PipelineNode):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        from ..core.prediction.stage import PredictionStage
-        from ..core.types import T_F
+        from ...core.prediction.stage import PredictionStage
+        from ...core.types import T_F
 
         kind = declare(self, "kind", "cv", "predictor", choices=PredictionStage.KINDS)
         T_f = declare(self, "T_f", T_F, "[frames] prediction horizon", lo=1, hi=500)
-        weights = declare(self, "weights", "", "ST-GAT weights file ('' = packaged default)")
+        weights = weights_file(declare(self, "weights", "", "ST-GAT weights file ('' = packaged default; a bare "
+                                       "name = that file of the package's weights/)"))
         self.marker_period = declare(self, "marker_period", 5, "[frames] markers every N frames (0 = off)",
                                      lo=0, hi=100000)
-        self.stage = build_stage("kind", lambda: PredictionStage(kind, T_f=T_f, weights=weights or None))
+        self.stage = build_stage("kind", lambda: PredictionStage(kind, T_f=T_f, weights=weights))
         self.last_t = None
         self.k = 0
         self.pub_traj = self.publisher("/prediction/trajectories")
         self.pub_latent = self.publisher("/prediction/latent")
         self.pub_markers = self.publisher("/prediction/markers", data=False)
-        self.subscribe("/perception/graph", codec.decode_graph, self.on_graph)
+        self.subscribe("/perception/graph", decode_graph, self.on_graph)
 
     def on_graph(self, stamp_ns: int, graph) -> None:
         if self.last_t is not None and graph.t <= self.last_t:  # episode-local time restarted: new episode
@@ -45,14 +48,14 @@ class PredictionNode(PipelineNode):
 
         def encoded(i: int):
             if not msgs:
-                msgs.extend(codec.encode_prediction(stamp_ns, pred, cdr=True))
+                msgs.extend(encode_prediction(stamp_ns, pred, cdr=True))
             return msgs[i]
 
         self.pub_traj.publish_value(stamp_ns, pred, lambda s, _p: encoded(0))
         self.pub_latent.publish_value(stamp_ns, pred.latent, lambda s, _lat: encoded(1))
         self.diag.count("frames")
         if self.marker_period and self.k % self.marker_period == 0 and self.pub_markers.get_subscription_count() > 0:
-            self.pub_markers.publish(codec.encode_markers(stamp_ns, pred))
+            self.pub_markers.publish(encode_markers(stamp_ns, pred))
         self.k += 1
 
 

@@ -1,7 +1,7 @@
 """risk_node: /planning/trajectory/points + /prediction/trajectories + /sim/ego/state + /perception/graph
 -> /risk/assessment.
 
-Ego plan vs predicted neighbour boxes over the horizon (paper III-B, core.stack.RiskStage); with
+Ego plan vs predicted neighbour boxes over the horizon (paper III-B, core.risk.RiskStage); with
 motion_check the graph gives the constant-velocity boxes of the AEB check
 (RiskAssessment.motion_conflict_time), and only then is /perception/graph subscribed.
 """
@@ -9,8 +9,15 @@ from __future__ import annotations
 
 import sys
 
-from . import codec
-from .common import FrameSync, PipelineNode, PlanCache, build_stage, declare, declare_dataclass, run_node
+from ..codecs.perception import decode_graph
+from ..codecs.planning import PlanCache
+from ..codecs.prediction import decode_prediction
+from ..codecs.records import as_cdr
+from ..codecs.risk import encode_risk
+from ..codecs.sim import decode_ego_state
+from ..framesync import FrameSync
+from ..node import PipelineNode, run_node
+from ..params import build_stage, declare, declare_dataclass
 
 
 class RiskNode(PipelineNode):
@@ -18,8 +25,8 @@ class RiskNode(PipelineNode):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        from ..core.risk import RiskParams, RiskStage
-        from ..core.types import T_F
+        from ...core.risk import RiskParams, RiskStage
+        from ...core.types import T_F
 
         T_f = declare(self, "T_f", T_F, "[frames] horizon checked (= the predictor's T_f)", lo=1, hi=500)
         params = declare_dataclass(self, "risk", RiskParams, "risk penalty", positive=("d_floor_m", "dt"))
@@ -31,14 +38,14 @@ class RiskNode(PipelineNode):
         # the graph (its constant-velocity boxes) is only the AEB's: without it, not waited for
         self.sync = FrameSync(("ego", "plan", "pred") + (("graph",) if motion else ()), self.on_frame,
                               on_rewind=self._rewind)
-        self.subscribe("/sim/ego/state", codec.decode_ego_state, lambda s, v: self.sync.put("ego", v.stamp_ns, v))
+        self.subscribe("/sim/ego/state", decode_ego_state, lambda s, v: self.sync.put("ego", v.stamp_ns, v))
         self.subscribe("/planning/trajectory/points", PlanCache().decode,
                        lambda s, v: self.sync.put("plan", s, v))
         # validated on arrival; Prediction.t is set to the frame's exact time when the frame fires
-        self.subscribe("/prediction/trajectories", lambda m: codec.decode_prediction(m, t=0.0),
+        self.subscribe("/prediction/trajectories", lambda m: decode_prediction(m, t=0.0),
                        lambda s, v: self.sync.put("pred", s, v))
         if motion:
-            self.subscribe("/perception/graph", codec.decode_graph,
+            self.subscribe("/perception/graph", decode_graph,
                            lambda s, v: self.sync.put("graph", s, v))
 
     def _rewind(self) -> None:
@@ -54,7 +61,7 @@ class RiskNode(PipelineNode):
         risk = self.guarded(lambda: self.stage.step(slot["plan"], pred, ego.ego, slot.get("graph")))
         if risk is None:
             return
-        self.pub.publish_value(stamp_ns, risk, codec.as_cdr(codec.encode_risk))
+        self.pub.publish_value(stamp_ns, risk, as_cdr(encode_risk))
         self.diag.count("frames")
 
 

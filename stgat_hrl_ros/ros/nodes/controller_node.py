@@ -2,7 +2,8 @@
 -> /control/command (steer, throttle, brake, turn_signal), stamped with the frame it answers.
 
 kind: stanley (Stanley lateral + PI speed, brakes for predicted conflicts) | wcsac (the trained WCSAC
-controller of core/hrl.py: `wcsac.weights`, '' = the packaged weights for `wcsac.context`).
+controller, core.control.wcsac_controller: `wcsac.weights`, '' = the packaged weights for
+`wcsac.context`).
 Stale inputs: when frame k's ego state has waited `stale_timeout_s` (wall clock) without the
 plan / risk / latent of frame k, the node answers frame k with core.types.safe_command() (full
 brake) and counts it (`stale_brakes` on /diagnostics).
@@ -12,19 +13,17 @@ from __future__ import annotations
 import sys
 import time
 
-from ..core.types import safe_command
-from . import codec
-from .common import (
-    FrameSync,
-    PlanCache,
-    RoutedPipelineNode,
-    build_stage,
-    declare,
-    declare_dataclass,
-    declare_learned,
-    run_node,
-)
-from .dataloop import data_loop
+from ...core.types import safe_command
+from ..codecs.control import encode_command
+from ..codecs.planning import PlanCache
+from ..codecs.prediction import decode_latent
+from ..codecs.records import as_cdr
+from ..codecs.risk import decode_risk
+from ..codecs.sim import decode_ego_state
+from ..framesync import FrameSync
+from ..node import RoutedPipelineNode, run_node
+from ..params import build_stage, declare, declare_dataclass, declare_learned
+from ..transport import event_loop
 
 
 class ControllerNode(RoutedPipelineNode):
@@ -35,7 +34,7 @@ class ControllerNode(RoutedPipelineNode):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        from ..core.control.tracker import ControllerStage, SpeedParams, StanleyParams, TrackerParams
+        from ...core.control.tracker import ControllerStage, SpeedParams, StanleyParams, TrackerParams
 
         kind = declare(self, "kind", "stanley", "tracking controller", choices=("stanley", "wcsac"))
         self.stale_timeout = declare(self, "stale_timeout_s", 1.0,
@@ -47,10 +46,10 @@ class ControllerNode(RoutedPipelineNode):
         learned = declare_learned(self, "wcsac", "none")
         aeb = declare(self, "wcsac.aeb_time", 0.0, "[s] AEB shield of the WCSAC controller (0 = off)", lo=0.0, hi=10.0)
         stall = declare(self, "wcsac.stall_s", 0.0, "[s] standoff release after this long at rest "
-                        "(core.control.StallBreaker; 0 = off; needs wcsac.aeb_time > 0)", lo=0.0, hi=60.0)
+                        "(core.control.shield.StallBreaker; 0 = off; needs wcsac.aeb_time > 0)", lo=0.0, hi=60.0)
         if kind == "wcsac":
-            from ..core.control.wcsac_controller import WCSACControllerParams
-            from ..drivers.learned import load_wcsac_controller
+            from ...core.control.wcsac_controller import WCSACControllerParams
+            from ...drivers.learned import load_wcsac_controller
 
             params = build_stage("wcsac.stall_s", lambda: WCSACControllerParams(aeb_time=aeb, stall_s=stall))
             self.stage = build_stage("wcsac.weights", lambda: load_wcsac_controller(
@@ -65,16 +64,16 @@ class ControllerNode(RoutedPipelineNode):
                               extra_ready=lambda slot: self._route_for(slot["ego"]) is not None,
                               on_rewind=self._rewind)
         self.subscribe_routes()
-        self.subscribe("/sim/ego/state", codec.decode_ego_state, lambda s, v: self.sync.put("ego", v.stamp_ns, v))
+        self.subscribe("/sim/ego/state", decode_ego_state, lambda s, v: self.sync.put("ego", v.stamp_ns, v))
         self.subscribe("/planning/trajectory/points", PlanCache().decode,
                        lambda s, v: self.sync.put("plan", s, v))
-        self.subscribe("/prediction/latent", codec.decode_latent,
+        self.subscribe("/prediction/latent", decode_latent,
                        lambda s, v: self.sync.put("latent", s, v))
         # RiskAssessment.t is set to the frame's exact time when the frame fires
-        self.subscribe("/risk/assessment", lambda m: codec.decode_risk(m, t=0.0),
+        self.subscribe("/risk/assessment", lambda m: decode_risk(m, t=0.0),
                        lambda s, v: self.sync.put("risk", s, v))
-        # a data-loop hook: it runs between frames in the thread that assembles them
-        self.watchdog = data_loop().every(min(0.05, self.stale_timeout / 4), self._watchdog, owner=self)
+        # an event-loop hook: it runs between frames in the thread that assembles them
+        self.watchdog = event_loop().every(min(0.05, self.stale_timeout / 4), self._watchdog, owner=self)
 
     def on_frame(self, stamp_ns: int, slot) -> None:
         ego = slot["ego"]
@@ -86,7 +85,7 @@ class ControllerNode(RoutedPipelineNode):
         cmd = self.guarded(lambda: self.stage.step(ego.t, ego.ego, slot["plan"], slot["latent"], risk))
         if cmd is None:
             cmd = safe_command()
-        self.pub.publish_value(stamp_ns, cmd, codec.as_cdr(codec.encode_command))
+        self.pub.publish_value(stamp_ns, cmd, as_cdr(encode_command))
         self.diag.count("frames")
 
     def _watchdog(self) -> None:
@@ -98,7 +97,7 @@ class ControllerNode(RoutedPipelineNode):
         newest = max(late)
         for s in late:
             self.sync.take(s)
-        self.pub.publish(codec.encode_command(newest, safe_command(), cdr=True))
+        self.pub.publish(encode_command(newest, safe_command(), cdr=True))
         self.diag.count("stale_brakes")
         self.get_logger().warning(f"inputs stale for {len(late)} frame(s): safe command (full brake)",
                                   throttle_duration_sec=1.0)

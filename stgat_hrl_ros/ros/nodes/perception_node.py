@@ -1,15 +1,19 @@
 """perception_node: /sim/objects + /sim/ego/state -> /perception/graph (eq. 1, sensor-filtered, T_h history).
 
-Subscribe -> decode -> core.stack.PerceptionStage.step -> encode -> publish, once per frame
-(lockstep on the header stamp). The stage is reset when the episode index changes.
+Subscribe -> decode -> core.perception.stage.PerceptionStage.step -> encode -> publish, once per
+frame (lockstep on the header stamp). The stage is reset when the episode index changes.
 """
 from __future__ import annotations
 
 import sys
 
-from ..core.types import Observation
-from . import codec
-from .common import PipelineNode, build_stage, declare, run_node
+from ...core.types import Observation
+from ..codecs.perception import encode_graph
+from ..codecs.records import as_cdr
+from ..codecs.sim import decode_ego_state, decode_objects
+from ..framesync import FrameSync
+from ..node import PipelineNode, run_node
+from ..params import build_stage, declare
 
 
 class PerceptionNode(PipelineNode):
@@ -17,9 +21,9 @@ class PerceptionNode(PipelineNode):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        from ..core.perception.sensor import FRONT_FOV_DEG, SENSOR_KINDS, TRACK_MEMORY_S
-        from ..core.perception.stage import PerceptionStage
-        from ..core.types import T_H
+        from ...core.perception.sensor import FRONT_FOV_DEG, SENSOR_KINDS, TRACK_MEMORY_S
+        from ...core.perception.stage import PerceptionStage
+        from ...core.types import T_H
 
         sensor = declare(self, "sensor", "front", "sensor rig: front camera wedge or surround", choices=SENSOR_KINDS)
         fov = declare(self, "fov_deg", FRONT_FOV_DEG, "[deg] horizontal field of view of the front camera", lo=1.0,
@@ -34,12 +38,10 @@ class PerceptionNode(PipelineNode):
                                                                          memory_s=memory_s))
         self.episode = None
         self.pub = self.publisher("/perception/graph")
-        from .common import FrameSync
-
         self.sync = FrameSync(("ego", "objects"), self.on_frame, on_rewind=self._rewind)
-        self.subscribe("/sim/ego/state", codec.decode_ego_state,
+        self.subscribe("/sim/ego/state", decode_ego_state,
                        lambda s, v: self.sync.put("ego", v.stamp_ns, v))
-        self.subscribe("/sim/objects", codec.decode_objects,
+        self.subscribe("/sim/objects", decode_objects,
                        lambda s, v: self.sync.put("objects", s, v))
 
     def _rewind(self) -> None:
@@ -54,7 +56,7 @@ class PerceptionNode(PipelineNode):
         graph = self.guarded(lambda: self.stage.step(obs))
         if graph is None:
             return
-        self.pub.publish_value(stamp_ns, graph, codec.as_cdr(codec.encode_graph))
+        self.pub.publish_value(stamp_ns, graph, as_cdr(encode_graph))
         self.diag.count("frames")
 
 

@@ -1,16 +1,21 @@
 """planner_node: /sim/ego/state + /sim/ego/route(+_info) + /prediction/latent -> /planning/trajectory/points
 (exact record, consumed by risk + controller) and /planning/trajectory (nav_msgs/Path, time-stamped poses).
 
-kind: rule (rule-based Frenet planner) | sac (the trained SAC planner of core/hrl.py: `sac.weights`,
-'' = the packaged weights for `scenario` and `sac.context`; c_t is /prediction/latent). Replans every
+kind: rule (rule-based Frenet planner) | sac (the trained SAC planner, core.planning.sac_planner:
+`sac.weights`, '' = the packaged weights for `scenario` and `sac.context`; c_t is /prediction/latent). Replans every
 `period` frames; the held plan is re-published each frame with that frame's stamp.
 """
 from __future__ import annotations
 
 import sys
 
-from . import codec
-from .common import FrameSync, RoutedPipelineNode, build_stage, declare, declare_dataclass, declare_learned, run_node
+from ..codecs.planning import encode_plan, encode_plan_path
+from ..codecs.prediction import decode_latent
+from ..codecs.records import as_cdr
+from ..codecs.sim import decode_ego_state
+from ..framesync import FrameSync
+from ..node import RoutedPipelineNode, run_node
+from ..params import build_stage, declare, declare_dataclass, declare_learned
 
 
 class PlannerNode(RoutedPipelineNode):
@@ -18,7 +23,7 @@ class PlannerNode(RoutedPipelineNode):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        from ..core.planning.rule import PlannerStage, RulePlannerParams
+        from ...core.planning.rule import PlannerStage, RulePlannerParams
 
         kind = declare(self, "kind", "rule", "planner", choices=("rule", "sac"))
         period = declare(self, "period", 5, "[frames] replanning period", lo=1, hi=1000)
@@ -26,7 +31,7 @@ class PlannerNode(RoutedPipelineNode):
                                    positive=("horizon", "lat_accel_max", "preview"))
         learned = declare_learned(self, "sac", "stgat")
         if kind == "sac":
-            from ..drivers.learned import load_sac_planner
+            from ...drivers.learned import load_sac_planner
 
             self.stage = build_stage("sac.weights", lambda: load_sac_planner(
                 learned["scenario"], learned["context"], learned["weights"] or None, period=period))
@@ -40,8 +45,8 @@ class PlannerNode(RoutedPipelineNode):
                               extra_ready=lambda slot: self._route_for(slot["ego"]) is not None,
                               on_rewind=self._rewind)
         self.subscribe_routes()
-        self.subscribe("/sim/ego/state", codec.decode_ego_state, lambda s, v: self.sync.put("ego", v.stamp_ns, v))
-        self.subscribe("/prediction/latent", codec.decode_latent,
+        self.subscribe("/sim/ego/state", decode_ego_state, lambda s, v: self.sync.put("ego", v.stamp_ns, v))
+        self.subscribe("/prediction/latent", decode_latent,
                        lambda s, v: self.sync.put("latent", s, v))
 
     def on_frame(self, stamp_ns: int, slot) -> None:
@@ -53,10 +58,10 @@ class PlannerNode(RoutedPipelineNode):
         plan = self.guarded(lambda: self.stage.step(ego.t, ego.ego, slot["latent"]))
         if plan is None:
             return
-        self.pub_points.publish_value(stamp_ns, plan, codec.as_cdr(codec.encode_plan))
+        self.pub_points.publish_value(stamp_ns, plan, as_cdr(encode_plan))
         self.diag.count("frames")
         if self.pub_path.get_subscription_count() > 0:  # RViz's Path: built only for a listener (~0.5 ms)
-            self.pub_path.publish(codec.encode_plan_path(stamp_ns, ego.t, plan, cache=self.path_cache))
+            self.pub_path.publish(encode_plan_path(stamp_ns, ego.t, plan, cache=self.path_cache))
 
 
 def main(args=None) -> int:

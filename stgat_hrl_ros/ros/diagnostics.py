@@ -1,0 +1,93 @@
+"""The /diagnostics reporter every node runs: counters, rejects, stage errors, readiness."""
+from __future__ import annotations
+
+from typing import Callable, Dict, Optional, Sequence
+
+from rclpy.node import Node
+
+from ..config import PACKAGE
+from .codecs.schema import schema
+from .transport import create_publisher, event_loop
+
+
+class Diagnostics:
+    """Counters + /diagnostics publisher (1 Hz steady clock, and at once on readiness change and on
+    the first reject). Level: ERROR if the stage raised, WARN on rejects / timeouts since last report."""
+
+    def __init__(self, node: Node, period_s: float = 1.0, warn_keys: Sequence[str] = ()):
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self.node = node
+        sch = schema("/diagnostics")
+        self.pub = create_publisher(node, sch.topic, DiagnosticArray, sch.qos_profile())
+        self.counters: Dict[str, int] = {"frames": 0, "rejected_total": 0, "stage_errors": 0}
+        self.values: Dict[str, str] = {}
+        self.rejected: Dict[str, int] = {}
+        self.last_reject = ""
+        self.last_error = ""
+        self.ready = False
+        self.warn_keys = tuple(warn_keys)
+        self._reported: Dict[str, int] = {}
+        self._ready_fn: Optional[Callable[[], bool]] = None
+        # steady-clock hooks of the process's event loop (they run before the first /clock too)
+        loop = event_loop()
+        self.timer = loop.every(period_s, self.publish, owner=node)
+        self._ready_timer = loop.every(0.1, self._check_ready, owner=node)
+
+    def set_ready_fn(self, fn: Callable[[], bool]) -> None:
+        self._ready_fn = fn
+
+    def _check_ready(self) -> None:
+        if self._ready_fn is None:
+            return
+        r = bool(self._ready_fn())
+        if r != self.ready:
+            self.ready = r
+            self.node.get_logger().info("ready: all inputs and outputs matched" if r else "not ready")
+            self.publish()
+
+    def count(self, key: str, n: int = 1) -> None:
+        self.counters[key] = self.counters.get(key, 0) + n
+
+    def reject(self, topic: str, err: Exception) -> None:
+        first = self.counters["rejected_total"] == 0
+        self.counters["rejected_total"] += 1
+        self.rejected[topic] = self.rejected.get(topic, 0) + 1
+        self.last_reject = str(err)
+        self.node.get_logger().warning(f"rejected message: {err}", throttle_duration_sec=1.0)
+        if first:
+            self.publish()
+
+    def stage_error(self, err: BaseException) -> None:
+        self.counters["stage_errors"] += 1
+        self.last_error = f"{type(err).__name__}: {err}"
+        self.node.get_logger().error(f"stage raised, frame skipped: {self.last_error}", throttle_duration_sec=1.0)
+
+    def publish(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        st = DiagnosticStatus(name=self.node.get_name(), hardware_id=PACKAGE)
+        warn_now = any(self.counters.get(k, 0) > self._reported.get(k, 0)
+                       for k in ("rejected_total",) + self.warn_keys)
+        if self.counters["stage_errors"] > self._reported.get("stage_errors", 0):
+            st.level, st.message = DiagnosticStatus.ERROR, f"stage error: {self.last_error}"
+        elif warn_now:
+            st.level, st.message = DiagnosticStatus.WARN, (f"rejected: {self.last_reject}" if self.last_reject
+                                                           else "timeouts / stale inputs")
+        else:
+            st.level, st.message = DiagnosticStatus.OK, "running" if self.ready else "waiting for peers"
+        kv = [KeyValue(key="ready", value=str(int(self.ready)))]
+        kv += [KeyValue(key=k, value=str(v)) for k, v in self.counters.items()]
+        kv += [KeyValue(key=f"rejected/{t}", value=str(n)) for t, n in sorted(self.rejected.items())]
+        kv += [KeyValue(key="last_reject", value=self.last_reject)]
+        kv += [KeyValue(key=k, value=v) for k, v in self.values.items()]
+        st.values = kv
+        self._reported = dict(self.counters)
+        msg = DiagnosticArray(status=[st])
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        self.pub.publish(msg)
+
+
+def all_matched(subs: Sequence, pubs: Sequence) -> bool:
+    """True when every subscription has a publisher and every publisher a subscriber."""
+    return all(s.get_publisher_count() > 0 for s in subs) and all(p.get_subscription_count() > 0 for p in pubs)

@@ -1,0 +1,156 @@
+"""The node base every stage node builds on and the ros2/examples main() every node runs.
+
+A stage node reads its parameters, converts messages (ros/codecs/) and calls the one core stage it
+hosts; this module gives it decoding subscriptions with rejects counted (transport.subscribe), a
+Diagnostics reporter, readiness from matched publishers and subscribers, and a guarded stage call.
+"""
+from __future__ import annotations
+
+import os
+import sys
+from typing import Any, Callable, List, Optional, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from . import transport
+from .codecs.sim import decode_route_info
+from .diagnostics import Diagnostics, all_matched
+from .framesync import RouteBook
+from .params import ParameterError, declare
+from .transport import LoopNode
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def declare_event_loop(node: Node) -> None:
+    """The process's event-loop parameters, declared before anything uses the loop: `executor`
+    (ros/transport.py) and `busy_poll_us` (the largest value of the process's nodes counts)."""
+    kind = declare(node, "executor", transport.EXECUTORS[0], "event loop of this process: dataloop (ros/dataloop.py) "
+                   "or rclpy (rclpy's SingleThreadedExecutor); the nodes of one process must agree",
+                   choices=transport.EXECUTORS)
+    try:
+        transport.use_executor(kind)
+    except ValueError as e:
+        raise ParameterError("executor", str(e)) from None
+    us = declare(node, "busy_poll_us", 0, "[us] poll for the next message this long before blocking: keeps a "
+                 "core awake between frames (EventLoop.busy_poll; stgat-hrl-launch --busy-poll-us)",
+                 lo=0, hi=1_000_000)
+    transport.event_loop().busy_poll(us * 1e-6)
+
+
+class PipelineNode(LoopNode):
+    """A stage node: subscriptions that decode (rejects counted, never raised), a FrameSync, a
+    Diagnostics reporter and readiness from matched publishers/subscribers."""
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        declare_event_loop(self)
+        bus = transport.local_bus()
+        if bus is not None:
+            bus.share_clock(self)
+        self.adopt_clock()
+        period = declare(self, "diagnostics_period_s", 1.0, "[s] wall-clock period of /diagnostics", lo=0.05, hi=60.0)
+        self.diag = Diagnostics(self, period_s=period, warn_keys=self.warn_keys())
+        self._data_subs: List = []
+        self._data_pubs: List = []
+        self.diag.set_ready_fn(lambda: all_matched(self._data_subs, self._data_pubs))
+
+    def warn_keys(self) -> Sequence[str]:
+        return ()
+
+    # ---- helpers ---------------------------------------------------------------------------
+    def publisher(self, topic: str, data: bool = True):
+        pub = transport.publisher(self, topic, data)
+        if data:
+            self._data_pubs.append(pub)
+        return pub
+
+    def subscribe(self, topic: str, decode: Callable[[Any], Any], on_value: Callable[[int, Any], None]):
+        """Subscribe with the schema's type and QoS; decode; on_value(stamp_ns, value); count
+        rejects; never raise (transport.subscribe)."""
+        sub = transport.subscribe(self, topic, decode, on_value, self.diag.reject)
+        self._data_subs.append(sub)
+        return sub
+
+    def guarded(self, fn: Callable[[], Any]) -> Any:
+        """Run a stage call; an exception is counted and reported (ERROR) and the frame skipped."""
+        try:
+            return fn()
+        except Exception as e:  # noqa: BLE001 - a node must keep running
+            self.diag.stage_error(e)
+            return None
+
+
+def checked(decode: Callable[[Any], Any]) -> Callable[[Any], Any]:
+    """A decoder that only validates (CodecError on bad input) and hands on the message itself."""
+    def run(msg):
+        decode(msg)
+        return msg
+    return run
+
+
+class RoutedPipelineNode(PipelineNode):
+    """A stage node that also needs the episode's route (planner, controller): the latched
+    /sim/ego/route + /sim/ego/route_info pair, kept per episode in a RouteBook."""
+
+    def subscribe_routes(self) -> None:
+        self.routes = RouteBook()
+        self.subscribe("/sim/ego/route", lambda m: m, lambda s, m: self._route(self.routes.put_path(m)))
+        self.subscribe("/sim/ego/route_info", checked(decode_route_info),
+                       lambda s, m: self._route(self.routes.put_info(m)))
+
+    def _route_for(self, ego):
+        return self.routes.for_episode(ego.episode, ego.stamp_ns)
+
+    def _rewind(self) -> None:
+        self.episode = None
+        self.get_logger().warning("frame stamps went back (the bridge restarted): stage reset at the next frame")
+
+    def _route(self, rm) -> None:
+        if rm is not None:        # a complete route arrived: frames waiting for it may fire now
+            self.sync.retry()
+
+
+# ============================================================================ main()
+def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[List[str]] = None,
+              spin: Optional[Callable[[Node], int]] = None) -> int:
+    """ros2/examples pattern for one or more nodes in this process: build them in order, run them
+    on the process's event loop (or `spin(first node)`), stop cleanly on Ctrl-C; a refused
+    parameter exits 2 with a message naming the node and the parameter."""
+    nodes: List[Node] = []
+    rc = 0
+    # DDS stays on this machine unless the user explicitly asks for more (network rule)
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    try:
+        rclpy.init(args=args)
+        for factory in factories:
+            try:
+                nodes.append(factory())
+            except ParameterError as e:
+                print(f"[{_node_name(factory)}] {e}", file=sys.stderr, flush=True)
+                return 2
+        rc = transport.spin_node(nodes, body=None if spin is None else (lambda: spin(nodes[0])))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RuntimeError:
+        # rclpy's RCLError: SIGINT shut the context down while the event loop was building its wait
+        # set (seen at the end of a launcher run); after a shutdown that is a clean stop
+        if rclpy.ok():
+            raise
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return rc
+
+
+def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,
+             spin: Optional[Callable[[Node], int]] = None) -> int:
+    """run_nodes for the one node of a node process."""
+    return run_nodes([factory], args, spin)
+
+
+def _node_name(factory) -> str:
+    return getattr(factory, "NODE_NAME", getattr(factory, "__name__", "node"))
