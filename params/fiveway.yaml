@@ -1,6 +1,11 @@
 # Node-graph parameters for the fiveway scenario (one section per node; `--ros-args --params-file`).
-# Defaults of the stages equal the in-process `classical` policy (core/stack.py), so the graph
-# reproduces `stgat-hrl evaluate --policy classical` seed for seed in synchronous mode.
+# The stages run the in-process `gat-hrl` policy (config.DEFAULT_POLICY: ST-GAT prediction, SAC
+# planner, WCSAC controller with the AEB shield and the standoff release), so the graph reproduces
+# `stgat-hrl evaluate --policy gat-hrl` seed for seed in synchronous mode; tests/ros/test_ros_params.py
+# checks these values against the driver (ros/policy_params.py). `stgat-hrl-launch --policy classical`
+# (or the kinds cv / rule / stanley, motion_check false) runs the rule-based stack.
+# A weights value: "" = the stage's packaged default, a bare file name = that file of the package's
+# stgat_hrl_ros/weights/, else a path.
 sim_bridge_node:
   ros__parameters:
     use_sim_time: false            # the bridge *is* the clock
@@ -18,7 +23,7 @@ sim_bridge_node:
     camera_period: 5               # [frames] -> 2 Hz sim time
     camera_downsample: 2           # 640x480 render -> 320x240 image
     results_json: ""
-    policy: classical
+    policy: gat-hrl                # recorded in the evaluation record (the stages below decide what runs)
     sensor: front
     memory_s: 2.0                  # [s] recorded only (perception_node's memory_s drives)
     diagnostics_period_s: 1.0      # [s]
@@ -34,32 +39,32 @@ perception_node:
 prediction_node:
   ros__parameters:
     use_sim_time: true
-    kind: cv                       # cv | ctrv | stgat
+    kind: stgat                    # cv | ctrv | stgat
     T_f: 30                        # [frames]
-    weights: ""
+    weights: hrl_stgat_context.pt  # the ST-GAT whose c_t the SAC planner was trained on
     marker_period: 5               # [frames] 0 = off
 planner_node:
   ros__parameters:
     use_sim_time: true
-    kind: rule                     # rule | sac
+    kind: sac                      # rule | sac
     period: 5                      # [frames] replanning period (2 Hz)
     scenario: fiveway
     sac:
-      weights: ""                  # "" = weights/hrl_planner_<context>_<scenario|both>.pt
+      weights: hrl_planner_stgat_both.pt   # "" = weights/hrl_planner_<context>_<scenario|both>.pt
       context: stgat               # stgat | none (c_t of eq. 7: /prediction/latent)
 risk_node:
   ros__parameters:
     use_sim_time: true
     T_f: 30                        # [frames]
-    motion_check: false            # AEB time (motion_conflict_time); the launcher sets it for gat-hrl
+    motion_check: true             # AEB time (motion_conflict_time), read by wcsac.aeb_time
 controller_node:
   ros__parameters:
     use_sim_time: true
-    kind: stanley                  # stanley | wcsac
+    kind: wcsac                    # stanley | wcsac
     stale_timeout_s: 1.0           # [s] wall time before braking on missing inputs
     scenario: fiveway
     wcsac:
-      weights: ""                  # "" = weights/hrl_controller_<context>_<scenario|both>.pt
-      context: none                # none | stgat
-      aeb_time: 0.0                # [s] AEB shield (0 = off; the launcher's gat-hrl sets 1.0)
-      stall_s: 0.0                 # [s] standoff release (0 = off; needs aeb_time; the launcher's gat-hrl sets 4.0)
+      weights: hrl_controller_stgat_both.pt   # "" = weights/hrl_controller_<context>_<scenario|both>.pt
+      context: stgat               # none | stgat
+      aeb_time: 1.0                # [s] AEB shield (0 = off; drivers.registry.AEB_TIME_S)
+      stall_s: 4.0                 # [s] standoff release (0 = off; needs aeb_time; drivers.registry.STALL_S)

@@ -141,6 +141,7 @@ class GatHrlStack(ClassicalStack):
         cfg = resolve_hrl(scenario, context, prediction=prediction, planner_weights=planner_weights,
                           controller_weights=controller_weights, stgat_weights=stgat_weights,
                           controller_context=controller_context)
+        self.files = cfg   # the files this stack runs (ros.policy_params gives the node graph the same)
         self.stgat_weights = cfg.stgat_weights
         # the risk module's predictor (default: the same one); "cv" with prediction "stgat" keeps c_t
         # from ST-GAT but checks the plan against constant-velocity boxes

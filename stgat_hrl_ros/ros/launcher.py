@@ -1,6 +1,10 @@
 """`stgat-hrl-launch`: start the six nodes as separate processes and run N episodes.
 
     stgat-hrl-launch --scenario roundabout --episodes 20 --seed-start 100000 --json out.json
+    stgat-hrl-launch --scenario roundabout --policy classical ...     # the rule-based stack
+
+The policy is gat-hrl (config.DEFAULT_POLICY) unless --policy names another of config.GRAPH_POLICIES;
+its stage parameters come from the in-process driver of that name (ros/policy_params.py).
 Each node runs as its own process (`python -m stgat_hrl_ros.ros.nodes.<node> --ros-args --params-file
 params/<scenario>.yaml --params-file <overrides>`), in its own session so that a terminal's
 Ctrl-C reaches only the launcher, which then stops the nodes: SIGINT to each process group,
@@ -25,43 +29,20 @@ from typing import Dict, List, Optional, Sequence
 
 import yaml
 
-from ..config import BRIDGE_NODE, CONTAINER_NODE, NODES, PACKAGE, SCENARIOS, SENSORS, STAGE_NODES, share_dir
+from ..config import (
+    BRIDGE_NODE,
+    CONTAINER_NODE,
+    DEFAULT_POLICY,
+    GRAPH_POLICIES,
+    NODES,
+    PACKAGE,
+    SCENARIOS,
+    SENSORS,
+    STAGE_NODES,
+    share_dir,
+)
+from .policy_params import policy_params
 from .transport import EXECUTORS
-
-# policy -> stage kinds (the same stages the in-process policy of that name chains)
-POLICY_PARAMS: Dict[str, Dict[str, Dict[str, object]]] = {
-    "classical": {"prediction_node": {"kind": "cv"}, "planner_node": {"kind": "rule"},
-                  "controller_node": {"kind": "stanley"}},
-    "gat-hrl": {"prediction_node": {"kind": "stgat"}, "planner_node": {"kind": "sac"},
-                "controller_node": {"kind": "wcsac"}},
-    "gat-hrl-noaeb": {"prediction_node": {"kind": "stgat"}, "planner_node": {"kind": "sac"},
-                      "controller_node": {"kind": "wcsac"}},
-}
-
-
-def policy_params(policy: str, scenario: str) -> Dict[str, Dict[str, object]]:
-    """Node parameters that make the graph run the in-process policy `policy`: the stage kinds,
-    and for the learned stack the weight files drivers.learned.resolve_hrl picks for GatHrlStack (so the
-    graph can never run other files than the in-process evaluation)."""
-    if policy not in POLICY_PARAMS:
-        raise ValueError(f"policy {policy!r} has no node graph; available: {sorted(POLICY_PARAMS)}")
-    out = {n: dict(kv) for n, kv in POLICY_PARAMS[policy].items()}
-    out.setdefault("risk_node", {})
-    for n in ("planner_node", "controller_node"):
-        out[n]["scenario"] = scenario
-    if policy in ("gat-hrl", "gat-hrl-noaeb"):
-        from ..drivers.learned import resolve_hrl
-        from ..drivers.registry import AEB_TIME_S, STALL_S
-
-        cfg = resolve_hrl(scenario, "stgat")
-        out["prediction_node"]["weights"] = str(cfg.stgat_weights)
-        out["planner_node"]["sac"] = {"weights": str(cfg.planner_weights), "context": "stgat"}
-        out["controller_node"]["wcsac"] = {"weights": str(cfg.controller_weights),
-                                           "context": cfg.controller_context,
-                                           "aeb_time": AEB_TIME_S if policy == "gat-hrl" else 0.0,
-                                           "stall_s": STALL_S if policy == "gat-hrl" else 0.0}
-        out["risk_node"]["motion_check"] = policy == "gat-hrl"
-    return out
 
 
 def graph_env(base: Optional[Dict[str, str]] = None) -> Dict[str, str]:
@@ -96,14 +77,14 @@ class GraphLauncher:
     """Start, supervise and stop the node graph for one evaluation run."""
 
     def __init__(self, scenario: str, episodes: int, seed_start: int, json_path: Optional[str],
-                 policy: str = "classical", params_files: Sequence[str] = (), vehicles: Optional[int] = None,
+                 policy: str = DEFAULT_POLICY, params_files: Sequence[str] = (), vehicles: Optional[int] = None,
                  sensor: str = "front", overrides: Optional[Dict[str, Dict[str, object]]] = None,
                  max_restarts: int = 3, log_dir: Optional[str] = None, env: Optional[Dict[str, str]] = None,
                  verbose: bool = True, stop_timeout: float = 5.0, container: bool = False,
                  memory_s: Optional[float] = None, busy_poll_us: Optional[int] = None,
                  fov_deg: Optional[float] = None, executor: Optional[str] = None):
-        if policy not in POLICY_PARAMS:
-            raise ValueError(f"policy {policy!r} has no node graph; available: {sorted(POLICY_PARAMS)}")
+        if policy not in GRAPH_POLICIES:
+            raise ValueError(f"policy {policy!r} has no node graph; available: {', '.join(GRAPH_POLICIES)}")
         if executor is not None and executor not in EXECUTORS:
             raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
         self.executor = executor
@@ -287,7 +268,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=1)
     p.add_argument("--seed-start", type=int, default=100_000)
     p.add_argument("--json", default="", help="evaluation record path (written atomically by the bridge)")
-    p.add_argument("--policy", default="classical", choices=sorted(POLICY_PARAMS))
+    p.add_argument("--policy", default=DEFAULT_POLICY, choices=GRAPH_POLICIES,
+                   help=f"the in-process policy the graph runs (default {DEFAULT_POLICY}; classical: the rule-based stack)")
     p.add_argument("--params-file", action="append", default=[], help="extra ROS parameter file(s), applied last")
     p.add_argument("--vehicles", type=int, default=None)
     p.add_argument("--sensor", default="front", choices=SENSORS)

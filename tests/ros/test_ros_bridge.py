@@ -75,15 +75,19 @@ def test_real_time_bridge_steps_on_the_wall_clock(procs, rclpy_node, tmp_path):
 
 
 def _in_process_digest(scenario, seed, time_limit):
-    from stgat_hrl_ros.drivers.classical import ClassicalStack
+    """The in-process episode of the policy params/<scenario>.yaml runs (config.DEFAULT_POLICY)."""
+    from stgat_hrl_ros.config import DEFAULT_POLICY
+    from stgat_hrl_ros.drivers.registry import make_driver
     from stgat_hrl_ros.sim import make_env
 
-    return command_digest(make_env(scenario, time_limit_s=time_limit), ClassicalStack(scenario=scenario), seed)[0]
+    return command_digest(make_env(scenario, time_limit_s=time_limit), make_driver(DEFAULT_POLICY, scenario=scenario),
+                          seed)[0]
 
 
 def test_stage_nodes_survive_a_bridge_restart(procs, tmp_path):
-    """`ros2 run` style: the stage nodes keep running while the bridge is started twice; the
-    second run (its clock starts again at 1 s) still reproduces the in-process episode."""
+    """`ros2 run` style, on the parameter file alone: the stage nodes keep running while the bridge
+    is started twice; both runs (the second's clock starts again at 1 s) reproduce the in-process
+    episode of the file's policy (gat-hrl), so params/*.yaml runs what `stgat-hrl evaluate` does."""
     from stgat_hrl_ros.config import STAGE_NODES, share_dir
     from stgat_hrl_ros.ros.launcher import stop_process
 

@@ -1,5 +1,6 @@
 """Bad parameter values are refused at start: non-zero exit, message naming the parameter."""
 import subprocess
+from pathlib import Path
 
 import pytest
 from ros_helpers import node_cmd  # noqa: E402
@@ -61,7 +62,8 @@ def test_parameter_descriptors_have_ranges_and_descriptions():
 
 def test_policy_params_give_the_graph_the_in_process_policy():
     """What the launcher sets per policy: the AEB's motion check only where the controller has an
-    AEB (gat-hrl), the same weight files as GatHrlStack, the stage kinds."""
+    AEB (gat-hrl), the same weight files as GatHrlStack, the stage kinds -- for classical all of them
+    explicitly, since the parameter files run gat-hrl."""
     from stgat_hrl_ros.drivers.learned import resolve_hrl
     from stgat_hrl_ros.drivers.registry import AEB_TIME_S, STALL_S
     from stgat_hrl_ros.ros.launcher import policy_params
@@ -74,4 +76,58 @@ def test_policy_params_give_the_graph_the_in_process_policy():
     assert n["risk_node"]["motion_check"] is False and n["controller_node"]["wcsac"]["aeb_time"] == 0.0
     assert n["controller_node"]["wcsac"]["stall_s"] == 0.0
     c = policy_params("classical", "roundabout")
-    assert c["risk_node"] == {} and c["controller_node"]["kind"] == "stanley"
+    assert c["risk_node"]["motion_check"] is False and c["controller_node"]["kind"] == "stanley"
+    assert (c["prediction_node"]["kind"], c["planner_node"]["kind"]) == ("cv", "rule")
+
+
+def _flat(d, prefix=""):
+    out = {}
+    for k, v in d.items():
+        out.update(_flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {f"{prefix}{k}": v})
+    return out
+
+
+def test_parameter_files_run_the_default_policy():
+    """params/<scenario>.yaml hold the stage parameters of config.DEFAULT_POLICY (gat-hrl) exactly as
+    ros/policy_params.py reads them off the in-process driver; the launcher defaults to it too."""
+    import yaml
+
+    from stgat_hrl_ros.config import DEFAULT_POLICY, SCENARIOS
+    from stgat_hrl_ros.ros.launcher import build_parser
+    from stgat_hrl_ros.ros.params import weights_file
+    from stgat_hrl_ros.ros.policy_params import policy_params
+
+    assert DEFAULT_POLICY == "gat-hrl"
+    assert build_parser().parse_args(["--scenario", "fiveway"]).policy == DEFAULT_POLICY
+    assert build_parser().parse_args(["--scenario", "fiveway", "--policy", "classical"]).policy == "classical"
+    for scenario in SCENARIOS:
+        doc = yaml.safe_load((share_dir("params") / f"{scenario}.yaml").read_text())
+        assert doc["sim_bridge_node"]["ros__parameters"]["policy"] == DEFAULT_POLICY
+        for node, want in policy_params(DEFAULT_POLICY, scenario).items():
+            have = _flat(doc[node]["ros__parameters"])
+            for key, value in _flat(want).items():
+                got = have[key]
+                if key.endswith("weights") and value:
+                    got, value = Path(weights_file(got)).resolve(), Path(value).resolve()
+                assert got == value, (scenario, node, key, got, value)
+
+
+def test_node_parameters_exist_exactly_for_the_graph_policies():
+    """ros/policy_params.py reads every in-process policy of config.GRAPH_POLICIES off its driver,
+    and refuses the others (no five-stage pipeline, or a c_t the nodes do not carry)."""
+    import pytest
+
+    from stgat_hrl_ros.config import GRAPH_POLICIES, POLICIES
+    from stgat_hrl_ros.drivers.registry import make_driver
+    from stgat_hrl_ros.ros.policy_params import policy_params, stage_params
+
+    for policy in POLICIES:
+        drv = make_driver(policy, scenario="fiveway")
+        if policy in GRAPH_POLICIES:
+            assert set(stage_params(drv, "fiveway")) == {"prediction_node", "planner_node", "risk_node",
+                                                         "controller_node"}
+        else:
+            with pytest.raises(ValueError, match="has no node graph"):
+                stage_params(drv, "fiveway")
+            with pytest.raises(ValueError, match="has no node graph"):
+                policy_params(policy, "fiveway")

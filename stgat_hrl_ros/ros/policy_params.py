@@ -1,0 +1,82 @@
+"""The stage nodes' parameters that make the node graph run an in-process policy, read off the
+driver the policy registry builds (drivers.registry.make_driver): the stage kinds, the planner's
+period, the weight files (drivers.learned.resolve_hrl, through GatHrlStack.files), the AEB and
+standoff times (registry.AEB_TIME_S / STALL_S, through the controller's parameters) and the risk
+stage's motion check. So the policies are defined once, in drivers/, and the graph cannot run
+other stages or files than `stgat-hrl evaluate` does. A driver the five stage nodes cannot host
+(no Pipeline, a second predictor for the risk stage, a c_t the nodes do not carry, parameters
+the nodes do not expose) is refused.
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Dict
+
+from ..config import GRAPH_POLICIES
+
+NodeParams = Dict[str, Dict[str, object]]
+GRAPH_CONTEXTS = (None, "stgat", "none")   # c_t the nodes carry: /prediction/latent (or nothing)
+
+
+def stage_params(driver, scenario: str) -> NodeParams:
+    """{node: {parameter: value}} of the five stage nodes for `driver` (a drivers/ Pipeline) in
+    `scenario`; ValueError if the graph cannot host it."""
+    from ..core.control.tracker import ControllerStage, SpeedParams, StanleyParams, TrackerParams
+    from ..core.control.wcsac_controller import WCSACController, WCSACControllerParams
+    from ..core.pipeline import Pipeline
+    from ..core.planning.rule import PlannerStage, RulePlannerParams
+    from ..core.planning.sac_planner import SACPlanner
+    from ..core.risk import RiskParams
+
+    name = getattr(driver, "name", type(driver).__name__)
+
+    def refuse(why: str) -> ValueError:
+        return ValueError(f"policy {name!r} has no node graph: {why}")
+
+    if not isinstance(driver, Pipeline):
+        raise refuse("it is not the five-stage pipeline")
+    if driver.risk_prediction is not None:
+        raise refuse("its risk stage reads a second predictor")
+    if driver.planner_context not in GRAPH_CONTEXTS or driver.controller_context not in GRAPH_CONTEXTS:
+        raise refuse(f"c_t {driver.planner_context!r} / {driver.controller_context!r} is not carried by the nodes")
+    files = getattr(driver, "files", None)   # drivers.learned.HrlConfig of a learned stack
+    pred, planner, risk, ctrl = driver.prediction, driver.planner, driver.risk, driver.controller
+    out: NodeParams = {n: {} for n in ("prediction_node", "planner_node", "risk_node", "controller_node")}
+
+    stgat = str(files.stgat_weights) if pred.kind == "stgat" and files is not None and files.stgat_weights else ""
+    out["prediction_node"].update(kind=pred.kind, T_f=pred.T_f, weights=stgat)
+
+    if isinstance(planner, SACPlanner) and files is not None and planner.context == driver.planner_context:
+        out["planner_node"].update(kind="sac", sac={"weights": str(files.planner_weights), "context": planner.context})
+    elif isinstance(planner, PlannerStage) and planner.p == RulePlannerParams():
+        out["planner_node"].update(kind=planner.kind)
+    else:
+        raise refuse(f"planner {type(planner).__name__} is not one planner_node hosts")
+    out["planner_node"].update(period=planner.period, scenario=scenario)
+
+    if risk.params != RiskParams():
+        raise refuse("its risk parameters differ from risk_node's")
+    out["risk_node"].update(T_f=risk.T_f, motion_check=bool(risk.motion_check))
+
+    if isinstance(ctrl, WCSACController) and files is not None and ctrl.context == driver.controller_context \
+            and dataclasses.replace(ctrl.p, aeb_time=0.0, stall_s=0.0) == WCSACControllerParams():
+        out["controller_node"].update(kind="wcsac", wcsac={"weights": str(files.controller_weights),
+                                                           "context": ctrl.context, "aeb_time": ctrl.p.aeb_time,
+                                                           "stall_s": ctrl.p.stall_s})
+    elif isinstance(ctrl, ControllerStage) and (ctrl.p, ctrl.stanley, ctrl.speed.p) == (
+            TrackerParams(), StanleyParams(), SpeedParams()):
+        out["controller_node"].update(kind=ctrl.kind)
+    else:
+        raise refuse(f"controller {type(ctrl).__name__} is not one controller_node hosts")
+    out["controller_node"]["scenario"] = scenario
+    return out
+
+
+def policy_params(policy: str, scenario: str) -> NodeParams:
+    """The stage nodes' parameters that make the graph run the in-process policy `policy`
+    (config.GRAPH_POLICIES) in `scenario`: stage_params of the driver make_driver builds."""
+    if policy not in GRAPH_POLICIES:
+        raise ValueError(f"policy {policy!r} has no node graph; available: {', '.join(GRAPH_POLICIES)}")
+    from ..drivers.registry import make_driver
+
+    return stage_params(make_driver(policy, scenario=scenario), scenario)
