@@ -6,6 +6,8 @@ import sys
 
 import pytest
 
+pytestmark = pytest.mark.slow      # real rclpy nodes in child processes
+
 _SCRIPT = r"""
 import time, rclpy
 from rclpy.executors import SingleThreadedExecutor

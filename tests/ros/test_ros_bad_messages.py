@@ -1,10 +1,13 @@
 """Malformed input (wrong layout, NaN, wrong frame) is rejected, counted on /diagnostics, and the
 node keeps running and still answers the next good frame."""
 import numpy as np
+import pytest
 from ros_helpers import node_cmd, spin_until  # noqa: E402
 
 from stgat_hrl_ros.core.types import EGO_FIELDS, OBJ_FIELDS
 from stgat_hrl_ros.ros import codecs as codec
+
+pytestmark = pytest.mark.slow      # starts node processes
 
 
 def _ego():

@@ -5,10 +5,13 @@ the wall clock without waiting."""
 import json
 
 import numpy as np
+import pytest
 from ros_helpers import command_digest, node_cmd, spin_until  # noqa: E402
 
 from stgat_hrl_ros.core.types import EGO_FIELDS
 from stgat_hrl_ros.ros import codecs as codec
+
+pytestmark = pytest.mark.slow      # starts node processes
 
 
 def _bridge(procs, tmp_path, *extra):

@@ -9,6 +9,8 @@ import pytest
 
 from stgat_hrl_ros.config import NODES
 
+pytestmark = pytest.mark.slow      # colcon build, installed node processes
+
 REPO = Path(__file__).resolve().parents[2]
 
 

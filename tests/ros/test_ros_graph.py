@@ -16,6 +16,8 @@ from ros_helpers import command_digest  # noqa: E402
 
 from stgat_hrl_ros.ros import codecs as codec
 
+pytestmark = pytest.mark.slow      # runs the node graph
+
 SCENARIO, SEEDS, VEHICLES, TIME_LIMIT = "roundabout", (3, 4), 20, 8.0
 PER_FRAME = ("/sim/ego/state", "/sim/objects", "/sim/ego/odometry", "/perception/graph",
              "/prediction/trajectories", "/prediction/latent", "/planning/trajectory/points",

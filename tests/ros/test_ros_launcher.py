@@ -9,6 +9,7 @@ import sys
 import threading
 import time
 
+import pytest
 from ros_helpers import command_digest, spin_until  # noqa: E402
 
 from stgat_hrl_ros.ros import codecs as codec
@@ -35,6 +36,7 @@ def _pids(lines):
     return {}
 
 
+@pytest.mark.slow
 def test_dead_node_is_restarted_and_controller_brakes_meanwhile(tmp_path, rclpy_node):
     node = rclpy_node
     diags, status = [], []
@@ -62,6 +64,7 @@ def test_dead_node_is_restarted_and_controller_brakes_meanwhile(tmp_path, rclpy_
     assert rec["time_limit_s"] == 12.0      # a given limit is recorded, as in-process
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_every_node(tmp_path):
     p, lines = _launch(tmp_path, episodes=50, time_limit=60.0)
     try:
@@ -87,6 +90,7 @@ def test_ctrl_c_stops_every_node(tmp_path):
     assert not (tmp_path / "out.json").exists()
 
 
+@pytest.mark.slow
 def test_container_layout_reproduces_the_in_process_episode(tmp_path, rclpy_node):
     """--container: the five stage nodes in one process (LocalBus between them), same results bit
     for bit (with the loop's busy poll on), and an outside subscriber still receives the
@@ -151,6 +155,7 @@ print("CLOCK_SUBS", len(subs), "EXECUTOR_SUBS", len(hidden),
 """
 
 
+@pytest.mark.slow
 def test_container_nodes_share_one_clock_subscription():
     """Five sim-time nodes in one process take /clock once (LocalBus.share_clock), in the data
     loop (no executor sees a /clock subscription), and every node's clock follows it."""

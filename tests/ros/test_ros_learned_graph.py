@@ -1,6 +1,10 @@
 """The learned stack (`gat-hrl`: ST-GAT prediction + SAC planner + WCSAC controller) hosted by the
 graph's nodes reproduces the in-process GatHrlStack bit for bit, and a bad weights parameter is
-refused at start naming it."""
+refused at start naming it.
+
+torch's float results differ between CPUs and a learned episode is chaotic, so every expectation
+here comes from the in-process run of the same episode in the same test (digest, outcome, steps,
+standoff releases), never from a value recorded on one machine."""
 import json
 import subprocess
 import sys
@@ -11,29 +15,40 @@ from ros_helpers import command_digest  # noqa: E402
 from stgat_hrl_ros.drivers.learned import WEIGHTS_DIR
 from stgat_hrl_ros.ros.launcher import stop_process
 
-pytestmark = pytest.mark.skipif(not (WEIGHTS_DIR / "hrl_planner_stgat_both.pt").is_file(),
-                                reason="trained gat-hrl weights not present")
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(not (WEIGHTS_DIR / "hrl_planner_stgat_both.pt").is_file(),
+                                 reason="trained gat-hrl weights not present")]
 
 
-def _in_process_digest(scenario, seed, time_limit, sensor, fov_deg=None):
+def _in_process(scenario, seed, time_limit, sensor, fov_deg=None, controller_weights=None):
+    """(digest, outcome, sim time, steps, StallBreaker releases) of the in-process gat-hrl episode."""
     from stgat_hrl_ros.drivers.registry import make_driver
     from stgat_hrl_ros.sim import make_env
 
     env = make_env(scenario, time_limit_s=time_limit)
-    drv = make_driver("gat-hrl", scenario=scenario, sensor=sensor, **({} if fov_deg is None else {"fov_deg": fov_deg}))
+    kw = {} if fov_deg is None else {"fov_deg": fov_deg}
+    if controller_weights is not None:
+        kw["controller_weights"] = str(controller_weights)
+    drv = make_driver("gat-hrl", scenario=scenario, sensor=sensor, **kw)
     return command_digest(env, drv, seed) + (drv.controller.breaker.releases,)
 
 
-# (scenario, seed, time limit [s], sensor, front camera FOV [deg], standoff releases in-process): a
-# plain episode; the same with a 240 deg camera (its commands differ from the 90 deg run's within
-# these 6 s, so the digest shows the graph applied the FOV); one where the StallBreaker ends a
-# standoff (surround seed 100280 releases at ~17 s)
-@pytest.mark.parametrize("scenario,seed,time_limit,sensor,fov_deg,releases", [
-    ("fiveway", 21, 6.0, "front", None, 0),
-    ("fiveway", 21, 6.0, "front", 240.0, 0),
-    ("fiveway", 100280, 19.0, "surround", None, 1)])
-def test_gat_hrl_graph_reproduces_the_in_process_episode(tmp_path, scenario, seed, time_limit, sensor, fov_deg,
-                                                         releases):
+def _check_graph_record(rec, seed, fov_deg, ref):
+    digest, outcome, _, steps, _ = ref
+    assert rec["policy"] == "gat-hrl" and rec.get("fov_deg") == fov_deg
+    assert rec["graph"]["sync_timeouts"] == 0 and rec["graph"]["nodes"]["controller_node"]["stale_brakes"] == 0
+    d = rec["episodes_detail"][0]
+    assert (d["outcome"], d["steps"]) == (outcome, steps)
+    assert rec["graph"]["command_sha256"][str(seed)] == digest
+
+
+# (scenario, seed, time limit [s], sensor, front camera FOV [deg]): a plain episode, and the same
+# with a 240 deg camera (checked below to change the in-process commands within these 6 s, so the
+# equal digest shows that the graph applied the FOV)
+@pytest.mark.parametrize("scenario,seed,time_limit,sensor,fov_deg", [
+    ("fiveway", 21, 6.0, "front", None),
+    ("fiveway", 21, 6.0, "front", 240.0)])
+def test_gat_hrl_graph_reproduces_the_in_process_episode(tmp_path, scenario, seed, time_limit, sensor, fov_deg):
     over = tmp_path / "over.yaml"
     over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {time_limit}\n")
     cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", scenario, "--policy", "gat-hrl",
@@ -49,13 +64,52 @@ def test_gat_hrl_graph_reproduces_the_in_process_episode(tmp_path, scenario, see
     logs = {f.name: f.read_text()[-2000:] for f in (tmp_path / "logs").glob("*.log")}
     assert p.returncode == 0, (out[-3000:], logs)
     rec = json.loads((tmp_path / "g.json").read_text())
-    assert rec["policy"] == "gat-hrl" and rec.get("fov_deg") == fov_deg
-    assert rec["graph"]["sync_timeouts"] == 0 and rec["graph"]["nodes"]["controller_node"]["stale_brakes"] == 0
-    digest, outcome, _, steps, n_rel = _in_process_digest(scenario, seed, time_limit, sensor, fov_deg)
-    assert n_rel == releases
-    d = rec["episodes_detail"][0]
-    assert (d["outcome"], d["steps"]) == (outcome, steps)
-    assert rec["graph"]["command_sha256"][str(seed)] == digest
+    ref = _in_process(scenario, seed, time_limit, sensor, fov_deg)
+    _check_graph_record(rec, seed, fov_deg, ref)
+    if fov_deg is not None:
+        assert ref[0] != _in_process(scenario, seed, time_limit, sensor)[0], \
+            "the wider camera changed nothing in this episode: the digest cannot show that the graph applied it"
+
+
+def _braking_controller(tmp_path, scenario):
+    """The shipped WCSAC controller with its throttle/brake output pinned to full brake (its
+    steering kept): a controller that keeps braking, as the learned one does when it brakes for a
+    conflict its plan predicts. A file, so controller_node and the in-process stack load it alike."""
+    import torch
+
+    from stgat_hrl_ros.drivers.learned import resolve_hrl
+
+    src = resolve_hrl(scenario, "stgat").controller_weights
+    blob = torch.load(src, map_location="cpu", weights_only=True)
+    blob["actor"]["head.weight"][1].zero_()      # mean of action 1 (throttle + / brake -): tanh(-20) = -1
+    blob["actor"]["head.bias"][1] = -20.0
+    path = tmp_path / "braking_controller.pt"
+    torch.save(blob, path)
+    return path
+
+
+def test_gat_hrl_graph_reproduces_a_standoff_release(tmp_path):
+    """The StallBreaker in controller_node: a standoff (the braking controller on a five-way route
+    with the right of way everywhere, in traffic, surround sensor) that the in-process breaker
+    releases is released identically by the graph (the same applied commands, creep included).
+    The seed is the simulator's (its route), not one picked for what a learned episode did."""
+    from stgat_hrl_ros.ros.launcher import run_graph
+    from stgat_hrl_ros.ros.policy_params import policy_params
+    from stgat_hrl_ros.sim import make_env
+
+    scenario, sensor, time_limit = "fiveway", "surround", 9.0
+    env = make_env(scenario, vehicles=0)
+    seed = next(s for s in range(100000, 100200)
+                if all(z.ego_has_priority for z in env.reset(seed=s)[1]["route"].conflict_zones))
+    weights = _braking_controller(tmp_path, scenario)
+    ref = _in_process(scenario, seed, time_limit, sensor, controller_weights=weights)
+    assert ref[4] >= 1, "the breaker did not release the standoff in-process"
+    wcsac = dict(policy_params("gat-hrl", scenario)["controller_node"]["wcsac"], weights=str(weights))
+    assert wcsac["stall_s"] > 0 and wcsac["aeb_time"] > 0
+    rec = run_graph(scenario, "gat-hrl", 1, seed, str(tmp_path / "g.json"), sensor=sensor, verbose=False,
+                    log_dir=str(tmp_path / "logs"),
+                    overrides={"sim_bridge_node": {"time_limit_s": time_limit}, "controller_node": {"wcsac": wcsac}})
+    _check_graph_record(rec, seed, None, ref)
 
 
 @pytest.mark.parametrize("node,kind,param", [("planner_node", "sac", "sac.weights"),

@@ -14,6 +14,7 @@ def _run(module, *ros_args, timeout=60):
     return r.returncode, r.stdout + r.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("module,arg,name", [
     ("planner_node", "period:=0", "period"),                   # below the integer range
     ("prediction_node", "kind:=lstm", "kind"),                 # not one of the choices
@@ -29,12 +30,14 @@ def test_bad_parameter_exits_nonzero_naming_it(module, arg, name):
     assert f"invalid parameter '{name}'" in out, out
 
 
+@pytest.mark.slow
 def test_stall_breaker_without_the_aeb_is_refused():
     """The standoff release is tested on the AEB's motion check: without the AEB it is refused."""
     rc, out = _run("controller_node", "-p", "kind:=wcsac", "-p", "wcsac.stall_s:=4.0")
     assert rc == 2 and "invalid parameter 'wcsac.stall_s'" in out and "needs the AEB" in out, out
 
 
+@pytest.mark.slow
 def test_bad_value_in_params_file_is_refused(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("risk_node:\n  ros__parameters:\n    risk.d_floor_m: 0.0\n")
