@@ -30,6 +30,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--planner-weights", help="gat-hrl / hrl-mlp: another SAC planner .pt (with its .json), "
                                             "e.g. runs/<run>/weights/hrl_planner_stgat_both.pt")
     p.add_argument("--controller-weights", help="gat-hrl / hrl-mlp: another WCSAC controller .pt (with its .json)")
+    p.add_argument("--stress", action="append", metavar="NAME[=LEVEL]",
+                   help="a seeded stress (repeatable; evaluation/stress.py): traffic violators=p, hard_brake=p "
+                        "[1/min], stalled=p, speeders=p; sensing noise=sigma [m], misses=p, latency=k [frames], "
+                        "occlusion; recorded in the JSON as stress: {name: level}; in-process only")
     p.add_argument("--graph", action="store_true", help="run through the ROS 2 node graph (launcher)")
     p.add_argument("--backend", choices=("local", "ray"), default="local",
                    help="in-process episodes in local processes (--workers) or as Ray tasks")
@@ -52,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
     from ..core.perception.sensor import TRACK_MEMORY_S, check_front_fov
     from ..evaluation.records import format_table
     from ..evaluation.runner import evaluate
+    from ..evaluation.stress import parse_stress
 
     if args.episodes < 1:
         raise SystemExit("--episodes must be >= 1")
@@ -70,6 +75,13 @@ def run(args: argparse.Namespace) -> int:
     if args.graph and any(weights.values()):
         raise SystemExit("--planner-weights / --controller-weights are in-process only (the graph runs the "
                          "packaged files; copy a retrained pair into stgat_hrl_ros/weights/ to run it there)")
+    try:
+        stress = parse_stress(args.stress) if args.stress else None
+    except ValueError as e:
+        raise SystemExit(f"--stress: {e}")
+    if args.graph and stress is not None:
+        raise SystemExit("--stress is in-process only for now (the node graph's bridge and perception_node do "
+                         "not take it yet)")
     if args.graph and args.intent != "signal":
         raise SystemExit("--intent is in-process only (the graph's bridge runs the default: signal)")
     if args.graph:
@@ -84,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
             rec = evaluate(args.scenario, args.policy, args.episodes, args.seed_start, workers=args.workers,
                            vehicles=args.vehicles, sensor=args.sensor, memory_s=memory_s,
                            time_limit_s=args.time_limit_s, fov_deg=args.fov_deg, backend=args.backend,
-                           ray_address=args.ray_address, intent=args.intent, **weights)
+                           ray_address=args.ray_address, intent=args.intent, stress=stress, **weights)
         except (ValueError, OSError, RuntimeError) as e:
             if not any(weights.values()):
                 raise

@@ -17,6 +17,7 @@ _MODULES = (
     "stgat_hrl_ros.cli.train_tools",
     "stgat_hrl_ros.cli.graph_tools",
     "stgat_hrl_ros.cli.failure_tools",
+    "stgat_hrl_ros.cli.stress_tools",
 )
 
 

@@ -18,6 +18,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--vehicles", type=int, default=None, help="concurrent vehicles (default per scenario)")
     p.add_argument("--json", default=None, help="write the result here")
+    from .stress_tools import add_traffic_arguments
+
+    add_traffic_arguments(p)        # --stress / --levels / --seeds: collisions per 1,000 vehicles under a stress
     p.set_defaults(func=cmd_traffic)
 
     r = sub.add_parser("render", help="PNG frames + MP4 of one episode (built-in lane-keeping ego)")
@@ -46,6 +49,10 @@ def cmd_traffic(args) -> int:
 
     from ..sim.traffic_check import run_traffic
 
+    if args.stress:
+        from .stress_tools import cmd_traffic_stress
+
+        return cmd_traffic_stress(args)
     with tqdm(total=args.sim_seconds, unit="sim-s", desc=f"traffic {args.scenario}") as bar:
         res = run_traffic(args.scenario, args.sim_seconds, args.seed, args.vehicles,
                           progress=lambda ds: bar.update(ds))

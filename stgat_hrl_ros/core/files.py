@@ -25,6 +25,15 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
         raise
 
 
+def atomic_write_png(path: str | os.PathLike, fig, dpi: int = 120) -> None:
+    """A matplotlib figure as PNG, written atomically (the figure is left open)."""
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    atomic_write_bytes(path, buf.getvalue())
+
+
 def atomic_write_json(path: str | os.PathLike, obj: Any) -> None:
     """JSON-serialise `obj` (indent 2, sorted keys) and write it atomically."""
     atomic_write_bytes(path, (json.dumps(obj, indent=2, sort_keys=True, default=_jsonable) + "\n").encode())

@@ -50,8 +50,9 @@ class Pipeline:
         self.risk, self.controller, self.risk_prediction = risk, controller, risk_prediction
         self.planner_context, self.controller_context = planner_context, controller_context
 
-    def reset(self, route: Route) -> None:
-        self.perception.reset()
+    def reset(self, route: Route, seed: Optional[int] = None) -> None:
+        """seed: the episode's, for the perception stage's sensing stresses."""
+        self.perception.reset(seed)
         self.prediction.reset()
         if self.risk_prediction is not None:
             self.risk_prediction.reset()

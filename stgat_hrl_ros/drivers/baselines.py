@@ -15,6 +15,7 @@ import numpy as np
 from ..core.control.tracker import SpeedController, SpeedParams, StanleyParams, make_command, stanley_steer
 from ..core.frenet import FrenetFrame
 from ..core.perception.sensor import TRACK_MEMORY_S, SensorRig, TrackMemory
+from ..core.perception.stress import Detector, SensingStress
 from ..core.prediction.kinematic import ctrv_offset
 from ..core.types import EGO, OBJ, Observation, Route
 
@@ -65,8 +66,9 @@ class IDMDriver:
 
     def __init__(self, sensor: Optional[SensorRig] = None, idm: IDMParams = IDMParams(),
                  stanley: StanleyParams = StanleyParams(), speed: SpeedParams = SpeedParams(),
-                 dt: float = 0.1, memory_s: float = TRACK_MEMORY_S):
+                 dt: float = 0.1, memory_s: float = TRACK_MEMORY_S, sensing: Optional[SensingStress] = None):
         self.sensor = sensor or SensorRig("front")
+        self.detector = Detector(self.sensor, sensing)   # the rig's detections, under the sensing stresses
         self.memory = TrackMemory(memory_s)
         self.idm = idm
         self.stanley = stanley
@@ -82,6 +84,7 @@ class IDMDriver:
         self.s = None
         self.speed_ctrl.reset()
         self.memory.reset()
+        self.detector.reset(seed)
 
     # -- helpers --------------------------------------------------------------------------
     def _curve_speed(self, s: float) -> float:
@@ -118,7 +121,7 @@ class IDMDriver:
 
     def _perceive(self, obs: Observation):
         ego = obs.ego
-        objs = self.memory.update(obs.t, self.sensor.filter(ego, obs.objects))
+        objs = self.memory.update(obs.t, self.detector.detect(ego, obs.objects))
         s_ego, _ = self.frame.to_frenet(ego[[EGO["x"], EGO["y"]]], s_hint=self.s)
         self.s = float(s_ego)
         if len(objs):

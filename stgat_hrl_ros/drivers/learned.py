@@ -20,6 +20,7 @@ from ..core.flat import FLAT_OBS_DIM, flat_state
 from ..core.frenet import FrenetFrame
 from ..core.perception.sensor import FRONT_FOV_DEG, TRACK_MEMORY_S
 from ..core.perception.stage import PerceptionStage
+from ..core.perception.stress import SensingStress
 from ..core.pipeline import Pipeline
 from ..core.planning.rule import PlannerStage
 from ..core.planning.sac_planner import PLANNER_FIELDS, SACPlanner
@@ -134,7 +135,8 @@ class GatHrlStack(ClassicalStack):
                  prediction: Optional[str] = None, planner_period: int = 5, planner_weights=None,
                  controller_weights=None, stgat_weights=None, controller_context: Optional[str] = None,
                  risk_prediction: Optional[str] = None, aeb_time: float = 0.0,
-                 memory_s: float = TRACK_MEMORY_S, stall_s: float = 0.0, fov_deg: float = FRONT_FOV_DEG):
+                 memory_s: float = TRACK_MEMORY_S, stall_s: float = 0.0, fov_deg: float = FRONT_FOV_DEG,
+                 sensing: Optional[SensingStress] = None):
         prediction = prediction or ("stgat" if context == "stgat" else "cv")
         self.name = {"stgat": "gat-hrl", "mlp": "hrl-mlp"}.get(context, f"hrl-{context}")
         self.scenario = scenario
@@ -148,7 +150,7 @@ class GatHrlStack(ClassicalStack):
         self.risk_prediction_kind = risk_prediction or prediction
         self.context, self.controller_context = context, cfg.controller_context
         Pipeline.__init__(
-            self, PerceptionStage(sensor=sensor, memory_s=memory_s, fov_deg=fov_deg),
+            self, PerceptionStage(sensor=sensor, memory_s=memory_s, fov_deg=fov_deg, sensing=sensing),
             PredictionStage(prediction, weights=cfg.stgat_weights),
             load_sac_planner(scenario, context, cfg.planner_weights, period=planner_period),
             RiskStage(motion_check=aeb_time > 0),
@@ -169,10 +171,10 @@ class FlatSacDriver:
 
     def __init__(self, scenario: str = "roundabout", sensor: str = "front", weights=None, aeb_time: float = 0.0,
                  aeb_margin: float = WCSACControllerParams.aeb_margin, memory_s: float = TRACK_MEMORY_S,
-                 fov_deg: float = FRONT_FOV_DEG):
+                 fov_deg: float = FRONT_FOV_DEG, sensing: Optional[SensingStress] = None):
         self.scenario = scenario
         self.aeb_time, self.aeb_margin = float(aeb_time), float(aeb_margin)
-        self.perception = PerceptionStage(sensor=sensor, memory_s=memory_s, fov_deg=fov_deg)
+        self.perception = PerceptionStage(sensor=sensor, memory_s=memory_s, fov_deg=fov_deg, sensing=sensing)
         self.net = PolicyNet(weights or default_weights("flat", "mlp", scenario), expect={"stage": "flat"})
         if self.net.obs_dim != FLAT_OBS_DIM:
             raise HRLWeightsError(f"flat weights expect obs {self.net.obs_dim}, need {FLAT_OBS_DIM}")
@@ -180,7 +182,7 @@ class FlatSacDriver:
 
     def reset(self, route: Route, seed: int = 0) -> None:
         self.route, self.frame = route, FrenetFrame(route.centerline)
-        self.perception.reset()
+        self.perception.reset(seed)
         self._rule.reset(route)
         self._s = None
 

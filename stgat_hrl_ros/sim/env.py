@@ -30,6 +30,7 @@ from .signals import (
     TurnSignals,
     episode_key,
 )
+from .stress import check_traffic_levels, episode_entropy, make_traffic_stress
 from .traffic import TrafficRoad
 
 DEFAULT_VEHICLES = {"roundabout": 28, "fiveway": 28}        # concurrent background vehicles (dense enough that
@@ -54,7 +55,7 @@ class ScenarioEnv(AbstractEnv):
     def __init__(self, scenario: str, vehicles: Optional[int] = None, time_limit_s: Optional[float] = None,
                  render_mode: Optional[str] = None, config: Optional[dict] = None, intent: str = DEFAULT_INTENT,
                  signal_distance_m: float = SIGNAL_DISTANCE_M, never_signal_share: float = NEVER_SIGNAL_SHARE,
-                 wrong_signal_share: float = WRONG_SIGNAL_SHARE) -> None:
+                 wrong_signal_share: float = WRONG_SIGNAL_SHARE, stress: Optional[dict] = None) -> None:
         if scenario not in SCENARIOS:
             raise ValueError(f"scenario must be one of {SCENARIOS}, got {scenario!r}")
         if intent not in INTENTS:
@@ -64,6 +65,7 @@ class ScenarioEnv(AbstractEnv):
         self.smap: ScenarioMap = get_map(scenario)
         self.signals = TurnSignals(self.smap, SignalParams.from_kwargs(signal_distance_m, never_signal_share,
                                                                        wrong_signal_share))
+        self.stress = check_traffic_levels(stress or {})   # sim/stress.py: {name: level}, {} = none
         self.vehicles_target = DEFAULT_VEHICLES[scenario] if vehicles is None else int(vehicles)
         if self.vehicles_target < 0:
             raise ValueError("vehicles must be >= 0")
@@ -119,7 +121,8 @@ class ScenarioEnv(AbstractEnv):
         self._ego_route_idx = ri
         self._s0 = spec.junction_s[0] - EGO_START_BEFORE_JUNCTION
         self._s_end = spec.junction_s[1] + EGO_END_AFTER_JUNCTION
-        road = TrafficRoad(smap, rng, self.vehicles_target, record_history=False)
+        road = TrafficRoad(smap, rng, self.vehicles_target, record_history=False,
+                           stress=make_traffic_stress(self.stress, episode_entropy(seed, rng)) if self.stress else None)
         xy, h, _, _ = smap.rail_pose(np.array([ri]), np.array([self._s0]))
         ego = EgoVehicle(road, xy[0].copy(), float(h[0]), EGO_INITIAL_SPEED)
         road.ego = ego
@@ -184,6 +187,8 @@ class ScenarioEnv(AbstractEnv):
         obs = self._observe()
         info = {"outcome": self.outcome, "sim_time_s": float(self.time),
                 "route_s": float(road.ego_s - self._s0), "crashed": bool(ego.crashed)}
+        if road.stress is not None and self.outcome is not None:
+            info["stress"] = road.stress.report(self.outcome)   # what the stresses did (sim/stress.py)
         return obs, 0.0, terminated, truncated, info
 
     def _update_ego_progress(self) -> None:
@@ -289,8 +294,10 @@ class ScenarioEnv(AbstractEnv):
 def make_env(scenario: str, vehicles: Optional[int] = None, time_limit_s: Optional[float] = None,
              render_mode: Optional[str] = None, intent: str = DEFAULT_INTENT,
              signal_distance_m: float = SIGNAL_DISTANCE_M, never_signal_share: float = NEVER_SIGNAL_SHARE,
-             wrong_signal_share: float = WRONG_SIGNAL_SHARE, **config) -> ScenarioEnv:
+             wrong_signal_share: float = WRONG_SIGNAL_SHARE, stress: Optional[dict] = None,
+             **config) -> ScenarioEnv:
     """Build a scenario env. `vehicles`: concurrent background vehicles (DEFAULT_VEHICLES).
+    `stress`: traffic stresses {name: level} (sim/stress.py; None = none, the default traffic).
 
     What the objects' turn_signal field carries (sim/signals.py): intent="signal" (default) the
     indicator each vehicle shows, on from `signal_distance_m` [m] (default 30) of arc length
@@ -301,4 +308,5 @@ def make_env(scenario: str, vehicles: Optional[int] = None, time_limit_s: Option
     The traffic drives the same in all three: only the observation differs."""
     return ScenarioEnv(scenario, vehicles=vehicles, time_limit_s=time_limit_s, render_mode=render_mode,
                        config=config or None, intent=intent, signal_distance_m=signal_distance_m,
-                       never_signal_share=never_signal_share, wrong_signal_share=wrong_signal_share)
+                       never_signal_share=never_signal_share, wrong_signal_share=wrong_signal_share,
+                       stress=stress)

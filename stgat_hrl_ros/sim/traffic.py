@@ -82,7 +82,7 @@ class TrafficRoad(Road):
     """Road whose traffic is simulated by the vectorised model above."""
 
     def __init__(self, smap: ScenarioMap, np_random: np.random.Generator, vehicles_target: int,
-                 record_history: bool = False):
+                 record_history: bool = False, stress=None):
         super().__init__(network=smap.network, vehicles=[], np_random=np_random,
                          record_history=record_history)
         self.smap = smap
@@ -95,6 +95,7 @@ class TrafficRoad(Road):
         self.ego_on_route = False
         self.ego_yielding = False
         self.next_id = 0
+        self.stress = stress          # sim.stress.TrafficStress or None (the hooks below run only with one)
         self.stats = {"spawned": 0, "collisions": 0, "vehicles_in_collisions": 0}
         self._crashed_ids = set()
         self._crash_pairs = set()
@@ -162,6 +163,8 @@ class TrafficRoad(Road):
         turn = smap.routes[route].turn
         self._objs.append(TrafficVehicle(self, xy[0].copy(), float(h[0]), v, vid, route, turn))
         self.stats["spawned"] += 1
+        if self.stress is not None:
+            self.stress.on_spawn(self)
 
     @property
     def count(self) -> int:
@@ -184,6 +187,8 @@ class TrafficRoad(Road):
             if self.count and np.min(np.hypot(*(self.xy - xy[0]).T)) < 14.0:
                 continue
             self._append(ri, s, float(0.8 * vmax[0]))
+        if self.stress is not None:
+            self.stress.on_populate(self)
 
     def _spawn(self) -> None:
         smap = self.smap
@@ -223,6 +228,8 @@ class TrafficRoad(Road):
         self._collisions()
         self._despawn()
         self._spawn()
+        if self.stress is not None:
+            self.stress.on_step(self, dt)
 
     def _participants(self):
         """Traffic + ego (if on its route) as arrays: route, s, v, L, is_ego, yielding."""
@@ -298,6 +305,8 @@ class TrafficRoad(Road):
         P = TrafficVehicle
         v = self.v
         v0 = np.maximum(np.minimum(self.vf * smap.speed_limit, self.vmax_here), 0.5)
+        if self.stress is not None:
+            v0 = self.stress.desired_speed(self, v0)
         free = 1.0 - np.power(np.maximum(v, 0.0) / v0, self.delta)
         ab = 2.0 * math.sqrt(P.COMFORT_ACC_MAX * -P.COMFORT_ACC_MIN)
 
@@ -309,6 +318,8 @@ class TrafficRoad(Road):
         term = np.maximum(np.maximum(inter(g_lead, v_lead), inter(g_stop, 0.0)), inter(g_ego, v_ego))
         acc = P.COMFORT_ACC_MAX * (free - term)
         acc = np.clip(acc, -P.MAX_DECEL, P.ACC_MAX)
+        if self.stress is not None:
+            acc = self.stress.on_accel(self, acc, dt)
         crashed = self.crash_t >= 0
         acc[crashed] = -P.MAX_DECEL
         v_new = np.maximum(v + acc * dt, 0.0)
@@ -376,6 +387,8 @@ class TrafficRoad(Road):
             conflict_comm = conflict_comm & ~(ego_q & prio)
         conflict_prio = ~q_comm & ~prio & ~(q_in > p_out + tg)
         must = act & ~p_comm & (conflict_comm | conflict_prio)
+        if self.stress is not None:
+            must &= ~self.stress.ignores_priority(self)[:, None, None]
         stop_cluster = np.where(must, cla - STOP_MARGIN - front_p, BIG)
         # (b) committed: stop before a zone that is physically occupied, if still possible
         occupied = act & p_comm & (front_q > a_q) & (rear_q < b_q) & ~ahead_merge & \

@@ -6,8 +6,10 @@ is the default and `surround` (range only) is the panoramic comparison.
 
 Model: an object is visible when its centre or any of its four bounding-box corners lies inside
 the sensor's wedge (|bearing| <= fov/2 in the ego frame, measured from the mount point) and within
-`range_m` of the mount point. There is no occlusion model: a vehicle hidden behind another one is
-still seen (highway-env has no renderer-level visibility to take it from). A box that only
+`range_m` of the mount point. The rig alone has no occlusion model: a vehicle hidden behind another
+one is still seen (highway-env has no renderer-level visibility to take it from); the `occlusion`
+sensing stress (core/perception/stress.py) adds one, with the other stresses (noise, misses,
+latency) applied to the same detections. A box that only
 crosses the wedge with an edge (no corner/centre inside, e.g. a long vehicle straddling a narrow
 FOV at close range) is not detected; with 90 deg and car-sized boxes this is rare.
 
@@ -63,12 +65,26 @@ class SensorRig:
 
     def visible(self, ego: np.ndarray, objects: np.ndarray) -> np.ndarray:
         """(N,) bool: which rows of `objects` (OBJ_FIELDS) the rig sees from `ego` (EGO_FIELDS)."""
+        return self.sample_points(ego, objects)[2].any(axis=1)
+
+    def mount(self, ego: np.ndarray) -> np.ndarray:
+        """(2,) [m] the sensor's position in the map frame."""
+        e = np.asarray(ego, dtype=np.float64)
+        yaw = e[EGO["yaw"]]
+        return np.array([e[EGO["x"]] + self.mount_x_m * np.cos(yaw), e[EGO["y"]] + self.mount_x_m * np.sin(yaw)])
+
+    def sample_points(self, ego: np.ndarray, objects: np.ndarray):
+        """The centre and four box corners of every object, (N, 5) x and y relative to the mount
+        point (map-frame axes), and (N, 5) bool: the points inside the sensor's wedge and range.
+        An object is visible when any of its points is (core.perception.stress's occlusion then
+        tests the rays to them)."""
         e = np.asarray(ego, dtype=np.float64)
         if e.shape != (len(EGO_FIELDS),):
             raise ValueError(f"ego must have shape ({len(EGO_FIELDS)},), got {e.shape}")
         obj = np.asarray(objects, dtype=np.float64)
         if obj.size == 0:
-            return np.zeros(0 if obj.ndim < 2 else obj.shape[0], dtype=bool)
+            n = 0 if obj.ndim < 2 else obj.shape[0]
+            return np.zeros((n, 5)), np.zeros((n, 5)), np.zeros((n, 5), dtype=bool)
         if obj.ndim != 2 or obj.shape[1] != len(OBJ_FIELDS):
             raise ValueError(f"objects must have shape (N, {len(OBJ_FIELDS)}), got {obj.shape}")
         if not (np.all(np.isfinite(e)) and np.all(np.isfinite(obj))):
@@ -90,7 +106,7 @@ class SensorRig:
         inside = np.hypot(fx, fy) <= self.range_m
         if self.kind == "front" and self.fov_deg < 360.0:
             inside &= np.abs(np.arctan2(fy, fx)) <= self.half_fov
-        return inside.any(axis=1)
+        return px, py, inside
 
     def filter(self, ego: np.ndarray, objects: np.ndarray) -> np.ndarray:
         """The visible rows of `objects` (a copy, row order kept)."""

@@ -1,0 +1,97 @@
+"""The stress suite's parsing, records, sweep and CLI (evaluation/stress.py, cli/stress_tools.py)."""
+import json
+
+import pytest
+
+from stgat_hrl_ros.cli.main import main
+from stgat_hrl_ros.core.perception.stress import SensingStress
+from stgat_hrl_ros.evaluation.records import load_record
+from stgat_hrl_ros.evaluation.runner import evaluate
+from stgat_hrl_ros.evaluation.stress import (DEFAULT_LEVELS, STRESSES, parse_stress, split_stress, stall_counts,
+                                             sweep)
+
+
+def test_parse_stress():
+    assert parse_stress(["violators=0.05", "occlusion", "latency=3"]) == \
+        {"violators": 0.05, "latency": 3, "occlusion": 1}
+    assert parse_stress(None) == {}
+    assert set(DEFAULT_LEVELS) == set(STRESSES)
+    assert parse_stress(list(STRESSES)) == {k: DEFAULT_LEVELS[k] for k in STRESSES}
+    for bad in (["bogus=1"], ["violators=2"], ["violators=x"], ["latency=0.5"], ["occlusion=0.3"],
+                ["noise=-1"], ["misses=0.1", "misses=0.2"], ["hard_brake=-1"]):
+        with pytest.raises(ValueError):
+            parse_stress(bad)
+    traffic, sensing = split_stress({"stalled": 0.5, "noise": 0.3, "latency": 2})
+    assert traffic == {"stalled": 0.5} and sensing == SensingStress(noise=0.3, latency=2)
+    assert split_stress(None) == ({}, None)
+
+
+def test_evaluate_records_the_stress_and_level_zero_is_the_plain_run():
+    kw = dict(progress=False, time_limit_s=8.0)
+    plain = evaluate("fiveway", "idm", 2, 100000, **kw)
+    assert "stress" not in plain
+    for levels in ({"violators": 0.0}, {"noise": 0.0, "latency": 0}):
+        rec = evaluate("fiveway", "idm", 2, 100000, stress=levels, **kw)
+        assert rec["stress"] == levels
+        assert [(d["outcome"], d["steps"]) for d in rec["episodes_detail"]] == \
+            [(d["outcome"], d["steps"]) for d in plain["episodes_detail"]]
+    rec = evaluate("fiveway", "idm", 3, 100000, stress={"stalled": 1.0, "misses": 0.2}, **kw)
+    assert rec["stress"] == {"stalled": 1.0, "misses": 0.2}
+    assert all(d["stress"]["stalled"] in ("passed", "waited", "deadlock", "collision", "other")
+               for d in rec["episodes_detail"])
+    assert rec["stalled_counts"] == stall_counts(rec["episodes_detail"]) and rec["stalled_counts"]["placed"] == 3
+
+
+def test_sweep_reuses_level_zero_from_a_baseline(tmp_path):
+    kw = dict(progress=False, time_limit_s=6.0)
+    a = sweep("roundabout", ["idm"], "speeders", [0, 0.5], 2, 100000, **kw)
+    assert [r["level"] for r in a["rows"]] == [0, 0.5] and a["records"]["idm@0"]["stress"] == {"speeders": 0}
+    b = sweep("roundabout", ["idm"], "hard_brake", [0, 2], 2, 100000, baseline=a, **kw)
+    assert b["records"]["idm@0"]["episodes_detail"] == a["records"]["idm@0"]["episodes_detail"]
+    assert b["records"]["idm@0"]["stress"] == {"hard_brake": 0}
+    with pytest.raises(ValueError):
+        sweep("roundabout", ["idm"], "hard_brake", [0], 3, 100000, baseline=a, **kw)   # other episodes
+
+
+def test_cli_stress_sweep_and_evaluate(tmp_path):
+    out, png = tmp_path / "s.json", tmp_path / "s.png"
+    assert main(["stress-sweep", "--scenario", "fiveway", "--policy", "idm", "--policy", "fsm-ttc", "--stress",
+                 "stalled", "--levels", "0,1", "--episodes", "2", "--time-limit-s", "6", "--json", str(out),
+                 "--png", str(png)]) == 0
+    rec = json.loads(out.read_text())
+    assert rec["kind"] == "stress-sweep" and len(rec["rows"]) == 4 and png.stat().st_size > 0
+    assert rec["rows"][1]["stalled_counts"]["placed"] == 2
+    ev = tmp_path / "e.json"
+    assert main(["evaluate", "--scenario", "fiveway", "--policy", "idm", "--episodes", "1", "--time-limit-s", "5",
+                 "--stress", "violators=0.1", "--stress", "occlusion", "--json", str(ev)]) == 0
+    assert load_record(ev)["stress"] == {"violators": 0.1, "occlusion": 1}
+    with pytest.raises(SystemExit):
+        main(["evaluate", "--scenario", "fiveway", "--policy", "idm", "--stress", "bogus", "--json", str(ev)])
+    with pytest.raises(SystemExit):
+        main(["evaluate", "--scenario", "fiveway", "--policy", "classical", "--graph", "--stress", "noise=0.3",
+              "--json", str(ev)])
+
+
+def test_traffic_check_counts_per_1000_vehicles(monkeypatch):
+    from stgat_hrl_ros.evaluation import stress as es
+
+    runs = iter([{"vehicles_spawned": 400, "collisions": 3, "vehicles_in_collisions": 5, "sim_seconds": 100.0,
+                  "max_wait_s": 10.0}, {"vehicles_spawned": 600, "collisions": 1, "vehicles_in_collisions": 2,
+                                        "sim_seconds": 100.0, "max_wait_s": 20.0}])
+    monkeypatch.setattr("stgat_hrl_ros.sim.traffic_check.run_traffic", lambda *a, **k: next(runs))
+    row = es.traffic_check("roundabout", [{"violators": 0.1}], [0, 1], 100.0)["rows"][0]
+    assert row["vehicles_spawned"] == 1000 and row["collisions_per_1000_vehicles"] == 4.0
+    assert row["vehicles_in_collisions_per_1000"] == 7.0 and row["max_wait_s"] == 20.0
+
+
+def test_cli_traffic_under_a_stress(tmp_path):
+    out = tmp_path / "t.json"
+    assert main(["traffic", "--scenario", "roundabout", "--sim-seconds", "30", "--seed", "2", "--seeds", "2",
+                 "--stress", "violators", "--levels", "0,0.5", "--json", str(out)]) == 0
+    rec = json.loads(out.read_text())
+    assert [r["stress"] for r in rec["rows"]] == [{"violators": 0.0}, {"violators": 0.5}]
+    for r in rec["rows"]:
+        assert r["sim_seconds"] == 60.0 and len(r["runs"]) == 2
+        assert r["collisions_per_1000_vehicles"] == pytest.approx(1000.0 * r["collisions"] / r["vehicles_spawned"])
+    with pytest.raises(SystemExit):      # no sensor in traffic alone
+        main(["traffic", "--scenario", "roundabout", "--sim-seconds", "5", "--stress", "noise=0.3"])
