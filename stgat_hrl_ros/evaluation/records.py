@@ -104,8 +104,10 @@ def format_markdown(named: List[Tuple[str, Dict]]) -> str:
            "that this file is current). Rates are recomputed from each record's episodes. **success**: the route",
            "completed without collision or leaving the road within the limit; **collision-free**: the paper's",
            "measure (1 − collision rate); t50 / p95: median / 95th percentile of the successes' sim times.",
-           "Test seeds start at 100000; `graph` = run through the ROS 2 node graph, else in-process.", ""]
-    cols = ("record", "policy", "sensor", "memory", "limit", "vehicles", "episodes", "seeds", "success",
+           "Test seeds start at 100000; `graph` = run through the ROS 2 node graph, else in-process. intent: what",
+           "the other vehicles' turn field carried (`signal`: their indicators, the default; `oracle`: their true",
+           "route turn), followed by any stress.", ""]
+    cols = ("record", "policy", "sensor", "intent", "memory", "limit", "vehicles", "episodes", "seeds", "success",
             "collision", "timeout", "offroad", "collision-free", "t50", "p95", "run")
     for scen in sorted({r["scenario"] for _, r in named}, key=lambda x: (x != "roundabout", x)):
         rows = [(n, r) for n, r in named if r["scenario"] == scen]
@@ -117,7 +119,8 @@ def format_markdown(named: List[Tuple[str, Dict]]) -> str:
             sensor = r.get("sensor", "front") + (f" {r['fov_deg']:g}°" if r.get("fov_deg") is not None else "")
             pol = r["policy"] + (" (retrained files)" if r.get("planner_weights") or r.get("controller_weights") else "")
             mem, lim, veh = r.get("memory_s"), r.get("time_limit_s"), r.get("vehicles")
-            cells = (f"`{name}`", pol, sensor, "-" if mem is None else f"{mem:g} s", "-" if lim is None else f"{lim:g} s",
+            intent = r.get("intent", "signal") + "".join(f", {k}={v:g}" for k, v in sorted((r.get("stress") or {}).items()))
+            cells = (f"`{name}`", pol, sensor, intent, "-" if mem is None else f"{mem:g} s", "-" if lim is None else f"{lim:g} s",
                      "default" if veh is None else str(veh), str(r["episodes"]), f"{min(seeds)}–{max(seeds)}",
                      f"{100 * r['success_rate']:.2f} %", f"{100 * r['collision_rate']:.2f} %",
                      f"{100 * r['timeout_rate']:.2f} %", f"{100 * r['offroad_rate']:.2f} %",

@@ -37,7 +37,7 @@ def test_markdown_rows_carry_the_recomputed_rates(tmp_path):
     assert len(row) == 1
     cells = [c.strip() for c in row[0].strip("|").split("|")]
     # success, collision, timeout, offroad, collision-free, t50, p95
-    assert cells[8:15] == ["50.00 %", "25.00 %", "25.00 %", "0.00 %", "75.00 %", "15.0 s", "19.5 s"]
+    assert cells[9:16] == ["50.00 %", "25.00 %", "25.00 %", "0.00 %", "75.00 %", "15.0 s", "19.5 s"]
     # a record whose rates disagree with its episodes is refused, nothing written
     rec["success_rate"] = 0.75
     p.write_text(json.dumps(rec))
