@@ -30,9 +30,9 @@ import torch
 
 from ..core.files import atomic_write_bytes, atomic_write_json
 from ..core.rl.replay import ReplayBuffer
-from ..core.rl.sac import SAC, SACConfig
+from ..core.rl.sac import SAC, SACConfig, load_checkpoint
 from ..core.rl.wcsac import WCSAC, WCSACConfig
-from ..core.weights import save_policy
+from ..core.weights import save_policy, write_manifest
 from .envs import ControllerEnv, FlatEnv, PlannerEnv
 
 STAGES = ("controller", "planner", "flat")
@@ -266,7 +266,7 @@ def train(stage: str, scenario: str, steps: int, out: str, resume: bool = False,
           "wall_s": 0.0, "best": None, "bc_done": 0, "critic_done": 0, "evals": 0}
     if resume and (ck / "state.json").is_file():
         st = json.loads((ck / "state.json").read_text())
-        agent.load_state_dict(torch.load(ck / "agent.pt", weights_only=True))
+        agent.load_state_dict(load_checkpoint(ck / "agent.pt"))
         buf = ReplayBuffer.load(ck / "replay.npz", capacity=int(cfg["sac"]["buffer_size"]))
         demo.load(ck / "demo.npz")
         torch.set_rng_state(torch.load(ck / "torch_rng.pt", weights_only=True))
@@ -315,14 +315,11 @@ def train(stage: str, scenario: str, steps: int, out: str, resume: bool = False,
 
     def export(path: Path, metrics: Dict) -> Dict:
         sha = save_policy(path, agent.actor.state_dict(), obs_dim, act_dim, cfg["sac"]["hidden"], meta)
-        man = {"format": "stgat_hrl_ros.hrl/1", "file": path.name, "sha256": sha, **meta,
-               "obs_dim": obs_dim, "act_dim": act_dim, "config": cfg, "metrics": metrics,
-               "train_seeds": [int(cfg["seed_base"]), int(cfg["seed_base"]) + st["episodes"]],
-               "val_seeds": val_seeds, "env_steps": st["env_steps"], "demo_steps": st["demo_steps"],
-               "rl_steps": st["rl_steps"], "updates": st["updates"], "wall_s": round(time.time() - t_start, 1),
-               "torch": torch.__version__}
-        atomic_write_json(path.with_suffix(".json"), man)
-        return man
+        return write_manifest(
+            path, sha, "policy", **meta, obs_dim=obs_dim, act_dim=act_dim, config=cfg, metrics=metrics,
+            train_seeds=[int(cfg["seed_base"]), int(cfg["seed_base"]) + st["episodes"]], val_seeds=val_seeds,
+            env_steps=st["env_steps"], demo_steps=st["demo_steps"], rl_steps=st["rl_steps"], updates=st["updates"],
+            wall_s=round(time.time() - t_start, 1), torch=torch.__version__)
 
     expert_eval = None
 

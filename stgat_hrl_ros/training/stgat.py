@@ -9,7 +9,6 @@ curve) and OUT.ckpt (training checkpoint: model + optimiser + early-stopping sta
 from __future__ import annotations
 
 import csv
-import json
 import math
 import time
 from dataclasses import asdict
@@ -93,8 +92,8 @@ def train_predictor(train: Dict, val: Dict, out, cfg=None, epochs: int = 30, max
     """Train on sample dicts; writes OUT.pt/.json/.csv/.png/.ckpt. Returns the manifest dict."""
     import torch
 
-    from ..core.files import atomic_write_json
     from ..core.prediction.stgat import STGAT, STGATConfig, save_weights
+    from ..core.weights import read_weights, write_manifest, write_weights
 
     try:
         from tqdm import tqdm
@@ -118,13 +117,13 @@ def train_predictor(train: Dict, val: Dict, out, cfg=None, epochs: int = 30, max
     start_epoch, best, bad, history = 0, math.inf, 0, []
     best_state = None
     if resume and ckpt_path.exists():
-        ck = torch.load(ckpt_path, map_location="cpu", weights_only=True)
-        if ck.get("config") == asdict(cfg):
-            model.load_state_dict(ck["model"])
-            opt.load_state_dict(ck["opt"])
-            start_epoch, best, bad = int(ck["epoch"]), float(ck["best"]), int(ck["bad"])
-            best_state = ck["best_state"]
-            history = json.loads(ck["history"])
+        ck = read_weights(ckpt_path, "stgat-checkpoint", check_manifest=False, what="ST-GAT training checkpoint")
+        if ck.config == asdict(cfg):
+            model.load_state_dict(ck.state["model"])
+            opt.load_state_dict(ck.state["opt"])
+            start_epoch, best, bad = int(ck.meta["epoch"]), float(ck.meta["best"]), int(ck.meta["bad"])
+            best_state = ck.state.get("best_state")
+            history = list(ck.meta["history"])
             rng = np.random.default_rng(seed + start_epoch)
             print(f"resumed from {ckpt_path} at epoch {start_epoch} (best val ADE {best:.3f})")
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1), eta_min=lr * 0.05,
@@ -177,9 +176,10 @@ def train_predictor(train: Dict, val: Dict, out, cfg=None, epochs: int = 30, max
             w = csv.DictWriter(fh, fieldnames=list(history[0]))
             w.writeheader()
             w.writerows(history)
-        torch.save({"config": asdict(cfg), "model": model.state_dict(),
-                    "opt": opt.state_dict(), "epoch": epoch + 1, "best": best, "bad": bad,
-                    "best_state": best_state, "history": json.dumps(history)}, ckpt_path)
+        write_weights(ckpt_path, "stgat-checkpoint",
+                      {"model": model.state_dict(), "opt": opt.state_dict(),
+                       **({} if best_state is None else {"best_state": best_state})},
+                      asdict(cfg), {"epoch": epoch + 1, "best": best, "bad": bad, "history": history})
         if bad >= patience:
             stopped = "early-stop"
             break
@@ -191,19 +191,16 @@ def train_predictor(train: Dict, val: Dict, out, cfg=None, epochs: int = 30, max
     model.load_state_dict(best_state)
     sha = save_weights(model, out)
     v_ade, v_fde = evaluate_samples(model, val, cfg)
-    manifest = {
-        "file": out.name, "sha256": sha, "format": "stgat_hrl_ros.stgat/1",
-        "config": asdict(cfg), "latent_dim": cfg.latent_dim,
-        "data": data_info or {}, "train_samples": int(n), "val_samples": int(len(val["feats"])),
-        "metrics": {"val_ade_3s": v_ade, "val_fde_3s": v_fde, "epochs_run": len(history),
-                    "val_init_ade_3s": init_ade, "val_init_fde_3s": init_fde,
-                    "stopped": stopped, "minutes": (time.time() - t0) / 60.0},
-        "training": {"batch": batch, "lr": lr, "seed": seed, "torch_threads": torch.get_num_threads(),
-                     "augment": augment, "epochs": epochs, "max_minutes": max_minutes,
-                     "init": str(init) if init else None},
-        "history": history,
-    }
-    atomic_write_json(out.with_suffix(".json"), manifest)
+    manifest = write_manifest(
+        out, sha, "stgat", config=asdict(cfg), latent_dim=cfg.latent_dim, data=data_info or {},
+        train_samples=int(n), val_samples=int(len(val["feats"])),
+        metrics={"val_ade_3s": v_ade, "val_fde_3s": v_fde, "epochs_run": len(history),
+                 "val_init_ade_3s": init_ade, "val_init_fde_3s": init_fde,
+                 "stopped": stopped, "minutes": (time.time() - t0) / 60.0},
+        training={"batch": batch, "lr": lr, "seed": seed, "torch_threads": torch.get_num_threads(),
+                  "augment": augment, "epochs": epochs, "max_minutes": max_minutes,
+                  "init": str(init) if init else None},
+        history=history)
     plot_history(history, out.with_suffix(".png"))
     return manifest
 

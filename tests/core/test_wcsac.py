@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from stgat_hrl_ros.core.rl.replay import ReplayBuffer
-from stgat_hrl_ros.core.rl.sac import SAC, CheckpointError
+from stgat_hrl_ros.core.rl.sac import SAC, CheckpointError, load_checkpoint
 from stgat_hrl_ros.core.rl.wcsac import (
     WCSAC,
     WCSACConfig,
@@ -154,6 +154,6 @@ def test_wcsac_checkpoint_roundtrip_and_form_mismatch(tmp_path):
     obs = np.zeros((2, 3), np.float32)
     np.testing.assert_array_equal(agent.act(obs, deterministic=True), clone.act(obs, deterministic=True))
     with pytest.raises(CheckpointError, match="safety_form"):
-        WCSAC(3, 1, _cfg("hinge")).load_state_dict(torch.load(path, weights_only=True))
+        WCSAC(3, 1, _cfg("hinge")).load_state_dict(load_checkpoint(path))
     with pytest.raises(CheckpointError, match="WCSAC"):
         SAC.load(path)

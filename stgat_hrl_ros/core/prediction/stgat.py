@@ -37,9 +37,6 @@ per-call overhead that would by itself exceed the 1 ms/frame budget.
 """
 from __future__ import annotations
 
-import hashlib
-import io
-import json
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Dict, Optional, Tuple
@@ -51,11 +48,7 @@ import torch.nn.functional as F
 
 from ...config import WEIGHTS_DIR
 from ..geometry import wrap_angle
-
-WEIGHTS_FORMAT = "stgat_hrl_ros.stgat/1"
-
-
-
+from ..weights import WeightsError, read_weights, write_weights
 
 DEFAULT_WEIGHTS = WEIGHTS_DIR / "stgat_default.pt"
 
@@ -80,10 +73,6 @@ ACC_SCALE = 3.0
 
 
 IN_DIM = 11 + 6 + 1  # ego-frame feats (yaw as cos/sin) + own-frame history + mask flag
-
-
-class WeightsError(RuntimeError):
-    """A weights file that is missing, corrupt, of the wrong format, or does not match its manifest."""
 
 
 @dataclass
@@ -454,58 +443,23 @@ class FastSTGAT:
 # ------------------------------------------------------------------------------------------------
 # weights
 def save_weights(model: STGAT, path, extra: Optional[Dict] = None) -> str:
-    """Write {format, config, state_dict, extra} (loadable with weights_only=True); returns sha256."""
-    from stgat_hrl_ros.core.files import atomic_write_bytes
-
-    blob = {
-        "format": WEIGHTS_FORMAT,
-        "config": asdict(model.cfg),
-        "state_dict": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()},
-        "extra": json.dumps(extra or {}),
-    }
-    buf = io.BytesIO()
-    torch.save(blob, buf)
-    data = buf.getvalue()
-    atomic_write_bytes(path, data)
-    return hashlib.sha256(data).hexdigest()
+    """Write the model as a core.weights file of kind "stgat" (config = its STGATConfig, state
+    {"model"}, meta = extra); returns its sha256. The manifest is the caller's (training.stgat)."""
+    return write_weights(path, "stgat", {"model": model.state_dict()}, asdict(model.cfg), extra)
 
 
 def load_weights(path=None, manifest=None, check_manifest: bool = True) -> STGAT:
-    """Load an STGAT from `path` (default: the committed weights). `manifest` (path or dict,
-    default: the JSON next to the .pt) gives the expected sha256. Raises WeightsError with a clear
-    message for a missing/corrupt/foreign file or a sha256 mismatch."""
+    """Load an STGAT from `path` (default: the committed weights) through core.weights.read_weights.
+    `manifest` (path or dict, default: the JSON next to the .pt, which must exist) gives the
+    expected sha256. Raises WeightsError with a clear message for a missing/corrupt/foreign file,
+    a sha256 mismatch or weights that do not fit the architecture their config names."""
     path = Path(path) if path is not None else DEFAULT_WEIGHTS
-    if not path.is_file():
-        raise WeightsError(f"ST-GAT weights not found: {path}")
-    data = path.read_bytes()
-    sha = hashlib.sha256(data).hexdigest()
-    if check_manifest:
-        if manifest is None:
-            manifest = path.with_suffix(".json")
-        if not isinstance(manifest, dict):
-            mpath = Path(manifest)
-            if not mpath.is_file():
-                raise WeightsError(f"manifest for {path.name} not found: {mpath}")
-            try:
-                manifest = json.loads(mpath.read_text())
-            except (OSError, ValueError) as exc:
-                raise WeightsError(f"manifest {mpath} is not valid JSON: {exc}") from exc
-        want = manifest.get("sha256")
-        if want != sha:
-            raise WeightsError(
-                f"sha256 of {path} is {sha[:16]}..., manifest expects {str(want)[:16]}...: "
-                "the file is corrupt or not the one the manifest describes")
+    wf = read_weights(path, "stgat", manifest=manifest, check_manifest=check_manifest, require_manifest=True,
+                      what="ST-GAT weights")
     try:
-        blob = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
-    except Exception as exc:  # pickle errors, zip errors, disallowed globals ...
-        raise WeightsError(f"{path} is not a loadable weights file ({type(exc).__name__}: {exc})") from exc
-    if not isinstance(blob, dict) or blob.get("format") != WEIGHTS_FORMAT:
-        got = blob.get("format") if isinstance(blob, dict) else type(blob).__name__
-        raise WeightsError(f"{path} is not an ST-GAT weights file (format {got!r}, want {WEIGHTS_FORMAT!r})")
-    try:
-        cfg = STGATConfig.from_dict(dict(blob["config"]))
+        cfg = STGATConfig.from_dict(wf.config)
         model = STGAT(cfg)
-        model.load_state_dict(blob["state_dict"], strict=True)
+        model.load_state_dict(wf.state["model"], strict=True)
     except WeightsError:
         raise
     except Exception as exc:

@@ -12,7 +12,6 @@ matmuls) with one optimizer, so all critics are evaluated and stepped in a singl
 from __future__ import annotations
 
 import copy
-import io
 import math
 import os
 from dataclasses import asdict, dataclass, fields
@@ -23,14 +22,10 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from stgat_hrl_ros.core.files import atomic_write_bytes
 from stgat_hrl_ros.core.rl.replay import Batch
+from stgat_hrl_ros.core.weights import CheckpointError, WeightsError, read_weights, write_weights
 
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
-
-
-class CheckpointError(RuntimeError):
-    """A checkpoint file is unreadable, truncated, or does not match the agent it is loaded into."""
 
 
 @dataclass
@@ -305,10 +300,10 @@ class SAC:
             raise CheckpointError(f"checkpoint does not match this {type(self).__name__}: {exc}") from exc
 
     def save(self, path: Union[str, os.PathLike]) -> None:
-        """torch.save the state dict atomically (temp file + rename)."""
-        buf = io.BytesIO()
-        torch.save(self.state_dict(), buf)
-        atomic_write_bytes(path, buf.getvalue())
+        """Write state_dict() as a core.weights file of kind "sac-checkpoint" (atomically)."""
+        sd = self.state_dict()
+        write_weights(path, "sac-checkpoint", {k: sd[k] for k in ("modules", "optimizers", "tensors")},
+                      {"algo": sd["algo"], "obs_dim": sd["obs_dim"], "act_dim": sd["act_dim"], "agent": sd["config"]})
 
     @classmethod
     def load(cls, path: Union[str, os.PathLike], device: Union[str, torch.device] = "cpu"):
@@ -326,14 +321,16 @@ class SAC:
 
 
 def load_checkpoint(path: Union[str, os.PathLike], device: Union[str, torch.device] = "cpu") -> dict:
-    """torch.load(weights_only=True) with a clear CheckpointError for missing/corrupt files."""
+    """The state_dict() layout of an SAC / WCSAC checkpoint file (core.weights.read_weights, kind
+    "sac-checkpoint"; weights_only), with a clear CheckpointError for missing/corrupt files.
+    Tensors load on the CPU; load_state_dict() moves them to the agent's `device`."""
     if not os.path.isfile(path):
         raise CheckpointError(f"checkpoint {os.fspath(path)!r} does not exist")
     try:
-        state = torch.load(path, map_location=device, weights_only=True)
-    except Exception as exc:  # truncated zip, foreign pickle, disallowed globals, ...
+        wf = read_weights(path, "sac-checkpoint", check_manifest=False, what="checkpoint")
+    except WeightsError as exc:
         raise CheckpointError(f"checkpoint {os.fspath(path)!r} is corrupt or not a weights-only "
-                              f"torch file: {type(exc).__name__}: {exc}") from exc
-    if not isinstance(state, dict) or not {"algo", "obs_dim", "act_dim", "config", "modules"} <= set(state):
-        raise CheckpointError(f"checkpoint {os.fspath(path)!r} is not an SAC/WCSAC state dict")
+                              f"SAC/WCSAC checkpoint: {exc}") from exc
+    state = {"algo": wf.config["algo"], "obs_dim": wf.config["obs_dim"], "act_dim": wf.config["act_dim"],
+             "config": wf.config["agent"], **wf.state}
     return state
