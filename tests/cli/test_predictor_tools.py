@@ -19,6 +19,7 @@ def test_subcommands_registered():
         assert callable(p.parse_args(argv).func)
 
 
+@pytest.mark.slow      # a training run (collect, train-predictor, predict-eval)
 def test_collect_train_eval_end_to_end(tmp_path, capsys):
     data, w = tmp_path / "data", tmp_path / "w" / "m.pt"
     # split by seed range: train < 50000 <= val < 100000 <= test

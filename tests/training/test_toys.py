@@ -13,14 +13,22 @@ torch.set_num_threads(1)
 
 @pytest.mark.slow      # a training run
 def test_sac_learns_pendulum_quickly():
-    """CI-sized check (small nets, 4k steps): from random (~ -1200) to a swing-up policy."""
+    """CI-sized check (small nets, 4k steps): from random (~ -1200 .. -1600) to swinging up.
+
+    The return after 4k steps is one training run's, and a training run is chaotic: it differs by
+    a few hundred between seeds and between CPUs (torch's float results differ; one seed gave
+    -620 on one x86-64 path and -332 on another, six seeds -225 .. -620 on one). So the bar is
+    "clearly learned" (> -800, and 500 better than the untrained actor), not one run's number.
+    torch is seeded before the actor is built, so the result does not depend on the tests run
+    before this one."""
+    torch.manual_seed(0)
     agent = SAC(3, 1, SACConfig(hidden=(64, 64), batch_size=128, learning_starts=1000))
     make_env = lambda: gym.make("Pendulum-v1")  # noqa: E731
     before = evaluate(agent, make_env, 5, seed=123)["return"]
     train_off_policy(agent, make_env, 4000, seed=0)
     after = evaluate(agent, make_env, 5, seed=123)["return"]
     assert before < -900
-    assert after > -400, f"return after 4k steps {after:.0f}"
+    assert after > -800 and after > before + 500, f"return {before:.0f} before, {after:.0f} after 4k steps"
 
 
 # ---- the constrained toy task ------------------------------------------------------------------------------
