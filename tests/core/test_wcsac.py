@@ -101,6 +101,7 @@ def test_gaussian_safety_critic_receives_gradients_in_its_own_losses():
     assert all(not torch.equal(a, b[2:]) for a, b in zip(before, agent.critic.parameters()))
 
 
+@pytest.mark.slow      # a training run (600 updates)
 def test_safety_critic_learns_expected_cost_return():
     """Constant cost c = 1 with no terminations: Qc -> 1/(1-γ), Vc -> ~0."""
     torch.manual_seed(0)
