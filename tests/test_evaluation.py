@@ -55,7 +55,8 @@ def test_table_shows_the_papers_collision_free_rate():
     rec = _record(["success", "collision", "timeout", "offroad"])
     assert collision_free_rate(rec) == 0.75        # the paper counts timeouts / off-road as success
     row = format_table([rec]).splitlines()[2]
-    assert row.split()[-7:] == ["25.00%", "25.00%", "25.00%", "25.00%", "75.00%", "10.0", "s"]
+    # success, collision, timeout, offroad, no-collision, t50, p95
+    assert row.split()[-9:] == ["25.00%", "25.00%", "25.00%", "25.00%", "75.00%", "10.0", "s", "10.0", "s"]
 
 
 def test_load_record_refuses_rates_that_do_not_match_the_episodes(tmp_path):
