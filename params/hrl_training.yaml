@@ -8,6 +8,8 @@ common:
   context: none                # none | stgat | mlp   (c_t of eq. 7)
   prediction: cv               # cv | stgat           (risk module + c_t source)
   sensor: front
+  state: map                   # learned state fields: map (map-aware) | mapless (eq. 5 planner, paper) | norisk
+                               # (controller without the risk inputs: the eq. 10 safety critic must carry safety)
   vehicles: null               # null = scenario default density
   time_limit_s: null
   checkpoint_every_s: 120      # [s] wall time between checkpoints

@@ -29,6 +29,8 @@ def _run(args: argparse.Namespace) -> int:
         over["stgat_weights"] = args.stgat_weights
     if args.seed is not None:
         over["seed"] = args.seed
+    if args.state:
+        over["state"] = args.state
     man = train(args.stage, args.scenario, args.steps, args.out, resume=args.resume, config=args.config,
                 overrides=over, controller_weights=args.controller_weights, progress=not args.no_progress,
                 max_wall_s=args.max_wall_s)
@@ -54,6 +56,8 @@ def register(sub) -> None:
     p.add_argument("--controller-weights", help="planner stage: the frozen controller (default: Stanley)")
     p.add_argument("--stgat-weights", help="ST-GAT .pt (with its .json) for prediction/c_t (default: committed)")
     p.add_argument("--seed", type=int)
+    p.add_argument("--state", choices=("map", "mapless", "norisk"),
+                   help="learned state fields (config default: map; norisk: controller only)")
     p.add_argument("--max-wall-s", type=float, help="stop (checkpointed, resumable) after this wall time")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_run)

@@ -142,6 +142,18 @@ def _scenarios(arg: str):
     return ("roundabout", "fiveway") if arg == "both" else (arg,)
 
 
+def state_fields(stage: str, cfg: Dict):
+    """The stage's state field set named by cfg["state"] (map | mapless | norisk; default map)."""
+    from ..core.control.wcsac_controller import CONTROLLER_STATES
+    from ..core.planning.sac_planner import PLANNER_STATES
+
+    states = {"planner": PLANNER_STATES, "controller": CONTROLLER_STATES}[stage]
+    name = cfg.get("state") or "map"
+    if name not in states:
+        raise ValueError(f"state {name!r} is not a {stage} state; known: {', '.join(states)}")
+    return states[name]
+
+
 def make_stage_env(stage: str, cfg: Dict, scenarios, controller_weights=None):
     common = dict(scenarios=scenarios, sensor=cfg["sensor"], vehicles=cfg["vehicles"],
                   time_limit_s=cfg["time_limit_s"], seed=cfg["seed"])
@@ -149,7 +161,7 @@ def make_stage_env(stage: str, cfg: Dict, scenarios, controller_weights=None):
         common["stgat_weights"] = cfg.get("stgat_weights")
     if stage == "controller":
         return ControllerEnv(context=cfg["context"], prediction=cfg["prediction"],
-                             perturb_plans=cfg["perturb_plans"], **common)
+                             perturb_plans=cfg["perturb_plans"], state_fields=state_fields(stage, cfg), **common)
     if stage == "planner":
         policy, cctx = None, cfg.get("controller_context", cfg["context"])
         if controller_weights:
@@ -159,7 +171,8 @@ def make_stage_env(stage: str, cfg: Dict, scenarios, controller_weights=None):
             cctx = policy.meta["context"]
         return PlannerEnv(context=cfg["context"], prediction=cfg["prediction"], terminal=cfg["planner_terminal"],
                           lat_acc_max=cfg["lat_acc_max"], path_reward_overrides=cfg.get("path_reward_overrides"),
-                          controller_policy=policy, controller_context=cctx, **common)
+                          controller_policy=policy, controller_context=cctx, state_fields=state_fields(stage, cfg),
+                          **common)
     if stage == "flat":
         return FlatEnv(**common)
     raise ValueError(f"stage must be one of {STAGES}, got {stage!r}")
@@ -284,6 +297,9 @@ def train(stage: str, scenario: str, steps: int, out: str, resume: bool = False,
         from ..core.prediction.stgat import DEFAULT_WEIGHTS
 
         meta["stgat_sha256"] = sha256_file(cfg.get("stgat_weights") or DEFAULT_WEIGHTS)
+    if stage in ("planner", "controller"):
+        meta["state"] = cfg.get("state") or "map"
+        meta["state_fields"] = list(state_fields(stage, cfg))
     if stage == "planner":
         meta["controller_context"] = getattr(env, "controller_context", "none")
         meta["controller_weights_sha256"] = (env.controller_policy.sha256 if env.controller_policy else None)
