@@ -1,1 +1,2 @@
-"""Thin rclpy adapters: one module per node, one codec, the launcher. No algorithms here."""
+"""The ROS 2 layer: one module per node (nodes/), the codecs (codecs/), what the nodes share (node,
+params, diagnostics, framesync, transport) and the launcher. No algorithms here."""
