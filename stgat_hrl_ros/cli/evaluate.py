@@ -1,11 +1,14 @@
 """`stgat-hrl evaluate`: success-rate table of a policy over seeded episodes (in-process or --graph);
-`stgat-hrl table`: committed records side by side."""
+`stgat-hrl table`: committed records side by side. Argument parsing and printing only: the episodes
+are evaluation/runner.py's, the records, tables and plots evaluation/records.py's."""
 from __future__ import annotations
 
 import argparse
 
 from ..config import POLICIES, SCENARIOS, SENSORS
 from ..core.files import atomic_write_json
+from ..core.prediction.context import CONTEXTS
+from ..drivers.registry import OPTION_POLICIES, RISK_PREDICTIONS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,6 +33,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--planner-weights", help="gat-hrl / hrl-mlp: another SAC planner .pt (with its .json), "
                                             "e.g. runs/<run>/weights/hrl_planner_stgat_both.pt")
     p.add_argument("--controller-weights", help="gat-hrl / hrl-mlp: another WCSAC controller .pt (with its .json)")
+    p.add_argument("--stgat-weights", help="gat-hrl / gat-hrl-noaeb: another ST-GAT .pt (with its .json); it must be "
+                                          "the one the planner was trained on")
+    p.add_argument("--flat-weights", help="flat-sac: another flat policy .pt (with its .json)")
+    p.add_argument("--context", choices=CONTEXTS, help="gat-hrl / gat-hrl-noaeb: the planner's c_t (default stgat)")
+    p.add_argument("--risk-prediction", choices=RISK_PREDICTIONS,
+                   help="gat-hrl / gat-hrl-noaeb / hrl-mlp: the risk module's predictor when it should differ from "
+                        "the stack's (gat-hrl: stgat, hrl-mlp: cv)")
     p.add_argument("--stress", action="append", metavar="NAME[=LEVEL]",
                    help="a seeded stress (repeatable; evaluation/stress.py): traffic violators=p, hard_brake=p "
                         "[1/min], stalled=p, speeders=p; sensing noise=sigma [m], misses=p, latency=k [frames], "
@@ -71,10 +81,10 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as e:
             raise SystemExit(f"--fov-deg must be in (0, 360] with --sensor front, got {args.fov_deg} "
                              f"with --sensor {args.sensor} ({e})")
-    weights = {"planner_weights": args.planner_weights, "controller_weights": args.controller_weights}
-    if args.graph and any(weights.values()):
-        raise SystemExit("--planner-weights / --controller-weights are in-process only (the graph runs the "
-                         "packaged files; copy a retrained pair into stgat_hrl_ros/weights/ to run it there)")
+    options = {k: getattr(args, k) for k in OPTION_POLICIES if getattr(args, k) is not None}
+    if args.graph and options:
+        raise SystemExit(f"{', '.join('--' + k.replace('_', '-') for k in options)}: in-process only (the graph runs "
+                         "the packaged files; copy a retrained pair into stgat_hrl_ros/weights/ to run it there)")
     try:
         stress = parse_stress(args.stress) if args.stress else None
     except ValueError as e:
@@ -96,9 +106,9 @@ def run(args: argparse.Namespace) -> int:
             rec = evaluate(args.scenario, args.policy, args.episodes, args.seed_start, workers=args.workers,
                            vehicles=args.vehicles, sensor=args.sensor, memory_s=memory_s,
                            time_limit_s=args.time_limit_s, fov_deg=args.fov_deg, backend=args.backend,
-                           ray_address=args.ray_address, intent=args.intent, stress=stress, **weights)
+                           ray_address=args.ray_address, intent=args.intent, stress=stress, **options)
         except (ValueError, OSError, RuntimeError) as e:
-            if not any(weights.values()):
+            if not options:
                 raise
             raise SystemExit(f"stgat-hrl evaluate: {e}")
     atomic_write_json(args.json, rec)
@@ -107,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_table(args: argparse.Namespace) -> int:
-    from ..evaluation.records import format_markdown, format_table, load_record
+    from ..evaluation.records import committed_records, format_markdown, format_table, load_record, plot_fov
 
     try:
         paths = args.record or committed_records()
@@ -126,63 +136,3 @@ def run_table(args: argparse.Namespace) -> int:
         plot_fov(recs, args.png)
         print(f"wrote {args.png}")
     return 0
-
-
-def committed_records(results_dir: str = "results") -> list:
-    """Every evaluation record (evaluation.records.is_evaluation_record) under results_dir, sorted."""
-    import json
-    from pathlib import Path
-
-    from ..evaluation.records import is_evaluation_record
-
-    paths = sorted(Path(results_dir).glob("*.json"))
-    out = [str(p) for p in paths if is_evaluation_record(json.loads(p.read_text()))]
-    if not out:
-        raise OSError(f"no evaluation records in {results_dir}/")
-    return out
-
-
-def record_fov_deg(rec) -> float:
-    """[deg] horizontal field of view a record's driver saw through: 360 for surround, the given
-    front-camera FOV, else the default front camera's."""
-    from ..core.perception.sensor import FRONT_FOV_DEG
-
-    if rec.get("sensor", "front") == "surround":
-        return 360.0
-    return float(rec.get("fov_deg") or FRONT_FOV_DEG)
-
-
-def plot_fov(recs, path: str) -> None:
-    """Success (solid) and collision-free (dashed) rate [%] against the field of view [deg], one
-    colour per (scenario, policy, time limit); written atomically as PNG."""
-    import io
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from ..core.files import atomic_write_bytes
-    from ..evaluation.records import collision_free_rate
-
-    groups = {}
-    for r in recs:
-        limit = r.get("time_limit_s")
-        key = f"{r['policy']} {r['scenario']}, " + (f"{limit:g} s limit" if limit else "scenario's limit")
-        groups.setdefault(key, []).append((record_fov_deg(r), 100 * r["success_rate"], 100 * collision_free_rate(r)))
-    fig, ax = plt.subplots(figsize=(6.0, 4.2))
-    for i, (key, pts) in enumerate(sorted(groups.items())):
-        fov, succ, ncoll = zip(*sorted(pts))
-        c = f"C{i}"
-        ax.plot(fov, succ, "o-", color=c, label=f"{key}: success")
-        ax.plot(fov, ncoll, "x--", color=c, alpha=0.6, label=f"{key}: collision-free")
-    ax.set_xlabel("horizontal field of view [deg] (360 = surround)")
-    ax.set_ylabel("rate over the episodes [%]")
-    ax.set_xticks(sorted({p[0] for pts in groups.values() for p in pts}))
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120)
-    plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())

@@ -5,11 +5,12 @@ command, so their success rates are comparable.
 """
 from __future__ import annotations
 
-from typing import Callable, Dict, Optional
+from typing import Callable, Dict, Optional, Tuple
 
 from ..config import HIERARCHICAL, POLICIES
 from ..core.perception.sensor import FRONT_FOV_DEG, TRACK_MEMORY_S, SensorRig
 from ..core.perception.stress import SensingStress
+from ..core.prediction.context import CONTEXTS
 
 # [s] AEB shield of the learned drivers (core.control.shield.aeb_override): brake when the ego's current
 # motion meets a predicted / constant-velocity box sooner than this. `gat-hrl-noaeb` is the pure
@@ -20,38 +21,79 @@ AEB_TIME_S = 1.0
 STALL_S = 4.0
 
 
+# the options that only some policies take: option -> the policies it applies to
+OPTION_POLICIES: Dict[str, Tuple[str, ...]] = {
+    "planner_weights": HIERARCHICAL,
+    "controller_weights": HIERARCHICAL,
+    "risk_prediction": HIERARCHICAL,
+    "context": ("gat-hrl", "gat-hrl-noaeb"),
+    "stgat_weights": ("gat-hrl", "gat-hrl-noaeb"),
+    "flat_weights": ("flat-sac",),
+}
+RISK_PREDICTIONS = ("cv", "ctrv", "stgat")
+
+
+def check_options(name: str, **options) -> Dict[str, object]:
+    """The policy options given (not None), checked: each must apply to policy `name`
+    (OPTION_POLICIES) and context / risk_prediction must be known values; ValueError naming the
+    option otherwise."""
+    given = {k: v for k, v in options.items() if v is not None}
+    for key in given:
+        if key not in OPTION_POLICIES:
+            raise ValueError(f"unknown policy option {key!r}; known: {', '.join(OPTION_POLICIES)}")
+        if name not in OPTION_POLICIES[key]:
+            raise ValueError(f"{key} applies to {', '.join(OPTION_POLICIES[key])}, not {name!r}")
+    if given.get("context") is not None and given["context"] not in CONTEXTS:
+        raise ValueError(f"context must be one of {', '.join(CONTEXTS)}, got {given['context']!r}")
+    if given.get("risk_prediction") is not None and given["risk_prediction"] not in RISK_PREDICTIONS:
+        raise ValueError(f"risk_prediction must be one of {', '.join(RISK_PREDICTIONS)}, "
+                         f"got {given['risk_prediction']!r}")
+    return given
+
+
 def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", memory_s: float = TRACK_MEMORY_S,
                 planner_weights: Optional[str] = None, controller_weights: Optional[str] = None,
-                fov_deg: float = FRONT_FOV_DEG, sensing: Optional[SensingStress] = None):
+                fov_deg: float = FRONT_FOV_DEG, sensing: Optional[SensingStress] = None,
+                context: Optional[str] = None, risk_prediction: Optional[str] = None,
+                stgat_weights: Optional[str] = None, flat_weights: Optional[str] = None):
     """Build the driver called `name` for `scenario` with a 'front' (fov_deg [deg] wide) or
     'surround' sensor rig and memory_s [s] of track coasting (core.sensor.TrackMemory; 0 = the
     paper's memoryless camera).
-    planner_weights / controller_weights: other .pt files (with their .json manifests) for the
-    hierarchical policies, e.g. a retrained pair, instead of the packaged ones.
     sensing: stresses on every policy's detections (core.perception.stress; None = none), seeded
-    by the driver's reset(route, seed)."""
+    by the driver's reset(route, seed).
+    Options for some policies only (OPTION_POLICIES; refused, naming the option, for the others):
+    planner_weights / controller_weights: other .pt files (with their .json manifests) for the
+    hierarchical policies, e.g. a retrained pair, instead of the packaged ones;
+    risk_prediction: the hierarchical stacks' risk-module predictor (cv | ctrv | stgat) when it
+    should differ from the stack's own (gat-hrl: stgat, hrl-mlp: cv);
+    context: the planner's c_t of gat-hrl / gat-hrl-noaeb instead of stgat (stgat | mlp | none);
+    stgat_weights: the ST-GAT file of gat-hrl / gat-hrl-noaeb (it must be the one the planner
+    was trained on: drivers.learned.matching_stgat_weights);
+    flat_weights: another flat-sac policy file."""
+    if name not in POLICIES:
+        raise ValueError(f"unknown policy {name!r}; known: {', '.join(POLICIES)}")
+    opts = check_options(name, planner_weights=planner_weights, controller_weights=controller_weights,
+                         risk_prediction=risk_prediction, context=context, stgat_weights=stgat_weights,
+                         flat_weights=flat_weights)
     rig = SensorRig(sensor, fov_deg=float(fov_deg))   # checks fov_deg for every policy
     m, f = float(memory_s), rig.fov_deg
-    if (planner_weights or controller_weights) and name not in HIERARCHICAL:
-        raise ValueError(f"planner/controller weights apply to {', '.join(HIERARCHICAL)}, not {name!r}")
-    w = {"planner_weights": planner_weights, "controller_weights": controller_weights}
+    w = {k: opts.get(k) for k in ("planner_weights", "controller_weights", "risk_prediction", "stgat_weights")}
+    ctx = opts.get("context", "stgat")
     builders: Dict[str, Callable] = {
         "idm": lambda: _baselines().IDMDriver(sensor=rig, memory_s=m, sensing=sensing),
         "fsm-ttc": lambda: _baselines().FSMTTCDriver(sensor=rig, memory_s=m, sensing=sensing),
         "classical": lambda: _classical().ClassicalStack(scenario=scenario, sensor=sensor, memory_s=m, fov_deg=f,
                                                          sensing=sensing),
         # the learned stacks (issue 5): SAC planner + WCSAC controller, and the two ablations
-        "gat-hrl": lambda: _learned().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat", aeb_time=AEB_TIME_S,
+        "gat-hrl": lambda: _learned().GatHrlStack(scenario=scenario, sensor=sensor, context=ctx, aeb_time=AEB_TIME_S,
                                               memory_s=m, stall_s=STALL_S, fov_deg=f, sensing=sensing, **w),
-        "gat-hrl-noaeb": lambda: _learned().GatHrlStack(scenario=scenario, sensor=sensor, context="stgat", memory_s=m,
+        "gat-hrl-noaeb": lambda: _learned().GatHrlStack(scenario=scenario, sensor=sensor, context=ctx, memory_s=m,
                                                     fov_deg=f, sensing=sensing, **w),
         "hrl-mlp": lambda: _learned().GatHrlStack(scenario=scenario, sensor=sensor, context="mlp", aeb_time=AEB_TIME_S,
                                               memory_s=m, stall_s=STALL_S, fov_deg=f, sensing=sensing, **w),
         "flat-sac": lambda: _learned().FlatSacDriver(scenario=scenario, sensor=sensor, aeb_time=AEB_TIME_S, memory_s=m,
-                                                fov_deg=f, sensing=sensing),
+                                                fov_deg=f, sensing=sensing, weights=opts.get("flat_weights")),
     }
-    if name not in POLICIES:
-        raise ValueError(f"unknown policy {name!r}; known: {', '.join(POLICIES)}")
     return builders[name]()
 
 

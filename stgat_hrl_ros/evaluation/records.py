@@ -1,4 +1,5 @@
-"""Evaluation records: rates per outcome, the paper's collision-free measure, tables, checked loading."""
+"""Evaluation records: rates per outcome, the paper's collision-free measure, tables, checked loading,
+the committed records of results/ and the field-of-view plot."""
 from __future__ import annotations
 
 from typing import Dict, List, Optional, Tuple
@@ -48,10 +49,21 @@ def _p95(rec: Dict) -> str:
     return "-" if t is None else f"{t:.1f} s"
 
 
+# what an evaluation records of the policy options it was given (drivers.registry.OPTION_POLICIES)
+OPTION_FILES = ("planner_weights", "controller_weights", "stgat_weights", "flat_weights")
+OPTION_VALUES = ("context", "risk_prediction")
+
+
+def policy_variant(rec: Dict) -> tuple:
+    """(other files given, ["context=mlp", ...]): how a record's policy differs from the packaged one."""
+    return (any(rec.get(k) for k in OPTION_FILES),
+            [f"{k}={rec[k]}" for k in OPTION_VALUES if rec.get(k) is not None])
+
+
 def format_table(records: List[Dict]) -> str:
     """Plain-text table of evaluation records (one row per record); a '*' after the policy: it
-    drove other planner/controller files than the packaged ones; a number after the sensor: a front
-    camera FOV [deg] given to the evaluation (none: 90); memory: track memory [s];
+    drove other weight files or policy options than the packaged ones (policy_variant); a number
+    after the sensor: a front camera FOV [deg] given to the evaluation (none: 90); memory: track memory [s];
     limit: a time limit given to the evaluation ('-': the scenario's); `no-coll.` is
     collision_free_rate, the paper's definition of success; t50 / p95: median / 95th percentile
     of the successes' sim times."""
@@ -61,7 +73,7 @@ def format_table(records: List[Dict]) -> str:
     for r in records:
         mem = r.get("memory_s")
         limit = r.get("time_limit_s")
-        pol = r["policy"] + ("*" if r.get("planner_weights") or r.get("controller_weights") else "")
+        pol = r["policy"] + ("*" if any(policy_variant(r)) else "")
         sensor = r.get("sensor", "front") + (f"{r['fov_deg']:g}" if r.get("fov_deg") is not None else "")
         rows.append(f"{r['scenario']:<11}{pol:<15}{sensor:<9}"
                     f"{'-' if mem is None else f'{mem:g} s':>7}{'-' if limit is None else f'{limit:g} s':>7}"
@@ -117,7 +129,8 @@ def format_markdown(named: List[Tuple[str, Dict]]) -> str:
         for name, r in rows:
             seeds = [d["seed"] for d in r["episodes_detail"]]
             sensor = r.get("sensor", "front") + (f" {r['fov_deg']:g}°" if r.get("fov_deg") is not None else "")
-            pol = r["policy"] + (" (retrained files)" if r.get("planner_weights") or r.get("controller_weights") else "")
+            files, opts = policy_variant(r)
+            pol = r["policy"] + (" (retrained files)" if files else "") + (f" ({', '.join(opts)})" if opts else "")
             mem, lim, veh = r.get("memory_s"), r.get("time_limit_s"), r.get("vehicles")
             intent = r.get("intent", "signal") + "".join(f", {k}={v:g}" for k, v in sorted((r.get("stress") or {}).items()))
             cells = (f"`{name}`", pol, sensor, intent, "-" if mem is None else f"{mem:g} s", "-" if lim is None else f"{lim:g} s",
@@ -128,3 +141,62 @@ def format_markdown(named: List[Tuple[str, Dict]]) -> str:
             out.append("| " + " | ".join(cells) + " |")
         out.append("")
     return "\n".join(out)
+
+
+def committed_records(results_dir: str = "results") -> list:
+    """Every evaluation record (evaluation.records.is_evaluation_record) under results_dir, sorted."""
+    import json
+    from pathlib import Path
+
+    from ..evaluation.records import is_evaluation_record
+
+    paths = sorted(Path(results_dir).glob("*.json"))
+    out = [str(p) for p in paths if is_evaluation_record(json.loads(p.read_text()))]
+    if not out:
+        raise OSError(f"no evaluation records in {results_dir}/")
+    return out
+
+
+def record_fov_deg(rec) -> float:
+    """[deg] horizontal field of view a record's driver saw through: 360 for surround, the given
+    front-camera FOV, else the default front camera's."""
+    from ..core.perception.sensor import FRONT_FOV_DEG
+
+    if rec.get("sensor", "front") == "surround":
+        return 360.0
+    return float(rec.get("fov_deg") or FRONT_FOV_DEG)
+
+
+def plot_fov(recs, path: str) -> None:
+    """Success (solid) and collision-free (dashed) rate [%] against the field of view [deg], one
+    colour per (scenario, policy, time limit); written atomically as PNG."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..core.files import atomic_write_bytes
+
+    groups = {}
+    for r in recs:
+        limit = r.get("time_limit_s")
+        key = f"{r['policy']} {r['scenario']}, " + (f"{limit:g} s limit" if limit else "scenario's limit")
+        groups.setdefault(key, []).append((record_fov_deg(r), 100 * r["success_rate"], 100 * collision_free_rate(r)))
+    fig, ax = plt.subplots(figsize=(6.0, 4.2))
+    for i, (key, pts) in enumerate(sorted(groups.items())):
+        fov, succ, ncoll = zip(*sorted(pts))
+        c = f"C{i}"
+        ax.plot(fov, succ, "o-", color=c, label=f"{key}: success")
+        ax.plot(fov, ncoll, "x--", color=c, alpha=0.6, label=f"{key}: collision-free")
+    ax.set_xlabel("horizontal field of view [deg] (360 = surround)")
+    ax.set_ylabel("rate over the episodes [%]")
+    ax.set_xticks(sorted({p[0] for pts in groups.values() for p in pts}))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())

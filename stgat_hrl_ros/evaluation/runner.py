@@ -29,6 +29,7 @@ class EpisodeSpec:
     fov_deg: Optional[float] = None          # [deg] front camera FOV, None = core.sensor.FRONT_FOV_DEG
     intent: str = "signal"                   # the objects' turn_signal: sim.make_env intent (signal | oracle | none)
     stress: tuple = ()                       # ((name, level), ...): evaluation.stress (traffic + sensing)
+    options: tuple = ()                      # ((name, value), ...): make_driver's other policy options
 
 
 def build_driver(spec: EpisodeSpec):
@@ -40,7 +41,7 @@ def build_driver(spec: EpisodeSpec):
     fov = {} if spec.fov_deg is None else {"fov_deg": spec.fov_deg}
     return make_driver(spec.policy, scenario=spec.scenario, sensor=spec.sensor, memory_s=spec.memory_s,
                        planner_weights=spec.planner_weights, controller_weights=spec.controller_weights,
-                       sensing=split_stress(dict(spec.stress))[1], **fov)
+                       sensing=split_stress(dict(spec.stress))[1], **fov, **dict(spec.options))
 
 
 def drive_episode(env, driver, seed: int, on_obs: Optional[Callable] = None, command_sha256: bool = False) -> Dict:
@@ -115,7 +116,9 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
              memory_s: float = TRACK_MEMORY_S, time_limit_s: Optional[float] = None,
              planner_weights: Optional[str] = None, controller_weights: Optional[str] = None,
              fov_deg: Optional[float] = None, backend: str = "local", ray_address: Optional[str] = None,
-             intent: str = "signal", stress: Optional[Dict[str, float]] = None) -> Dict:
+             intent: str = "signal", stress: Optional[Dict[str, float]] = None,
+             context: Optional[str] = None, risk_prediction: Optional[str] = None,
+             stgat_weights: Optional[str] = None, flat_weights: Optional[str] = None) -> Dict:
     """Run `episodes` seeds starting at `seed_start`; `workers` > 1 uses separate processes.
     backend "ray": the episodes run as Ray tasks (scaleout.ray_map; a local cluster of `workers`
     cores, or the cluster at ray_address), the record identical to the local backend's.
@@ -123,27 +126,32 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
     fov_deg: [deg] the front camera's field of view, None = 90 (recorded only when given).
     intent: what the other vehicles' turn_signal carries (sim.make_env: "signal" = their indicators,
     "oracle" = their route's turn, "none" = 0; recorded when not "signal").
-    planner_weights / controller_weights: other files for the hierarchical policies (recorded
-    with their sha256 when given; checked by building one driver before any episode runs).
+    planner_weights / controller_weights / stgat_weights / flat_weights, context, risk_prediction:
+    the policy options of drivers.registry.make_driver (refused for the policies they do not
+    apply to); when given they are checked by building one driver before any episode runs and
+    recorded (a file with its sha256).
     stress: {name: level} (evaluation.stress: traffic and sensing stresses), recorded as `stress`
     when given, with the stalled-car results counted (`stalled_counts`) when it has `stalled`."""
     from tqdm import tqdm
 
+    from ..drivers.registry import check_options
     from .stress import check_stress, stall_counts
 
     extra = run_conditions(scenario, sensor, time_limit_s, fov_deg, intent)   # FOV / intent checked before any episode
-    if planner_weights or controller_weights:
+    given = check_options(policy, planner_weights=planner_weights, controller_weights=controller_weights,
+                          context=context, risk_prediction=risk_prediction, stgat_weights=stgat_weights,
+                          flat_weights=flat_weights)
+    if given:
         from ..core.files import sha256_file
         from ..drivers.registry import make_driver
 
-        make_driver(policy, scenario=scenario, sensor=sensor, memory_s=memory_s,
-                    planner_weights=planner_weights, controller_weights=controller_weights)
-        for key, path in (("planner_weights", planner_weights), ("controller_weights", controller_weights)):
-            if path:
-                extra[key] = {"path": str(path), "sha256": sha256_file(path)}
+        make_driver(policy, scenario=scenario, sensor=sensor, memory_s=memory_s, **given)
+        for key, val in given.items():
+            extra[key] = {"path": str(val), "sha256": sha256_file(val)} if key.endswith("_weights") else val
+    options = tuple((k, v) for k, v in given.items() if k not in ("planner_weights", "controller_weights"))
     specs = [EpisodeSpec(scenario, policy, seed_start + i, vehicles, sensor, memory_s, time_limit_s,
                          planner_weights, controller_weights, extra.get("fov_deg"), intent,
-                         tuple(check_stress(stress or {}).items())) for i in range(episodes)]
+                         tuple(check_stress(stress or {}).items()), options) for i in range(episodes)]
     bar = tqdm(total=len(specs), desc=f"{policy}@{scenario}", disable=not progress, unit="ep")
     details: List[Dict] = []
 

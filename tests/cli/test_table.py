@@ -5,8 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from stgat_hrl_ros.cli.evaluate import committed_records
-from stgat_hrl_ros.evaluation.records import format_markdown, load_record
+from stgat_hrl_ros.evaluation.records import committed_records, format_markdown, load_record
 
 ROOT = Path(__file__).resolve().parents[2]
 

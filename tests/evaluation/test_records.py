@@ -1,0 +1,97 @@
+"""evaluation.records: rates sum to one, unknown outcomes refused, tables, checked loading, the
+committed records and the field-of-view plot."""
+import pytest
+
+from stgat_hrl_ros.evaluation.records import format_table, summarise
+
+
+def test_rates_sum_to_one_and_detail_sorted():
+    det = [{"seed": 3, "outcome": "collision", "sim_time_s": 4.0},
+           {"seed": 1, "outcome": "success", "sim_time_s": 20.0},
+           {"seed": 2, "outcome": "success", "sim_time_s": 21.0},
+           {"seed": 4, "outcome": "timeout", "sim_time_s": 60.0}]
+    rec = summarise("fiveway", "idm", 1, det)
+    assert rec["success_rate"] == 0.5 and rec["collision_rate"] == 0.25 and rec["timeout_rate"] == 0.25
+    assert sum(rec[f"{o}_rate"] for o in ("success", "collision", "timeout", "offroad")) == pytest.approx(1.0)
+    assert [d["seed"] for d in rec["episodes_detail"]] == [1, 2, 3, 4]
+    assert "50.00%" in format_table([rec])
+
+
+def test_unknown_outcome_refused():
+    with pytest.raises(ValueError, match="unknown outcome"):
+        summarise("fiveway", "idm", 0, [{"seed": 0, "outcome": "crashed", "sim_time_s": 1.0}])
+
+
+def _record(outcomes):
+    det = [{"seed": i, "outcome": o, "sim_time_s": 10.0, "steps": 100} for i, o in enumerate(outcomes)]
+    return summarise("fiveway", "idm", 0, det, sensor="front", memory_s=2.0)
+
+
+def test_table_shows_the_papers_collision_free_rate():
+    from stgat_hrl_ros.evaluation.records import collision_free_rate
+
+    rec = _record(["success", "collision", "timeout", "offroad"])
+    assert collision_free_rate(rec) == 0.75        # the paper counts timeouts / off-road as success
+    row = format_table([rec]).splitlines()[2]
+    assert row.split()[-9:] == ["25.00%", "25.00%", "25.00%", "25.00%", "75.00%", "10.0", "s", "10.0", "s"]
+
+
+def test_load_record_refuses_rates_that_do_not_match_the_episodes(tmp_path):
+    import json
+
+    from stgat_hrl_ros.evaluation.records import load_record
+
+    rec = _record(["success", "collision"])
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps(rec))
+    assert load_record(good)["success_rate"] == 0.5
+    rec["success_rate"] = 0.9
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(rec))
+    with pytest.raises(ValueError, match="success_rate 0.9 does not match"):
+        load_record(bad)
+    (tmp_path / "other.json").write_text(json.dumps({"scenario": "fiveway"}))
+    with pytest.raises(ValueError, match="not an evaluation record"):
+        load_record(tmp_path / "other.json")
+
+
+def test_committed_records_are_consistent():
+    """Every committed evaluation record's rates are those of its own episodes (the README's
+    tables are printed from them by `stgat-hrl table`)."""
+    from pathlib import Path
+
+    from stgat_hrl_ros.evaluation.records import load_record
+
+    paths = sorted((Path(__file__).resolve().parents[2] / "results").glob("eval-*.json"))
+    assert len(paths) >= 26
+    for p in paths:
+        rec = load_record(p)
+        assert rec["episodes"] == 300, p
+
+
+def test_table_cli(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    path = tmp_path / "rec.json"
+    path.write_text(json.dumps(_record(["success", "success", "collision", "success"])))
+    r = subprocess.run([sys.executable, "-m", "stgat_hrl_ros", "table", "--record", str(path)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "75.00%" in r.stdout and "no-coll." in r.stdout
+    r = subprocess.run([sys.executable, "-m", "stgat_hrl_ros", "table", "--record", str(tmp_path / "missing.json")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "missing.json" in r.stderr
+
+
+def test_table_plots_rates_against_the_field_of_view(tmp_path):
+    from stgat_hrl_ros.evaluation.records import plot_fov, record_fov_deg
+
+    front = _record(["success", "collision"])
+    wide = dict(_record(["success", "success"]), fov_deg=180.0)
+    sur = dict(_record(["success", "success"]), sensor="surround")
+    assert [record_fov_deg(r) for r in (front, wide, sur)] == [90.0, 180.0, 360.0]
+    png = tmp_path / "fov.png"
+    plot_fov([front, wide, sur], str(png))
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000

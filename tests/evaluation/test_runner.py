@@ -1,0 +1,146 @@
+"""evaluation.runner and drivers.registry: the time limit, the front camera's FOV and the policy
+options (other weight files, c_t, the risk module's predictor) reach the drivers, are refused where
+they do not apply (naming the option) and are recorded."""
+import pytest
+
+from stgat_hrl_ros.evaluation.records import format_table
+
+
+def test_time_limit_is_applied_and_recorded():
+    from stgat_hrl_ros.evaluation.runner import evaluate
+
+    rec = evaluate("fiveway", "idm", 1, 100047, progress=False, time_limit_s=3.0)
+    d = rec["episodes_detail"][0]
+    assert (d["outcome"], d["sim_time_s"], d["steps"]) == ("timeout", 3.0, 30)
+    assert rec["time_limit_s"] == 3.0
+
+
+def test_cli_refuses_a_non_positive_time_limit(tmp_path):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "stgat_hrl_ros", "evaluate", "--scenario", "fiveway", "--policy", "idm",
+                        "--episodes", "1", "--time-limit-s", "0", "--json", str(tmp_path / "x.json")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "--time-limit-s must be > 0 s" in r.stderr
+    r = subprocess.run([sys.executable, "-m", "stgat_hrl_ros", "evaluate", "--scenario", "fiveway", "--policy", "idm",
+                        "--episodes", "1", "--sensor", "surround", "--fov-deg", "120", "--json", str(tmp_path / "x.json")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "--fov-deg must be in (0, 360] with --sensor front" in r.stderr
+
+
+@pytest.mark.slow      # a gat-hrl evaluation and three CLI runs
+def test_other_weights_are_recorded_with_their_sha256_and_refused_where_they_do_not_apply(tmp_path):
+    import subprocess
+    import sys
+
+    from stgat_hrl_ros.core.files import sha256_file
+    from stgat_hrl_ros.drivers.learned import default_weights
+    from stgat_hrl_ros.evaluation.runner import evaluate
+
+    p = default_weights("planner", "stgat", "fiveway")
+    rec = evaluate("fiveway", "gat-hrl", 1, 100001, progress=False, planner_weights=str(p))
+    assert rec["planner_weights"] == {"path": str(p), "sha256": sha256_file(p)}
+    assert "gat-hrl*" in format_table([rec])
+    base = [sys.executable, "-m", "stgat_hrl_ros", "evaluate", "--scenario", "fiveway", "--episodes", "1",
+            "--json", str(tmp_path / "x.json")]
+    r = subprocess.run(base + ["--policy", "idm", "--planner-weights", str(p)], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode != 0 and "not 'idm'" in r.stderr
+    r = subprocess.run(base + ["--policy", "gat-hrl", "--controller-weights", str(tmp_path / "none.pt")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "none.pt" in r.stderr and not (tmp_path / "x.json").exists()
+    r = subprocess.run(base + ["--policy", "gat-hrl", "--graph", "--planner-weights", str(p)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "in-process only" in r.stderr
+
+
+def test_fov_reaches_every_policy_and_is_recorded():
+    """--fov-deg: the front camera's width reaches each driver's sensor rig, is refused when bad
+    or with the surround sensor, and an evaluation records it (the table shows it)."""
+    from stgat_hrl_ros.drivers.registry import make_driver
+    from stgat_hrl_ros.evaluation.runner import evaluate
+
+    assert make_driver("idm", fov_deg=150).sensor.fov_deg == 150
+    assert make_driver("fsm-ttc", fov_deg=150).sensor.fov_deg == 150
+    for name in ("classical", "gat-hrl", "hrl-mlp", "flat-sac", "gat-hrl-noaeb"):
+        assert make_driver(name, scenario="fiveway", fov_deg=150).perception.rig.fov_deg == 150, name
+    assert make_driver("classical").perception.rig.fov_deg == 90       # the paper's camera by default
+    with pytest.raises(ValueError, match="fov_deg"):
+        make_driver("idm", fov_deg=0.0)
+    rec = evaluate("fiveway", "idm", 1, 100047, progress=False, time_limit_s=2.0, fov_deg=120.0)
+    assert rec["fov_deg"] == 120.0 and "front120" in format_table([rec])
+    assert "fov_deg" not in evaluate("fiveway", "idm", 1, 100047, progress=False, time_limit_s=2.0)
+    with pytest.raises(ValueError, match="front camera"):
+        evaluate("fiveway", "idm", 1, 100047, progress=False, sensor="surround", fov_deg=120.0)
+
+
+@pytest.mark.parametrize("option,value,policy", [
+    ("flat_weights", "x.pt", "gat-hrl"), ("stgat_weights", "x.pt", "hrl-mlp"), ("context", "mlp", "hrl-mlp"),
+    ("context", "none", "flat-sac"), ("risk_prediction", "cv", "classical"), ("planner_weights", "x.pt", "flat-sac"),
+    ("controller_weights", "x.pt", "idm"), ("risk_prediction", "cv", "fsm-ttc")])
+def test_policy_options_are_refused_where_they_do_not_apply_naming_the_option(option, value, policy):
+    from stgat_hrl_ros.drivers.registry import OPTION_POLICIES, make_driver
+
+    assert policy not in OPTION_POLICIES[option]
+    with pytest.raises(ValueError, match=f"{option} applies to .*not '{policy}'"):
+        make_driver(policy, scenario="fiveway", **{option: value})
+
+
+def test_policy_option_values_are_checked():
+    from stgat_hrl_ros.drivers.registry import make_driver
+
+    with pytest.raises(ValueError, match="context must be one of"):
+        make_driver("gat-hrl", context="gnn")
+    with pytest.raises(ValueError, match="risk_prediction must be one of"):
+        make_driver("hrl-mlp", risk_prediction="oracle")
+    with pytest.raises(ValueError, match="unknown policy"):
+        make_driver("gat-hrl-v2")
+
+
+def test_policy_options_reach_the_drivers():
+    from stgat_hrl_ros.config import WEIGHTS_DIR
+    from stgat_hrl_ros.core.files import sha256_file
+    from stgat_hrl_ros.drivers.learned import default_weights
+    from stgat_hrl_ros.drivers.registry import make_driver
+
+    flat = default_weights("flat", "mlp", "fiveway")
+    assert make_driver("flat-sac", scenario="fiveway", flat_weights=str(flat)).net.sha256 == sha256_file(flat)
+    for policy in ("gat-hrl", "gat-hrl-noaeb", "hrl-mlp"):
+        drv = make_driver(policy, scenario="fiveway", risk_prediction="ctrv")
+        assert drv.risk_prediction_kind == "ctrv" and drv.risk_prediction.kind == "ctrv", policy
+    assert make_driver("hrl-mlp", scenario="fiveway").risk_prediction is None     # its own (cv) by default
+    ctx = WEIGHTS_DIR / "hrl_stgat_context.pt"
+    assert make_driver("gat-hrl", scenario="fiveway", stgat_weights=str(ctx)).stgat_weights == ctx
+    drv = make_driver("gat-hrl-noaeb", scenario="fiveway", context="mlp")
+    assert (drv.context, drv.controller.p.aeb_time) == ("mlp", 0.0)
+
+
+@pytest.mark.slow      # two evaluations and three CLI runs
+def test_evaluate_records_the_policy_options_and_the_cli_exposes_them(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    from stgat_hrl_ros.core.files import sha256_file
+    from stgat_hrl_ros.drivers.learned import default_weights
+    from stgat_hrl_ros.evaluation.runner import evaluate
+
+    flat = default_weights("flat", "mlp", "fiveway")
+    rec = evaluate("fiveway", "flat-sac", 1, 100047, progress=False, time_limit_s=1.0, flat_weights=str(flat))
+    assert rec["flat_weights"] == {"path": str(flat), "sha256": sha256_file(flat)}
+    assert "flat-sac*" in format_table([rec])
+    rec = evaluate("fiveway", "hrl-mlp", 1, 100047, progress=False, time_limit_s=1.0, risk_prediction="ctrv")
+    assert rec["risk_prediction"] == "ctrv" and "hrl-mlp*" in format_table([rec])
+    base = [sys.executable, "-m", "stgat_hrl_ros", "evaluate", "--scenario", "fiveway", "--episodes", "1",
+            "--time-limit-s", "1", "--json", str(tmp_path / "x.json")]
+    r = subprocess.run(base + ["--policy", "idm", "--flat-weights", str(flat)], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode != 0 and "flat_weights applies to flat-sac, not 'idm'" in r.stderr
+    r = subprocess.run(base + ["--policy", "gat-hrl", "--graph", "--context", "mlp"], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode != 0 and "--context: in-process only" in r.stderr
+    r = subprocess.run(base + ["--policy", "gat-hrl-noaeb", "--risk-prediction", "cv"], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert json.loads((tmp_path / "x.json").read_text())["risk_prediction"] == "cv"
