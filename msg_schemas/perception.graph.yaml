@@ -1,4 +1,4 @@
-# The spatial-temporal graph G_{t-T_h:t} of eq. 1 (core.features.Graph), camera-FOV filtered.
+# The spatial-temporal graph G_{t-T_h:t} of eq. 1 (core.perception.features.Graph), camera-FOV filtered.
 # Organised cloud: row i = history slot (0 oldest .. T_h-1 = time t), column j = graph node
 # (j = 0 the ego, id -1, then ascending object id).
 topic: /perception/graph

@@ -1,4 +1,4 @@
-# Predicted neighbour poses (core.stack.Prediction): organised cloud, row a = agent (graph rows
+# Predicted neighbour poses (core.prediction.stage.Prediction): organised cloud, row a = agent (graph rows
 # 1.., ascending id), column k = step k+1 at t + (k+1) dt. 0 rows when no neighbour is perceived.
 topic: /prediction/trajectories
 type: sensor_msgs/msg/PointCloud2

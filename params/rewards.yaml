@@ -1,5 +1,5 @@
 # Reward weights of the paper's eq. 11 (R_path, planner) and eq. 12 (R_con, controller).
-# Every weight is >= 0; each term carries its own sign (core/rewards.py, one function per term).
+# Every weight is >= 0; each term carries its own sign (core/rl/rewards.py, one function per term).
 # Loaded by RewardWeights.from_yaml(); the ROS nesting lets planner_node / controller_node read
 # the same file (`rewards.path.*`, `rewards.control.*`).
 /**:

@@ -159,7 +159,7 @@ def register(sub) -> None:
     p.add_argument("--allow-seen", action="store_true")
     p.add_argument("--sensor", default="none", choices=["none", "front", "surround"],
                    help="none: ground-truth graph of all vehicles within --radius (default); "
-                        "front/surround: the graph a core/sensor.py rig would see (history masked too)")
+                        "front/surround: the graph a core/perception/sensor.py rig would see (history masked too)")
     _add_intent_args(p)
     p.set_defaults(func=cmd_predict_eval)
 

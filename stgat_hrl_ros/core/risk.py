@@ -73,7 +73,7 @@ class RiskAssessment:
     min_gap: [m] smallest SAT separation of the un-inflated boxes (a lower bound of the box
     distance, <= 0 on overlap).
     motion_conflict_time: [s] first overlap of the ego *as it moves now* (current yaw rate, speed
-    and positive acceleration, core.stack.motion_poses) with the predicted boxes or their
+    and positive acceleration, core.risk.motion_poses) with the predicted boxes or their
     constant-velocity extrapolation (inf if none): what an AEB checks, whatever the plan intends.
     """
     t: float = 0.0

@@ -57,7 +57,7 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
                 context: Optional[str] = None, risk_prediction: Optional[str] = None,
                 stgat_weights: Optional[str] = None, flat_weights: Optional[str] = None):
     """Build the driver called `name` for `scenario` with a 'front' (fov_deg [deg] wide) or
-    'surround' sensor rig and memory_s [s] of track coasting (core.sensor.TrackMemory; 0 = the
+    'surround' sensor rig and memory_s [s] of track coasting (core.perception.sensor.TrackMemory; 0 = the
     paper's memoryless camera).
     sensing: stresses on every policy's detections (core.perception.stress; None = none), seeded
     by the driver's reset(route, seed).

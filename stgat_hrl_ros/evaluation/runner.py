@@ -24,9 +24,9 @@ class EpisodeSpec:
     sensor: str = "front"
     memory_s: float = TRACK_MEMORY_S
     time_limit_s: Optional[float] = None     # [s] None = the scenario's
-    planner_weights: Optional[str] = None    # other SAC planner / WCSAC controller files (policies.make_driver)
+    planner_weights: Optional[str] = None    # other SAC planner / WCSAC controller files (drivers.registry.make_driver)
     controller_weights: Optional[str] = None
-    fov_deg: Optional[float] = None          # [deg] front camera FOV, None = core.sensor.FRONT_FOV_DEG
+    fov_deg: Optional[float] = None          # [deg] front camera FOV, None = core.perception.sensor.FRONT_FOV_DEG
     intent: str = "signal"                   # the objects' turn_signal: sim.make_env intent (signal | oracle | none)
     stress: tuple = ()                       # ((name, level), ...): evaluation.stress (traffic + sensing)
     options: tuple = ()                      # ((name, value), ...): make_driver's other policy options

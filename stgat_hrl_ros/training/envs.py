@@ -1,6 +1,6 @@
 """gymnasium wrappers for the two levels of the hierarchy and the flat ablation.
 
-All three drive the same sim (`stgat_hrl_ros.sim.make_env`) through the same core/stack.py stages
+All three drive the same sim (`stgat_hrl_ros.sim.make_env`) through the same core.pipeline stages
 as the in-process policies, so what is trained is exactly what `GatHrlStack` runs:
 
     ControllerEnv  one step = one frame (0.1 s). obs = s-bar^c, action = (steer, thr/brake, signal).
@@ -34,10 +34,10 @@ from ..core.control.wcsac_controller import (
 from ..core.flat import FLAT_OBS_DIM, flat_state
 from ..core.frenet import FrenetFrame
 from ..core.perception.stage import PerceptionStage
-from ..core.planning.rule import PlannerStage
+from ..core.pipeline import Pipeline
 from ..core.planning.lanes import lane_speed_gain
+from ..core.planning.rule import PlannerStage
 from ..core.planning.sac_planner import PLANNER_ACT_DIM, PLANNER_FIELDS, SACPlanner
-from ..core.prediction.context import context_vector
 from ..core.prediction.stage import PredictionStage
 from ..core.risk import RiskStage
 from ..core.types import EGO
@@ -47,15 +47,18 @@ from . import reward_terms as R
 
 
 class _World:
-    """One sim env per scenario + the perception / prediction / risk stages."""
+    """One sim env per scenario + the perception / prediction / risk stages, held by a
+    core.pipeline.Pipeline (`stages`) whose sense / context_of / contexts the envs chain them with;
+    the planner and controller are the env's own (`stages.planner` / `stages.controller` where the
+    env sets them), stepped by the env where it injects the learner's action."""
 
     def __init__(self, scenarios: Sequence[str], prediction: str = "cv", sensor: str = "front",
                  vehicles: Optional[int] = None, time_limit_s: Optional[float] = None, stgat_weights=None):
         self.scenarios = tuple(scenarios)
         self.envs = {sc: make_env(sc, vehicles=vehicles, time_limit_s=time_limit_s) for sc in self.scenarios}
-        self.perception = PerceptionStage(sensor=sensor)
-        self.prediction = PredictionStage(prediction, weights=stgat_weights)
-        self.risk = RiskStage()
+        self.stages = Pipeline(PerceptionStage(sensor=sensor), PredictionStage(prediction, weights=stgat_weights),
+                               None, RiskStage(), None)
+        self.perception, self.prediction, self.risk = self.stages.perception, self.stages.prediction, self.stages.risk
         self.latent_dim = int(self.prediction.model.latent_dim) if prediction == "stgat" else 32
         self.env = None
         self.scenario = None
@@ -72,8 +75,7 @@ class _World:
         return obs, info["route"]
 
     def sense(self, obs):
-        graph = self.perception.step(obs)
-        return graph, self.prediction.step(graph)
+        return self.stages.sense(obs)
 
     def close(self):
         for e in self.envs.values():
@@ -104,7 +106,7 @@ class ControllerEnv(gym.Env):
     def _pipeline(self, obs):
         w = self.world
         graph, pred = w.sense(obs)
-        ctx = context_vector(self.context, graph, pred)
+        ctx = w.stages.context_of(self.context, graph, pred)
         act = None
         if self.planner.needs_replan():
             act = self.planner.rule_action(obs.ego)
@@ -181,6 +183,7 @@ class PlannerEnv(gym.Env):
         self.lat_acc_max = float(lat_acc_max)
         self.path_w = R.path_weights(path_reward_overrides)
         self.controller_policy = controller_policy
+        self.world.stages.planner_context, self.world.stages.controller_context = context, controller_context
         ld = self.world.latent_dim
         self.planner = SACPlanner(None, context=context, scenario=self.world.scenarios[0], period=period, latent_dim=ld,
                                   fields=state_fields)
@@ -192,13 +195,12 @@ class PlannerEnv(gym.Env):
                                               fields=fields)
         else:
             self.controller = ControllerStage("stanley")
+        self.world.stages.planner, self.world.stages.controller = self.planner, self.controller
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.obs_dim,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (PLANNER_ACT_DIM,), np.float32)
 
     def _contexts(self, graph, pred):
-        c_p = context_vector(self.context, graph, pred)
-        c_c = c_p if self.controller_context == self.context else context_vector(self.controller_context, graph, pred)
-        return c_p, c_c
+        return self.world.stages.contexts(graph, pred)
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
         super().reset(seed=seed)

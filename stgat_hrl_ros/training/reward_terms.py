@@ -1,7 +1,7 @@
-"""Adapters from the training envs' quantities to core/rewards.py (eqs. 11 and 12).
+"""Adapters from the training envs' quantities to core/rl/rewards.py (eqs. 11 and 12).
 
 The terms themselves (one named function each) and their weights (params/rewards.yaml) belong to
-core/rewards.py; this module only decides how the env fills `ControlRewardInputs` /
+core/rl/rewards.py; this module only decides how the env fills `ControlRewardInputs` /
 `PathRewardInputs`, and adds the planner's episode-terminal term (documented addition: R_path
 has no term for reaching the goal or crashing; the weights are in params/hrl_training.yaml
 `rewards.planner_terminal`).
@@ -60,7 +60,7 @@ def plan_lateral_accel(plan) -> float:
 
 def path_weights(overrides: Optional[Dict[str, float]] = None) -> CR.PathRewardWeights:
     """params/rewards.yaml's eq. 11 weights, with training-config overrides (hrl_training.yaml
-    `path_reward_overrides`, validated by core.rewards)."""
+    `path_reward_overrides`, validated by core.rl.rewards)."""
     base = weights().path
     if not overrides:
         return base

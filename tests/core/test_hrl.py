@@ -1,4 +1,4 @@
-"""The learned stages (core/hrl.py): action/command mapping, states, replanning, weights files, and
+"""The learned stages (core/planning/sac_planner.py, core/control/wcsac_controller.py, drivers/learned.py): action/command mapping, states, replanning, weights files, and
 the in-process stack driving the real sim."""
 import json
 

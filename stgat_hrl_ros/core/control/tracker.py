@@ -110,7 +110,7 @@ def stop_short_accel(v: float, t_conflict: float, margin: float) -> float:
     """Deceleration [m/s^2] (<= 0) that stops `margin` [m] short of where the plan, driven at the
     current speed v [m/s], meets a predicted box in t_conflict [s]; full brake if that point is
     already (almost) reached. The risk brake of the classical tracker and the AEB shield of the
-    learned controller (core/hrl.py)."""
+    learned controller (core/control/wcsac_controller.py)."""
     dist = v * t_conflict - margin
     return -MAX_BRAKE if dist <= 0.5 else -min(MAX_BRAKE, v * v / (2.0 * dist))
 

@@ -65,7 +65,7 @@ class WCSACControllerParams:
     aeb_time: float = 0.0         # [s] AEB shield: brake (stop short) when the ego's current motion
                                   #     meets a predicted box sooner than this; 0 = off
     aeb_margin: float = 1.0       # [m] stop this far short of that point
-    stall_s: float = 0.0          # [s] standoff release (core.control.StallBreaker) after this long at
+    stall_s: float = 0.0          # [s] standoff release (core.control.shield.StallBreaker) after this long at
                                   #     rest; 0 = off. Needs the AEB (its motion check is the release test)
     breaker_reads_map: bool = True  # the StallBreaker keeps still in the last 30 m before a zone where
                                     #     the ego must yield (the route's map); False: the mapless stack

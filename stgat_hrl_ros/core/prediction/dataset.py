@@ -18,7 +18,7 @@ were split by seed % 10: 9 -> test, 8 -> val; stgat_default.pt's manifest lists 
 
 Training sample (`build_samples`, one per recorded frame t with a full T_h history window):
 
-    feats    (S, T_h, N, 10)  float32  eq. 1 features (core.features) map frame, node 0 = ego,
+    feats    (S, T_h, N, 10)  float32  eq. 1 features (core.perception.features) map frame, node 0 = ego,
                                        then the nearest other vehicles within `radius` of the ego
                                        at t (surround visibility, the graph perception produces
                                        with a surround rig); zeros where absent
@@ -115,7 +115,7 @@ def episode_features(rec: Dict):
 def build_samples(rec: Dict, T_h: int = T_H, T_f: int = T_F, stride: int = 1, radius: float = 50.0,
                   max_nodes: int = 16, sensor=None, need_future: bool = False) -> Dict:
     """Training / evaluation samples of one episode (see module docstring). `sensor`: an optional
-    core.sensor.SensorRig; then a vehicle is in the graph when visible at t, and its history mask is
+    core.perception.sensor.SensorRig; then a vehicle is in the graph when visible at t, and its history mask is
     'existed and visible'. need_future: only frames with a full T_f future of the ego."""
     ego_f, obj_f, valid = episode_features(rec)
     F, M = valid.shape

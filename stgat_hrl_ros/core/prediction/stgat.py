@@ -12,7 +12,7 @@ Output  traj (B, N, T_f, 3) [x, y, yaw] map frame at t+dt .. t+T_f dt, and the l
 Pipeline (one forward pass for every node of every frame in the batch, no Python loop over agents):
   1. `prepare` (numpy, float64; mapless, translation/rotation invariant): every feature is moved
      into the ego frame at t (origin = ego position at t, x axis = ego heading at t; same math as
-     core.features.to_ego_frame, tested); in addition each node's own history is expressed in its
+     core.perception.features.to_ego_frame, tested); in addition each node's own history is expressed in its
      own reference frame (its latest observed pose), which is where the decoder predicts.
   2. f_gat (eq. 2): per history frame a multi-head masked graph-attention layer over the nodes
      present at that frame (observed nodes attend to observed nodes, an unobserved node only to
@@ -105,7 +105,7 @@ def to_frame(feats: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """Eq. 1 features (..., 10) into the frame with origin `pose` (..., 3) = (x0, y0, psi), pose
     broadcasting against feats[..., 0]: positions translated and rotated by -psi, the vectors
     (v, a, w) rotated by -psi, yaw - psi (wrapped), p unchanged. With a single pose this is exactly
-    core.features.to_ego_frame (tested against it); this version broadcasts over many poses."""
+    core.perception.features.to_ego_frame (tested against it); this version broadcasts over many poses."""
     f = np.asarray(feats, dtype=np.float64)
     pose = np.asarray(pose, dtype=np.float64)
     c, s = np.cos(pose[..., 2]), np.sin(pose[..., 2])
@@ -159,7 +159,7 @@ def _rot_rows(yaw: np.ndarray) -> np.ndarray:
 def prepare(feats: np.ndarray, mask: np.ndarray, T_f: int = 30, dt: float = 0.1) -> Prepared:
     """Map-frame graphs feats (B, T_h, N, 10) + mask (B, T_h, N) -> model inputs (see Prepared).
     Values at masked entries are never read (may be NaN). Node 0 is the ego; its pose at t is the
-    origin of the ego frame (same transform as core.features.to_ego_frame / `to_frame`), so the
+    origin of the ego frame (same transform as core.perception.features.to_ego_frame / `to_frame`), so the
     inputs are invariant to a rotation/translation of the whole scene. Written as a few whole-array
     numpy ops (this runs once per frame in the prediction stage)."""
     mask = np.asarray(mask, dtype=bool)
@@ -505,7 +505,7 @@ class STGATPredictor:
         return traj[0], c[0, 0].copy()
 
     def predict_graph(self, graph, T_f: Optional[int] = None):
-        """core.features.Graph -> (traj (N-1, T_f, 3) for the graph's rows 1.., ego latent (D,))."""
+        """core.perception.features.Graph -> (traj (N-1, T_f, 3) for the graph's rows 1.., ego latent (D,))."""
         if T_f is not None and int(T_f) != self.cfg.T_f:
             raise ValueError(f"these ST-GAT weights predict T_f={self.cfg.T_f} steps, asked for {T_f}")
         traj, c = self.predict(graph.feats, graph.mask)

@@ -1,6 +1,6 @@
 """Worst-Case SAC for the tracking controller (paper Fig. 4, eq. 10), two safety forms.
 
-Reward critics Q_reward,1..2, actor and α are SAC's (core/sac.py). The safety critic learns the
+Reward critics Q_reward,1..2, actor and α are SAC's (core/rl/sac.py). The safety critic learns the
 discounted cost return of the risk signal c; `safety_form` selects how it enters the actor loss:
 
 "hinge" (the paper's eq. 10, fixed weight β, twin safety critics Q_safe,1..2):
