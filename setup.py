@@ -6,7 +6,7 @@ import runpy
 from setuptools import find_packages, setup
 
 # the node list is config.py's (read without importing the package: nothing is installed yet)
-_CONFIG = runpy.run_path("stgat_hrl_ros/config.py")
+_CONFIG = runpy.run_path(os.path.join(os.path.dirname(os.path.abspath(__file__)), "stgat_hrl_ros", "config.py"))
 PACKAGE = _CONFIG["PACKAGE"]
 NODES = _CONFIG["NODES"]
 
@@ -40,7 +40,9 @@ setup(
     extras_require={
         # real rclpy + common_interfaces from PyPI (no ROS install needed)
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
-        "test": ["pytest>=7", "colcon-common-extensions"],
+        # Ray for scale-out (evaluate --backend ray, training rollouts); local by default
+        "scale": ["ray>=2.40"],
+        "test": ["pytest>=7", "colcon-common-extensions", "ray>=2.40"],
         "bench": ["stable-baselines3>=2.3"],
     },
     zip_safe=False,
