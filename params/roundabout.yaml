@@ -16,7 +16,10 @@ sim_bridge_node:
     seed_start: 100000
     mode: synchronous              # synchronous | real_time
     real_time_factor: 1.0          # real_time: sim seconds per wall second
-    command_timeout_s: 5.0         # [s] wall time the bridge waits for frame k's command
+    command_timeout_s: 0.2         # [s sim] real_time: newest valid command older -> watchdog take-over (MRM)
+    command_resume_s: 0.3          # [s sim] real_time: valid commands in a row before control is handed back
+    sync_timeout_s: 5.0            # [s] synchronous: wall time before frame k is published again
+    sync_fault_s: 60.0             # [s] synchronous: wall time without frame k's command -> outcome fault
     startup_timeout_s: 60.0        # [s] wall time to wait for the five stage nodes
     settle_s: 0.5                  # [s] wait between "graph ready" and frame 0 (outside tools discover topics)
     camera_enabled: true

@@ -55,7 +55,7 @@ MAX_STEER = np.pi / 4   # [rad]
 MAX_ACCEL = 5.0         # [m/s^2]
 MAX_BRAKE = 8.0         # [m/s^2]
 
-OUTCOMES = ("success", "collision", "timeout", "offroad")
+OUTCOMES = ("success", "collision", "timeout", "offroad", "fault")   # fault: the node graph did not recover (ros/)
 
 
 def safe_command() -> np.ndarray:

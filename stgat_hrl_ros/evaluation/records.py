@@ -29,7 +29,7 @@ def collision_free_rate(rec: Dict) -> float:
     """The paper's success rate (sec. IV: "the ratio of collision-free episodes to the total number
     of episodes"): timeouts and off-road episodes count as successes there. Ours (success_rate) is
     stricter: the ego must also reach its exit within the time limit and stay on the road."""
-    return 1.0 - float(rec["collision_rate"])
+    return 1.0 - float(rec["collision_rate"]) - float(rec.get("fault_rate", 0.0))   # a fault is not collision-free
 
 
 def success_time(rec: Dict, q: float = 50.0) -> Optional[float]:
@@ -95,7 +95,8 @@ def load_record(path) -> Dict:
         raise ValueError(f"{path}: not an evaluation record (missing {', '.join(missing)})")
     again = summarise(rec["scenario"], rec["policy"], rec.get("seed_start", 0), rec["episodes_detail"])
     for o in OUTCOMES:
-        if abs(again[f"{o}_rate"] - float(rec.get(f"{o}_rate", -1.0))) > 1e-9:
+        # records from before the `fault` outcome carry no fault_rate (0 then)
+        if abs(again[f"{o}_rate"] - float(rec.get(f"{o}_rate", 0.0 if o == "fault" else -1.0))) > 1e-9:
             raise ValueError(f"{path}: {o}_rate {rec.get(f'{o}_rate')} does not match its episodes_detail "
                              f"({again[f'{o}_rate']})")
     if again["episodes"] != rec["episodes"]:

@@ -29,6 +29,7 @@ class Diagnostics:
         self.warn_keys = tuple(warn_keys)
         self._reported: Dict[str, int] = {}
         self._ready_fn: Optional[Callable[[], bool]] = None
+        self.watchdog: Dict[str, tuple] = {}     # name -> (OK | WARN | ERROR, reason)
         # steady-clock hooks of the process's event loop (they run before the first /clock too)
         loop = event_loop()
         self.timer = loop.every(period_s, self.publish, owner=node)
@@ -44,6 +45,15 @@ class Diagnostics:
         if r != self.ready:
             self.ready = r
             self.node.get_logger().info("ready: all inputs and outputs matched" if r else "not ready")
+            self.publish()
+
+    def set_watchdog(self, name: str, level: str, reason: str) -> None:
+        """A watchdog's state (OK / WARN / ERROR with the reason), reported as watchdog/<name> and
+        in the status level and message; a change of level is published at once."""
+        assert level in ("OK", "WARN", "ERROR"), level
+        old = self.watchdog.get(name)
+        self.watchdog[name] = (level, reason)
+        if old is None or old[0] != level:
             self.publish()
 
     def count(self, key: str, n: int = 1) -> None:
@@ -76,11 +86,16 @@ class Diagnostics:
                                                            else "timeouts / stale inputs")
         else:
             st.level, st.message = DiagnosticStatus.OK, "running" if self.ready else "waiting for peers"
+        levels = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}
+        for name, (lvl, why) in sorted(self.watchdog.items()):
+            if levels[lvl] > st.level:
+                st.level, st.message = levels[lvl], f"watchdog {name}: {why}"
         kv = [KeyValue(key="ready", value=str(int(self.ready)))]
         kv += [KeyValue(key=k, value=str(v)) for k, v in self.counters.items()]
         kv += [KeyValue(key=f"rejected/{t}", value=str(n)) for t, n in sorted(self.rejected.items())]
         kv += [KeyValue(key="last_reject", value=self.last_reject)]
         kv += [KeyValue(key=k, value=v) for k, v in self.values.items()]
+        kv += [KeyValue(key=f"watchdog/{n}", value=f"{lvl}: {why}") for n, (lvl, why) in sorted(self.watchdog.items())]
         st.values = kv
         self._reported = dict(self.counters)
         msg = DiagnosticArray(status=[st])

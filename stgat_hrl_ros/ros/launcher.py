@@ -113,6 +113,7 @@ class GraphLauncher:
             raise ValueError(f"busy_poll_us must be >= 0, got {busy_poll_us}")
         self.busy_poll_us = busy_poll_us
         self.restarts: Dict[str, int] = {n: 0 for n in self.units + (BRIDGE_NODE,)}
+        self.restart_log: List[tuple] = []    # (node, wall time) of each restart
         self._tmp = tempfile.TemporaryDirectory(prefix="stgat_hrl_launch_")
         self._logs: List = []
 
@@ -205,6 +206,7 @@ class GraphLauncher:
                         failed = True
                         break
                     self.say(f"{n} died (exit {c}); restart {self.restarts[n]}/{self.max_restarts}")
+                    self.restart_log.append((n, time.time()))
                     self._start(n, override)
                 if failed:
                     rc = 1
@@ -217,7 +219,27 @@ class GraphLauncher:
         if rc == 0 and self.json_path and not Path(self.json_path).is_file():
             self.say(f"bridge exited 0 but {self.json_path} is missing")
             rc = 1
+        if self.json_path and Path(self.json_path).is_file():
+            self._add_restarts()
         return rc
+
+    def _add_restarts(self) -> None:
+        """The node restarts into the bridge's record: graph.restarts per node, and per episode
+        (graph.episodes[i].restarts: those whose wall time falls in the episode's span)."""
+        from ..core.files import atomic_write_json
+
+        try:
+            rec = json.loads(Path(self.json_path).read_text())
+        except (OSError, ValueError):
+            return
+        g = rec.setdefault("graph", {})
+        g["restarts"] = dict(self.restarts)
+        for ep in g.get("episodes", []):
+            ep["restarts"] = {}
+            for n, t in self.restart_log:
+                if ep.get("wall_start", 0) <= t <= ep.get("wall_end", 0) + 0.5:
+                    ep["restarts"][n] = ep["restarts"].get(n, 0) + 1
+        atomic_write_json(self.json_path, rec)
 
     def shutdown(self) -> None:
         for n in reversed(list(self.procs)):  # bridge first: it stops producing frames

@@ -1,7 +1,8 @@
 """sim_bridge_node alone, with the test acting as the controller: synchronous mode waits for the
-command stamped with the frame, a missing command times out to the safe command (counted), a
-malformed command is rejected (counted) and the bridge keeps running; real-time mode steps on
-the wall clock without waiting."""
+command stamped with the frame, never steps without it (the frame is published again after
+sync_timeout_s, counted; after sync_fault_s the episode ends with outcome `fault`), a malformed
+command is rejected (counted) and the bridge keeps running; real-time mode steps on the wall clock
+without waiting, under the command watchdog."""
 import json
 
 import numpy as np
@@ -36,10 +37,10 @@ def _io(node):
     return states, diags, pub
 
 
-def test_synchronous_bridge_waits_times_out_and_rejects(procs, rclpy_node, tmp_path):
+def test_synchronous_bridge_waits_retries_and_faults(procs, rclpy_node, tmp_path):
     node = rclpy_node
     states, diags, pub = _io(node)
-    p = _bridge(procs, tmp_path, "-p", "command_timeout_s:=1.0", "-p", "time_limit_s:=0.5")
+    p = _bridge(procs, tmp_path, "-p", "sync_timeout_s:=1.0", "-p", "sync_fault_s:=3.5", "-p", "time_limit_s:=0.5")
     assert spin_until(node, lambda: len(states) >= 1, 60), "no frame 0"
     spin_until(node, lambda: False, 0.4)
     assert len(states) == 1, "the bridge stepped without a command"     # it waits
@@ -52,17 +53,16 @@ def test_synchronous_bridge_waits_times_out_and_rejects(procs, rclpy_node, tmp_p
     pub.publish(codec.encode_command(states[0].stamp_ns, go))            # frame 0 answered
     assert spin_until(node, lambda: len(states) >= 2, 10)
     assert states[1].frame == 1 and states[1].t > states[0].t
-    # frame 1 is never answered: after 1 s the safe command is applied (speed drops) and counted
-    assert spin_until(node, lambda: len(states) >= 3, 10)
-    v = EGO_FIELDS.index("speed")
-    for k in range(2, 5):  # keep braking frames coming
-        spin_until(node, lambda: len(states) > k, 10)
-    assert states[-1].ego[v] < states[1].ego[v]
-    assert spin_until(node, lambda: p.poll() is not None, 30), "bridge did not finish the episode"
+    # frame 1 is never answered: it is published again every second, time never advances, and
+    # after 3.5 s the episode ends with outcome fault (counted, never a success)
+    assert spin_until(node, lambda: p.poll() is not None, 60), "bridge did not finish the episode"
     assert p.returncode == 0
+    assert len(states) >= 4 and {s.frame for s in states[1:]} == {1}, "the bridge stepped without a command"
     rec = json.loads((tmp_path / "out.json").read_text())
-    assert rec["episodes_detail"][0]["outcome"] == "timeout" and rec["graph"]["sync_timeouts"] >= 3
+    assert rec["episodes_detail"][0]["outcome"] == "fault" and rec["fault_rate"] == 1.0
+    assert rec["success_rate"] == 0.0 and rec["graph"]["faults"] == 1 and rec["graph"]["sync_timeouts"] >= 3
     assert rec["graph"]["rejected_commands"] == 1
+    assert any(d.get("watchdog/command", "").startswith("ERROR") for d in diags)
     assert any(d.get("rejected//control/command") == "1" for d in diags)
 
 
@@ -75,6 +75,10 @@ def test_real_time_bridge_steps_on_the_wall_clock(procs, rclpy_node, tmp_path):
     rec = json.loads((tmp_path / "out.json").read_text())
     assert rec["mode"] == "real_time" and rec["episodes_detail"][0]["steps"] == 20
     assert rec["graph"]["late_commands"] == 20                        # nobody answered; it did not wait
+    # nobody ever commanded: the watchdog held the brake from frame 0 (one take-over, every frame)
+    assert rec["graph"]["takeovers"] == 1 and rec["graph"]["takeover_frames"] == 20
+    v = EGO_FIELDS.index("speed")
+    assert states and max(s.ego[v] for s in states) <= states[0].ego[v] + 1e-9
 
 
 def _in_process_digest(scenario, seed, time_limit):

@@ -5,9 +5,31 @@ Publishes per frame /clock, /sim/objects, /sim/ego/state (exact ego record), /si
 /sim/ego/route + /sim/ego/route_info. Applies /control/command.
 
 mode = synchronous (default, like CARLA's synchronous mode with fixed_delta_seconds = env.dt):
-publish frame k, wait for the command stamped k (`command_timeout_s` -> core.types.safe_command(),
-counted as sync_timeouts), then step. mode = real_time: step every env.dt / real_time_factor of
-wall time with the newest command (safe command when none arrived for `command_timeout_s`).
+publish frame k, wait for the command stamped k, then step. Time never advances without the
+frame's command: after `sync_timeout_s` (wall) without it the frame is published again (a stage
+node the launcher restarted picks it up; counted as sync_timeouts), and after `sync_fault_s`
+(wall) the graph is taken as unable to recover: the episode ends with outcome `fault`
+(core.types.OUTCOMES), counted in the record like any other outcome.
+mode = real_time: step every env.dt / real_time_factor of wall time with the newest command,
+under the command watchdog (CommandWatchdog):
+
+Command watchdog (the vehicle interface's minimal-risk manoeuvre, MRM). The age of the newest
+valid command is the sim time of the current frame minus the sim time of the frame it answers.
+- age <= one frame: the command is applied as sent (state OK).
+- one frame < age <= `command_timeout_s` (default 0.2 s sim time): the newest command is held
+  with its throttle cut to 0 (steer and brake kept) -- a stale throttle is never applied for
+  more than one frame (state WARN "command stale").
+- age > `command_timeout_s`: take-over (counted: takeovers, takeover_frames; state ERROR with the
+  reason on /diagnostics). Wheels straight, throttle 0, turn signal 0 (the command has no hazard
+  light), brake `mrm_brake` (comfortable, 0.375 = 3 m/s^2) or `mrm_emergency_brake` (1.0 =
+  8 m/s^2) when the ego is faster than `mrm_fast_speed_mps` or another vehicle is within
+  `mrm_conflict_gap_m` (centre to centre, from the frame's objects -- the bridge's stand-in for
+  the radar a vehicle interface's AEB would read); once slower than 0.1 m/s the brake is held at
+  1.0 (standstill).
+- hand-back: only after valid commands (age <= one frame) have arrived for `command_resume_s`
+  of sim time in a row (default 0.3 s); until then the MRM stays in force.
+The record's `graph.episodes` keeps per episode the take-overs, the take-over frames and the
+wall-clock span (the launcher adds the node restarts inside it).
 
 Runs `episodes` episodes with seeds seed_start, seed_start + 1, ... through the evaluation runner
 (evaluation.runner.drive_episode, with the graph as its driver: GraphDriver) and writes the same
@@ -83,14 +105,18 @@ class GraphDriver:
         shadow_cmd = self._time_shadow(obs)
         b.publish_frame(stamp, obs)
         if b.mode == "synchronous":
-            cmd = b.command_sync(stamp)
+            cmd = b.command_sync(stamp, obs)
         else:
             self.tick += b.dt / b.real_time_factor
-            cmd = b.command_real_time(stamp, self.tick)
+            cmd = b.command_real_time(stamp, self.tick, obs)
         if shadow_cmd is not None and not np.array_equal(shadow_cmd, cmd):
             self.shadow_mismatches += 1
         b.commands = {s: c for s, c in b.commands.items() if s > stamp}
         return cmd
+
+
+class GraphFault(Exception):
+    """The graph did not answer a frame within sync_fault_s: the episode ends with outcome `fault`."""
 
 
 class SimBridgeNode(LoopNode):
@@ -112,8 +138,23 @@ class SimBridgeNode(LoopNode):
                       choices=("synchronous", "real_time"))
         self.real_time_factor = p("real_time_factor", 1.0, "real_time mode: sim seconds per wall second",
                                   lo=0.01, hi=100.0)
-        self.command_timeout_s = p("command_timeout_s", 5.0, "[s] wall time to wait for a frame's command", lo=0.001,
-                                   hi=600.0)
+        self.command_timeout_s = p("command_timeout_s", 0.2, "[s] real_time: sim time after the newest valid command's "
+                                   "frame before the watchdog takes over (minimal-risk manoeuvre)", lo=0.001, hi=600.0)
+        self.command_resume_s = p("command_resume_s", 0.3, "[s] real_time: sim time of valid commands in a row before "
+                                  "the watchdog hands control back", lo=0.0, hi=600.0)
+        self.mrm_brake = p("mrm_brake", 0.375, "watchdog take-over: comfortable brake (x 8 m/s^2)", lo=0.05, hi=1.0)
+        self.mrm_emergency_brake = p("mrm_emergency_brake", 1.0, "watchdog take-over: emergency brake", lo=0.05,
+                                     hi=1.0)
+        self.mrm_fast_speed_mps = p("mrm_fast_speed_mps", 8.0, "[m/s] take-over above this speed: emergency brake",
+                                    lo=0.0, hi=100.0)
+        self.mrm_conflict_gap_m = p("mrm_conflict_gap_m", 12.0, "[m] take-over with a vehicle this close: emergency "
+                                    "brake", lo=0.0, hi=1000.0)
+        self.command_watchdog = p("command_watchdog", True, "real_time: the command watchdog (false only for tests' "
+                                  "mutation check)")
+        self.sync_timeout_s = p("sync_timeout_s", 5.0, "[s] synchronous: wall time to wait for a frame's command "
+                                "before publishing the frame again", lo=0.001, hi=600.0)
+        self.sync_fault_s = p("sync_fault_s", 60.0, "[s] synchronous: wall time without the frame's command after "
+                              "which the episode ends with outcome `fault`", lo=0.001, hi=3600.0)
         self.startup_timeout_s = p("startup_timeout_s", 60.0, "[s] wall time to wait for the stage nodes",
                                    lo=0.0, hi=3600.0)
         self.settle_s = p("settle_s", 0.5, "[s] wall time between 'graph ready' and frame 0 (lets the writer side "
@@ -158,7 +199,15 @@ class SimBridgeNode(LoopNode):
         self.dt = float(self.env.dt)
 
         self.diag = Diagnostics(self, period_s=period, warn_keys=("sync_timeouts",))
-        self.diag.counters.update(sync_timeouts=0, episodes_done=0, late_commands=0)
+        self.diag.counters.update(sync_timeouts=0, episodes_done=0, late_commands=0, takeovers=0, takeover_frames=0,
+                                  faults=0)
+        from ..watchdog import CommandWatchdog, WatchdogParams
+
+        self.watchdog = CommandWatchdog(WatchdogParams(
+            timeout_s=self.command_timeout_s, resume_s=self.command_resume_s, brake=self.mrm_brake,
+            emergency_brake=self.mrm_emergency_brake, fast_speed_mps=self.mrm_fast_speed_mps,
+            conflict_gap_m=self.mrm_conflict_gap_m, enabled=self.command_watchdog))
+        self.diag.set_watchdog("command", "OK", "waiting for frame 0")
         pub = lambda t: create_publisher(self, t)  # noqa: E731
         self.pub_clock = pub("/clock")
         self.pub_state = pub("/sim/ego/state")
@@ -270,27 +319,51 @@ class SimBridgeNode(LoopNode):
                 k = self.camera_downsample
                 self.pub_image.publish(encode_image(stamp_ns, img[::k, ::k] if k > 1 else img))
 
-    def command_sync(self, stamp_ns: int) -> np.ndarray:
-        deadline = time.monotonic() + self.command_timeout_s
+    def command_sync(self, stamp_ns: int, obs) -> np.ndarray:
+        start = time.monotonic()
+        deadline = start + self.sync_timeout_s
         while stamp_ns not in self.commands:
-            rem = deadline - time.monotonic()
-            if rem <= 0:
+            now = time.monotonic()
+            if now - start > self.sync_fault_s:
+                self.diag.count("faults")
+                self.diag.set_watchdog("command", "ERROR", f"no command for frame {obs.frame} within "
+                                       f"{self.sync_fault_s} s: episode ends with outcome fault")
+                raise GraphFault(f"no command for frame stamp {stamp_ns} within {self.sync_fault_s} s")
+            if now > deadline:   # publish the frame again: a restarted node picks it up (duplicates are ignored)
                 self.diag.count("sync_timeouts")
-                self.published_at.pop(stamp_ns, None)
+                self.diag.set_watchdog("command", "WARN", f"no command for frame {obs.frame} after "
+                                       f"{now - start:.1f} s: frame published again")
                 self.get_logger().warning(f"no command for frame stamp {stamp_ns} within "
-                                          f"{self.command_timeout_s} s: safe command", throttle_duration_sec=1.0)
-                return safe_command()
-            event_loop().spin_once(timeout_sec=min(rem, 0.05))
+                                          f"{self.sync_timeout_s} s: frame published again",
+                                          throttle_duration_sec=1.0)
+                self.publish_frame(stamp_ns, obs)
+                deadline = now + self.sync_timeout_s
+            event_loop().spin_once(timeout_sec=min(max(deadline - time.monotonic(), 0.0), 0.05))
+        self.published_at.pop(stamp_ns, None)
+        if self.diag.watchdog.get("command", ("OK",))[0] != "OK":
+            self.diag.set_watchdog("command", "OK", "commands arriving")
         return self.commands.pop(stamp_ns)
 
-    def command_real_time(self, stamp_ns: int, tick_end: float) -> np.ndarray:
+    def command_real_time(self, stamp_ns: int, tick_end: float, obs) -> np.ndarray:
         self._spin_until(tick_end)
-        if stamp_ns in self.commands:
-            return self.commands.pop(stamp_ns)
-        self.diag.count("late_commands")
-        if self.latest_cmd is not None and time.monotonic() - self.latest_cmd[2] <= self.command_timeout_s:
-            return self.latest_cmd[1]
-        return safe_command()
+        if stamp_ns not in self.commands:
+            self.diag.count("late_commands")
+        newest = None
+        if self.latest_cmd is not None:
+            s = self.latest_cmd[0]
+            if self.base_ns <= s <= stamp_ns:        # a command of this episode, not from the future
+                newest = ((s - self.base_ns) / NS_PER_S, self.latest_cmd[1])
+        self.commands.pop(stamp_ns, None)
+        wd = self.watchdog
+        before = wd.takeovers
+        cmd = wd.filter(float(obs.t), self.dt, newest, obs.ego, obs.objects)
+        if wd.takeovers > before:
+            self.diag.count("takeovers")
+            self.get_logger().warning(f"command watchdog: take-over at t = {obs.t:.2f} s ({wd.state[1]})")
+        if wd.active:
+            self.diag.count("takeover_frames")
+        self.diag.set_watchdog("command", *wd.state)
+        return cmd
 
     def _spin_until(self, t_end: float) -> None:
         while True:
@@ -306,60 +379,101 @@ class SimBridgeNode(LoopNode):
         self.diag.values["frame"] = str(obs.frame)
 
     def run(self) -> int:
-        from ...core.files import atomic_write_json
-        from ...evaluation.records import summarise
+        from rclpy.executors import ExternalShutdownException
+
         from ...evaluation.runner import drive_episode
 
         log = self.get_logger()
         if not self._wait_ready():
             return 1
         log.info(f"{self.scenario}: {self.episodes} episode(s) from seed {self.seed_start}, mode {self.mode}")
-        driver = GraphDriver(self)
+        driver = self.driver = GraphDriver(self)
         details: List[dict] = []
         digests: Dict[str, str] = {}
+        self.graph_episodes: List[dict] = []     # per episode: take-overs, wall span (restarts: the launcher)
         self.base_ns = NS_PER_S
-        for e in range(self.episodes):
-            self.episode, self.seed, self.done = e, self.seed_start + e, len(details)
-            d = drive_episode(self.env, driver, self.seed, on_obs=self._on_obs, command_sha256=True)
-            digests[str(self.seed)] = d.pop("command_sha256")
-            obs = self.obs
-            end_stamp = self.stamp(obs)
-            self.pub_clock.publish(encode_clock(end_stamp))
-            self.pub_status.publish(encode_status(end_stamp, e, self.seed, obs.frame, obs.t, d["outcome"],
-                                                  len(details) + 1, self.episodes,
-                                                  self.diag.counters["sync_timeouts"]))
-            details.append(d)
-            self.diag.count("episodes_done")
-            succ = sum(x["outcome"] == "success" for x in details) / len(details)
-            log.info(f"[episode {e + 1}/{self.episodes}] seed {self.seed}: {d['outcome']} after "
-                     f"{d['sim_time_s']:.1f} s ({d['steps']} frames); success so far {100 * succ:.1f} %; "
-                     f"sync timeouts {self.diag.counters['sync_timeouts']}")
-            self.base_ns = end_stamp + NS_PER_S
+        try:
+            for e in range(self.episodes):
+                self.episode, self.seed, self.done = e, self.seed_start + e, len(details)
+                self.watchdog.reset()
+                wd0 = (self.watchdog.takeovers, self.watchdog.takeover_frames, self.diag.counters["sync_timeouts"])
+                wall0 = time.time()
+                try:
+                    d = drive_episode(self.env, driver, self.seed, on_obs=self._on_obs, command_sha256=True)
+                except GraphFault as err:
+                    log.error(f"episode {e + 1}: {err}: outcome fault")
+                    d = {"seed": self.seed, "outcome": "fault", "sim_time_s": round(float(self.obs.t), 3),
+                         "steps": int(self.obs.frame), "command_sha256": ""}
+                digests[str(self.seed)] = d.pop("command_sha256")
+                obs = self.obs
+                end_stamp = self.stamp(obs)
+                self.pub_clock.publish(encode_clock(end_stamp))
+                self.pub_status.publish(encode_status(end_stamp, e, self.seed, obs.frame, obs.t, d["outcome"],
+                                                      len(details) + 1, self.episodes,
+                                                      self.diag.counters["sync_timeouts"]))
+                details.append(d)
+                self.graph_episodes.append({
+                    "seed": self.seed, "takeovers": self.watchdog.takeovers - wd0[0],
+                    "takeover_frames": self.watchdog.takeover_frames - wd0[1],
+                    "sync_timeouts": self.diag.counters["sync_timeouts"] - wd0[2],
+                    "wall_start": round(wall0, 3), "wall_end": round(time.time(), 3)})
+                self.diag.count("episodes_done")
+                succ = sum(x["outcome"] == "success" for x in details) / len(details)
+                log.info(f"[episode {e + 1}/{self.episodes}] seed {self.seed}: {d['outcome']} after "
+                         f"{d['sim_time_s']:.1f} s ({d['steps']} frames); success so far {100 * succ:.1f} %; "
+                         f"sync timeouts {self.diag.counters['sync_timeouts']}, "
+                         f"take-overs {self.graph_episodes[-1]['takeovers']}")
+                self.base_ns = end_stamp + NS_PER_S
+        except (KeyboardInterrupt, ExternalShutdownException):
+            # interrupted: the record of the finished episodes, marked incomplete (no ROS calls: the
+            # context is shutting down)
+            log.info(f"interrupted after {len(details)} episode(s): writing the incomplete record")
+            self._write_record(details, digests, incomplete=True)
+            return 0
         self._spin_for(1.2)  # deliver the final status; collect the nodes' last 1 Hz diagnostics
         self.diag.publish()
+        self._write_record(details, digests, incomplete=False)
+        return 0
+
+    def _write_record(self, details: List[dict], digests: Dict[str, str], incomplete: bool) -> None:
+        from ...core.files import atomic_write_json
+        from ...evaluation.records import summarise
+
+        if not self.results_json and not self.latency_log:
+            return
         peers = {n: {k: int(v) for k, v in vals.items() if k in ("frames", "rejected_total", "stage_errors",
                                                                   "stale_brakes") and v.lstrip("-").isdigit()}
                  for n, vals in sorted(self.peer_values.items())}
-        rec = summarise(self.scenario, self.policy, self.seed_start, details, sensor=self.sensor,
-                        memory_s=self.memory_s, vehicles=None if self.vehicles < 0 else self.vehicles, mode=self.mode,
-                        **self.conditions,
-                        graph={"sync_timeouts": self.diag.counters["sync_timeouts"],
-                               "late_commands": self.diag.counters["late_commands"],
-                               "rejected_commands": self.diag.counters["rejected_total"],
-                               # per stage node, from its last /diagnostics report (1 Hz)
-                               "nodes": peers,
-                               "frames": int(sum(d["steps"] for d in details)),
-                               # sha256 of the float64 commands applied, per seed: equal digests =
-                               # bit-identical episodes (tests compare them with the in-process run)
-                               "command_sha256": digests})
-        if self.results_json:
+        c = self.diag.counters
+        if self.results_json and (details or not incomplete):
+            rec = summarise(self.scenario, self.policy, self.seed_start, details, sensor=self.sensor,
+                            memory_s=self.memory_s, vehicles=None if self.vehicles < 0 else self.vehicles,
+                            mode=self.mode, **self.conditions,
+                            graph={"sync_timeouts": c["sync_timeouts"],
+                                   "late_commands": c["late_commands"],
+                                   "rejected_commands": c["rejected_total"],
+                                   # the command watchdog (real_time) and graphs that did not recover (synchronous)
+                                   "takeovers": c["takeovers"], "takeover_frames": c["takeover_frames"],
+                                   "faults": c["faults"],
+                                   "episodes": getattr(self, "graph_episodes", []),
+                                   # per stage node, from its last /diagnostics report (1 Hz)
+                                   "nodes": peers,
+                                   "frames": int(sum(d["steps"] for d in details)),
+                                   # sha256 of the float64 commands applied, per seed: equal digests =
+                                   # bit-identical episodes (tests compare them with the in-process run)
+                                   "command_sha256": digests})
+            if incomplete:
+                rec["incomplete"] = True
+                rec["episodes_planned"] = self.episodes
             atomic_write_json(self.results_json, rec)
-            log.info(f"wrote {self.results_json}")
+            if not incomplete:
+                self.get_logger().info(f"wrote {self.results_json}")
         if self.latency_log:
+            driver = getattr(self, "driver", None)
             atomic_write_json(self.latency_log, {"latency_ms": self.latencies_ms, "vehicles": self.vehicles,
-                                                 "scenario": self.scenario, "in_process_ms": driver.shadow_ms,
-                                                 "in_process_mismatches": driver.shadow_mismatches})
-        return 0
+                                                 "scenario": self.scenario,
+                                                 "in_process_ms": driver.shadow_ms if driver else [],
+                                                 "in_process_mismatches": driver.shadow_mismatches if driver else 0})
 
 
 def main(args=None) -> int:

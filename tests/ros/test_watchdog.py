@@ -1,0 +1,76 @@
+"""The bridge's command watchdog frame by frame (ros/watchdog.py; no ROS): fresh commands pass,
+a stale one loses its throttle, after command_timeout_s the minimal-risk manoeuvre takes over
+(comfortable or emergency brake, standstill hold) and control is handed back only after
+command_resume_s of fresh commands."""
+import numpy as np
+
+from stgat_hrl_ros.core.types import CMD, EGO, EGO_FIELDS, OBJ, OBJ_FIELDS
+from stgat_hrl_ros.ros.watchdog import CommandWatchdog, WatchdogParams
+
+DT = 0.1
+GO = np.array([0.2, 1.0, 0.0, 1.0])
+
+
+def _ego(speed=5.0):
+    e = np.zeros(len(EGO_FIELDS))
+    e[EGO["speed"]] = speed
+    return e
+
+
+def _objs(*xy):
+    o = np.zeros((len(xy), len(OBJ_FIELDS)))
+    for i, (x, y) in enumerate(xy):
+        o[i, OBJ["x"]], o[i, OBJ["y"]] = x, y
+    return o
+
+
+def test_fresh_stale_takeover_and_hand_back():
+    wd = CommandWatchdog(WatchdogParams(timeout_s=0.2, resume_s=0.3))
+    far = _objs((100.0, 0.0))
+    assert np.array_equal(wd.filter(1.0, DT, (1.0, GO), _ego(), far), GO)        # answers this frame
+    assert np.array_equal(wd.filter(1.1, DT, (1.0, GO), _ego(), far), GO)        # one frame old: still fresh
+    c = wd.filter(1.2, DT, (1.0, GO), _ego(), far)                               # 0.2 s: throttle cut
+    assert c[CMD["throttle"]] == 0.0 and c[CMD["steer"]] == GO[CMD["steer"]] and not wd.active
+    assert wd.state[0] == "WARN"
+    c = wd.filter(1.3, DT, (1.0, GO), _ego(), far)                               # 0.3 s > 0.2 s: take-over
+    assert wd.active and wd.takeovers == 1 and wd.state[0] == "ERROR"
+    assert c[CMD["throttle"]] == 0.0 and c[CMD["brake"]] == 0.375 and c[CMD["steer"]] == 0.0
+    # fresh commands again: the MRM stays until 0.3 s of them in a row
+    for t in (1.4, 1.5, 1.6):
+        c = wd.filter(t, DT, (t, GO), _ego(), far)
+        assert wd.active and c[CMD["brake"]] > 0 and c[CMD["throttle"]] == 0.0
+    c = wd.filter(1.7, DT, (1.7, GO), _ego(), far)
+    assert not wd.active and np.array_equal(c, GO) and wd.takeovers == 1 and wd.takeover_frames == 4
+
+
+def test_a_gap_in_the_fresh_run_restarts_the_hand_back_clock():
+    wd = CommandWatchdog(WatchdogParams(timeout_s=0.2, resume_s=0.3))
+    wd.filter(0.0, DT, None, _ego(), None)
+    assert wd.active
+    wd.filter(0.1, DT, (0.1, GO), _ego(), None)
+    wd.filter(0.2, DT, (0.2, GO), _ego(), None)
+    wd.filter(0.4, DT, (0.2, GO), _ego(), None)                                  # a frame without
+    for t in (0.5, 0.6, 0.7):
+        wd.filter(t, DT, (t, GO), _ego(), None)
+        assert wd.active
+    wd.filter(0.8, DT, (0.8, GO), _ego(), None)
+    assert not wd.active
+
+
+def test_emergency_rate_when_fast_or_close_and_standstill_hold():
+    p = WatchdogParams()
+    wd = CommandWatchdog(p)
+    assert wd.filter(0.0, DT, None, _ego(12.0), None)[CMD["brake"]] == 1.0        # fast
+    wd = CommandWatchdog(p)
+    assert wd.filter(0.0, DT, None, _ego(4.0), _objs((8.0, 3.0)))[CMD["brake"]] == 1.0   # a vehicle 8.5 m away
+    assert wd.emergency_frames == 1
+    wd = CommandWatchdog(p)
+    assert wd.filter(0.0, DT, None, _ego(0.05), _objs((50.0, 0.0)))[CMD["brake"]] == 1.0  # standstill hold
+
+
+def test_commands_of_the_future_or_disabled_watchdog():
+    wd = CommandWatchdog(WatchdogParams(enabled=False))
+    assert np.array_equal(wd.filter(5.0, DT, (1.0, GO), _ego(), None), GO)        # the mutation: stale applied
+    wd = CommandWatchdog(WatchdogParams())
+    wd.filter(1.0, DT, (1.5, GO), _ego(), None)                                  # stamped after the frame
+    assert wd.active
