@@ -25,6 +25,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/params", _files("params/*.yaml")),
         (f"share/{PACKAGE}/msg_schemas", _files("msg_schemas/*.yaml")),
+        (f"share/{PACKAGE}/launch", _files("launch/*.launch.py")),
     ],
     python_requires=">=3.10",
     install_requires=[

@@ -25,7 +25,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import yaml
 
@@ -71,6 +72,79 @@ def stop_process(proc: subprocess.Popen, timeout: float = 5.0) -> Optional[int]:
         except ProcessLookupError:
             pass
         return proc.wait()
+
+
+# ---------------------------------------------------------------- the node table (launcher and launch file)
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node of the graph as both stgat-hrl-launch and launch/graph.launch.py start it: the
+    console script `executable` (= the node module), its node `name`, the parameter files in
+    order, then `parameters` (the launcher's overrides) on top."""
+    executable: str
+    name: str
+    params_files: Tuple[str, ...]
+    parameters: Dict[str, object] = field(default_factory=dict)
+
+
+def node_overrides(scenario: str, policy: str = DEFAULT_POLICY, episodes: int = 1, seed_start: int = 100_000,
+                   json_path: str = "", sensor: str = "front", vehicles: Optional[int] = None,
+                   busy_poll_us: Optional[int] = None, executor: Optional[str] = None,
+                   memory_s: Optional[float] = None, fov_deg: Optional[float] = None, mode: Optional[str] = None,
+                   camera: Optional[bool] = None,
+                   overrides: Optional[Dict[str, Dict[str, object]]] = None) -> Dict[str, Dict[str, object]]:
+    """{node: {parameter: value}} the graph sets on top of params/<scenario>.yaml: the policy's stage
+    parameters (policy_params) and the run's (episodes, seeds, record path, sensor, ...)."""
+    node_params: Dict[str, Dict[str, object]] = {n: {} for n in NODES}
+    for node, kv in policy_params(policy, scenario).items():
+        node_params[node].update(kv)
+    node_params[BRIDGE_NODE].update(scenario=scenario, episodes=int(episodes), seed_start=int(seed_start),
+                                    results_json=json_path, policy=policy, sensor=sensor)
+    if vehicles is not None:
+        node_params[BRIDGE_NODE]["vehicles"] = int(vehicles)
+    node_params["perception_node"]["sensor"] = sensor
+    if busy_poll_us is not None:
+        for n in STAGE_NODES:
+            node_params[n]["busy_poll_us"] = int(busy_poll_us)
+    if executor is not None:
+        for n in NODES:
+            node_params[n]["executor"] = executor
+    if memory_s is not None:
+        node_params["perception_node"]["memory_s"] = float(memory_s)
+        node_params[BRIDGE_NODE]["memory_s"] = float(memory_s)
+    if fov_deg is not None:
+        node_params["perception_node"]["fov_deg"] = float(fov_deg)
+        node_params[BRIDGE_NODE]["fov_deg"] = float(fov_deg)   # recorded in the evaluation record
+    if mode is not None:
+        node_params[BRIDGE_NODE]["mode"] = mode
+    if camera is not None:
+        node_params[BRIDGE_NODE]["camera_enabled"] = bool(camera)
+    for node, kv in (overrides or {}).items():
+        node_params.setdefault(node, {}).update(kv)
+    return node_params
+
+
+def node_table(params_files: Sequence[str], node_params: Dict[str, Dict[str, object]],
+               units: Sequence[str] = STAGE_NODES) -> List[NodeSpec]:
+    """The graph's processes in start order: the stage nodes, then the bridge (it starts the
+    episodes once every stage reports ready). params_files: params/<scenario>.yaml + the user's."""
+    files = tuple(str(p) for p in params_files)
+    return [NodeSpec(n, n, files, dict(node_params.get(n, {}))) for n in tuple(units) + (BRIDGE_NODE,)]
+
+
+def graph_table(scenario: str, params_files: Sequence[str] = (), **run) -> List[NodeSpec]:
+    """node_table for a run given by its arguments (node_overrides' keywords): what
+    launch/graph.launch.py starts."""
+    scen = share_dir("params") / f"{scenario}.yaml"
+    if not scen.is_file():
+        raise FileNotFoundError(f"no parameter file for scenario {scenario!r}: {scen}")
+    return node_table([str(scen)] + [str(Path(p).resolve()) for p in params_files], node_overrides(scenario, **run))
+
+
+def write_overrides(node_params: Dict[str, Dict[str, object]], path) -> str:
+    """The overrides as a ROS parameter file (one section per node that has any)."""
+    doc = {n: {"ros__parameters": kv} for n, kv in node_params.items() if kv}
+    Path(path).write_text(yaml.safe_dump(doc, sort_keys=True))
+    return str(path)
 
 
 class GraphLauncher:
@@ -122,33 +196,20 @@ class GraphLauncher:
             print(f"[stgat-hrl-launch] {msg}", flush=True)
 
     # ---------------------------------------------------------------- parameters
+    def node_params(self) -> Dict[str, Dict[str, object]]:
+        """{node: {parameter: value}}: what the launcher sets on top of the parameter files."""
+        return node_overrides(self.scenario, self.policy, self.episodes, self.seed_start, self.json_path,
+                              sensor=self.sensor, vehicles=self.vehicles, busy_poll_us=self.busy_poll_us,
+                              executor=self.executor, memory_s=self.memory_s, fov_deg=self.fov_deg,
+                              overrides=self.overrides)
+
+    def table(self) -> List[NodeSpec]:
+        """The node table this launcher starts (node_table, the launch file's too)."""
+        return node_table(self.params_files, self.node_params(), units=self.units)
+
     def _override_file(self) -> str:
-        node_params: Dict[str, Dict[str, object]] = {n: {} for n in NODES}
-        for node, kv in policy_params(self.policy, self.scenario).items():
-            node_params[node].update(kv)
-        node_params[BRIDGE_NODE].update(scenario=self.scenario, episodes=self.episodes, seed_start=self.seed_start,
-                                   results_json=self.json_path, policy=self.policy, sensor=self.sensor)
-        if self.vehicles is not None:
-            node_params[BRIDGE_NODE]["vehicles"] = int(self.vehicles)
-        node_params["perception_node"]["sensor"] = self.sensor
-        if self.busy_poll_us is not None:
-            for n in STAGE_NODES:
-                node_params[n]["busy_poll_us"] = int(self.busy_poll_us)
-        if self.executor is not None:
-            for n in NODES:
-                node_params[n]["executor"] = self.executor
-        if self.memory_s is not None:
-            node_params["perception_node"]["memory_s"] = float(self.memory_s)
-            node_params[BRIDGE_NODE]["memory_s"] = float(self.memory_s)
-        if self.fov_deg is not None:
-            node_params["perception_node"]["fov_deg"] = float(self.fov_deg)
-            node_params[BRIDGE_NODE]["fov_deg"] = float(self.fov_deg)   # recorded in the evaluation record
-        for node, kv in self.overrides.items():
-            node_params.setdefault(node, {}).update(kv)
-        doc = {n: {"ros__parameters": kv} for n, kv in node_params.items() if kv}
         path = Path(self._tmp.name) / "overrides.yaml"
-        path.write_text(yaml.safe_dump(doc, sort_keys=True))
-        return str(path)
+        return write_overrides(self.node_params(), path)
 
     # ---------------------------------------------------------------- processes
     def command(self, node: str, override: str) -> List[str]:
@@ -177,9 +238,8 @@ class GraphLauncher:
                  f"ROS_AUTOMATIC_DISCOVERY_RANGE={self.env['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
         rc = 1
         try:
-            for n in self.units:
-                self._start(n, override)
-            self._start(BRIDGE_NODE, override)
+            for spec in self.table():   # the stage nodes (or their container), then the bridge
+                self._start(spec.name, override)
             self.say(f"started {', '.join(f'{n} (pid {p.pid})' for n, p in self.procs.items())}")
             while True:
                 time.sleep(0.2)

@@ -1,0 +1,83 @@
+"""The whole node graph under `ros2 launch`: the same node table as `stgat-hrl-launch`
+(stgat_hrl_ros.ros.launcher.graph_table, defined once), one launch_ros Node per entry.
+
+    ros2 launch stgat_hrl_ros graph.launch.py scenario:=fiveway episodes:=3 json:=/tmp/rec.json
+    ros2 launch stgat_hrl_ros graph.launch.py scenario:=roundabout policy:=classical mode:=real_time
+
+Arguments: scenario, policy, sensor, mode ('' = the parameter file's), episodes, seed_start,
+namespace, params_file (extra parameter files, ':'-separated, applied last), json (the
+evaluation record), record (a rosbag2 directory; see ros/README.md), camera (true/false).
+The launch ends when the bridge exits (its episodes are done). DDS stays on this machine:
+ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless already set (as stgat-hrl-launch).
+
+`table(**arguments)` (no launch import) is what the unit test compares with the launcher's.
+"""
+import os
+import tempfile
+
+ARGUMENTS = {   # name: (default, description)
+    "scenario": ("roundabout", "roundabout | fiveway (params/<scenario>.yaml)"),
+    "policy": ("gat-hrl", "a graph policy: classical | gat-hrl | gat-hrl-noaeb"),
+    "sensor": ("front", "front | surround"),
+    "mode": ("", "synchronous | real_time ('' = the parameter file's)"),
+    "episodes": ("1", "episodes to run"),
+    "seed_start": ("100000", "seed of the first episode"),
+    "namespace": ("", "namespace of every node"),
+    "params_file": ("", "extra parameter file(s), ':'-separated, applied last"),
+    "json": ("", "path of the evaluation record the bridge writes ('' = none)"),
+    "record": ("", "rosbag2 directory to record the run into ('' = no recording; not yet available)"),
+    "camera": ("", "true | false: render /sim/camera/image ('' = the parameter file's)"),
+}
+
+
+def table(scenario="roundabout", policy="gat-hrl", sensor="front", mode="", episodes="1", seed_start="100000",
+          params_file="", json="", camera="", **_):
+    """The node table for these launch arguments (strings, as launch gives them)."""
+    from stgat_hrl_ros.ros.launcher import graph_table
+
+    cam = None if camera == "" else camera.lower() in ("1", "true", "yes")
+    return graph_table(scenario, [p for p in params_file.split(":") if p], policy=policy, sensor=sensor,
+                       mode=mode or None, episodes=int(episodes), seed_start=int(seed_start),
+                       json_path=os.path.abspath(json) if json else "", camera=cam)
+
+
+def _nodes(context, *_, **__):
+    from launch.actions import EmitEvent, RegisterEventHandler
+    from launch.event_handlers import OnProcessExit
+    from launch.events import Shutdown
+    from launch.substitutions import LaunchConfiguration
+    from launch_ros.actions import Node
+
+    from stgat_hrl_ros.config import BRIDGE_NODE, PACKAGE
+    from stgat_hrl_ros.ros.launcher import write_overrides
+
+    args = {k: context.perform_substitution(LaunchConfiguration(k)) for k in ARGUMENTS}
+    specs = table(**args)
+    tmp = tempfile.mkdtemp(prefix="stgat_hrl_launch_")
+    override = write_overrides({s.name: s.parameters for s in specs}, os.path.join(tmp, "overrides.yaml"))
+    actions, bridge = [], None
+    for s in specs:
+        node = Node(package=PACKAGE, executable=s.executable, name=s.name, namespace=args["namespace"],
+                    parameters=list(s.params_files) + [override], output="screen")
+        actions.append(node)
+        if s.name == BRIDGE_NODE:
+            bridge = node
+    if args["record"]:
+        raise RuntimeError("record:= needs the bag recorder (stgat-hrl record), not in this version yet")
+    # the bridge exits when its episodes are done: end the launch with it
+    actions.append(RegisterEventHandler(OnProcessExit(target_action=bridge,
+                                                      on_exit=[EmitEvent(event=Shutdown(reason="episodes done"))])))
+    return actions
+
+
+def generate_launch_description():
+    from launch import LaunchDescription
+    from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
+
+    env = []
+    if not os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):
+        env.append(SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"))
+    env.append(SetEnvironmentVariable("OMP_NUM_THREADS", os.environ.get("OMP_NUM_THREADS", "1")))
+    return LaunchDescription(
+        [DeclareLaunchArgument(k, default_value=d, description=h) for k, (d, h) in ARGUMENTS.items()]
+        + env + [OpaqueFunction(function=_nodes)])

@@ -1,0 +1,59 @@
+"""launch/graph.launch.py starts the same node table as stgat-hrl-launch (ros/launcher.node_table,
+defined once). Loads the launch file as a module; needs neither `launch` nor `launch_ros`."""
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from stgat_hrl_ros.config import BRIDGE_NODE, NODES, STAGE_NODES
+
+REPO = Path(__file__).resolve().parents[2]
+LAUNCH_FILE = REPO / "launch" / "graph.launch.py"
+
+
+def _load():
+    spec = importlib.util.spec_from_file_location("graph_launch", LAUNCH_FILE)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)   # module level imports only os / tempfile: launch is imported lazily
+    return mod
+
+
+def test_launch_file_declares_the_issue_arguments():
+    mod = _load()
+    assert {"scenario", "policy", "sensor", "mode", "episodes", "seed_start", "namespace", "params_file",
+            "record"} <= set(mod.ARGUMENTS)
+
+
+@pytest.mark.parametrize("scenario,policy", [("fiveway", "gat-hrl"), ("roundabout", "classical")])
+def test_launch_file_node_table_equals_the_launchers(tmp_path, scenario, policy):
+    from stgat_hrl_ros.ros.launcher import GraphLauncher
+
+    mod = _load()
+    extra = tmp_path / "extra.yaml"
+    extra.write_text("planner_node:\n  ros__parameters: {}\n")
+    rec = str(tmp_path / "rec.json")
+    lau = GraphLauncher(scenario, 3, 100_000, rec, policy=policy, params_files=[str(extra)], sensor="surround",
+                        overrides={BRIDGE_NODE: {"mode": "real_time"}}, verbose=False)
+    got = mod.table(scenario=scenario, policy=policy, sensor="surround", mode="real_time", episodes="3",
+                    seed_start="100000", params_file=str(extra), json=rec)
+    assert got == lau.table()
+    assert [s.name for s in got] == list(STAGE_NODES) + [BRIDGE_NODE]
+    assert {s.executable for s in got} == set(NODES)            # the console scripts `ros2 run` finds
+    assert got[-1].parameters["episodes"] == 3 and got[-1].parameters["results_json"] == rec
+
+
+def test_launch_file_defaults_are_the_launchers_defaults():
+    from stgat_hrl_ros.ros.launcher import GraphLauncher
+
+    mod = _load()
+    defaults = {k: d for k, (d, _) in mod.ARGUMENTS.items()}
+    lau = GraphLauncher(defaults["scenario"], 1, 100_000, None, verbose=False)
+    assert mod.table(**defaults) == lau.table()
+
+
+def test_launch_description_builds_when_launch_is_installed():
+    pytest.importorskip("launch")
+    pytest.importorskip("launch_ros")
+    ld = _load().generate_launch_description()
+    names = {a.name for a in ld.entities if type(a).__name__ == "DeclareLaunchArgument"}
+    assert set(_load().ARGUMENTS) <= names
