@@ -9,6 +9,7 @@ drives the same; only the objects' turn_signal field differs), one `predict_eval
         --json results/predict-eval-intent.json
 """
 import argparse
+import json
 import os
 import sys
 import time
@@ -36,7 +37,7 @@ def main(argv=None) -> int:
     rec = {"command": "OMP_NUM_THREADS=1 python benchmarks/predict_eval_intent.py " + " ".join(argv or sys.argv[1:]),
            "episodes": args.episodes, "seeds": [args.seed_start, args.seed_start + args.episodes - 1],
            "policy": "idm", "stride": args.stride, "radius_m": 50.0, "max_nodes": 16, "sensor": "none",
-           "units": "m", "results": {}}
+           "units": "m", "models": {}, "results": {}}
     for scen in args.scenarios:
         for intent in INTENTS:
             cache = os.path.join(args.cache, intent)
@@ -47,6 +48,7 @@ def main(argv=None) -> int:
                                    stride=args.stride, data_cache=cache, intent=intent)
                 name = "stgat_default" if w == "default" else os.path.splitext(os.path.basename(w))[0]
                 row[name] = {k: res["stgat"][k] for k in KEYS}
+                rec["models"][name] = model_info(w, res["weights_sha256"])
                 row[name]["weights_sha256"] = res["weights_sha256"]
                 for base in ("cv", "ctrv"):     # kinematic baselines do not read p: the same for every intent
                     row[base] = {k: res[base][k] for k in KEYS}
@@ -59,6 +61,18 @@ def main(argv=None) -> int:
     atomic_write_json(args.json, rec)
     print(markdown(rec))
     return 0
+
+
+def model_info(w: str, sha256: str) -> dict:
+    """File, sha256 and the intent the weights were trained on (their manifest's `intent`;
+    stgat_default.pt predates signals: trained with the route's turn, "oracle")."""
+    from stgat_hrl_ros.core.prediction.stgat import DEFAULT_WEIGHTS
+
+    path = DEFAULT_WEIGHTS if w == "default" else w
+    with open(os.path.splitext(path)[0] + ".json") as f:
+        man = json.load(f)
+    return {"file": os.path.basename(path), "sha256": sha256, "trained_on_intent": man.get("intent", "oracle"),
+            "init": man.get("training", {}).get("init")}
 
 
 def markdown(rec) -> str:
