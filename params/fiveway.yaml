@@ -64,7 +64,8 @@ controller_node:
   ros__parameters:
     use_sim_time: true
     kind: wcsac                    # stanley | wcsac
-    stale_timeout_s: 1.0           # [s] wall time before braking on missing inputs
+    stale_timeout_s: 0.3           # [s sim] real_time: inputs this far behind the ego state -> safe stop
+    stale_wall_timeout_s: 1.0      # [s] wall time before braking on missing inputs (synchronous)
     scenario: fiveway
     wcsac:
       weights: hrl_controller_stgat_both.pt   # "" = weights/hrl_controller_<context>_<scenario|both>.pt

@@ -19,7 +19,7 @@ from stgat_hrl_ros.ros.launcher import stop_process
 def _launch(tmp_path, episodes, time_limit):
     over = tmp_path / "over.yaml"
     over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {time_limit}\n"
-                    "controller_node:\n  ros__parameters:\n    stale_timeout_s: 0.3\n    diagnostics_period_s: 0.3\n")
+                    "controller_node:\n  ros__parameters:\n    stale_wall_timeout_s: 0.3\n    diagnostics_period_s: 0.3\n")
     cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", "fiveway", "--policy", "classical",
            "--episodes", str(episodes), "--seed-start", "11", "--json", str(tmp_path / "out.json"), "--params-file", str(over), "--no-camera",
            "--log-dir", str(tmp_path / "logs")]

@@ -4,9 +4,13 @@
 kind: stanley (Stanley lateral + PI speed, brakes for predicted conflicts) | wcsac (the trained WCSAC
 controller, core.control.wcsac_controller: `wcsac.weights`, '' = the packaged weights for
 `wcsac.context`).
-Stale inputs: when frame k's ego state has waited `stale_timeout_s` (wall clock) without the
-plan / risk / latent of frame k, the node answers frame k with core.types.safe_command() (full
-brake) and counts it (`stale_brakes` on /diagnostics).
+Stale inputs (the controller's input watchdog): frame k is stale when its ego state arrived but
+the plan / risk / latent of frame k have not, and either a newer ego state is more than
+`stale_timeout_s` (default 0.3 s of sim time: real-time mode, where time runs on without the
+inputs) ahead of it or it has waited `stale_wall_timeout_s` of wall time (synchronous mode, where
+sim time stops). The node answers the newest stale frame with core.types.safe_command() (full
+brake), counts it (`stale_brakes`) and reports watchdog/inputs ERROR with the missing inputs on
+/diagnostics until a frame completes again (OK).
 """
 from __future__ import annotations
 
@@ -37,9 +41,13 @@ class ControllerNode(RoutedPipelineNode):
         from ...core.control.tracker import ControllerStage, SpeedParams, StanleyParams, TrackerParams
 
         kind = declare(self, "kind", "stanley", "tracking controller", choices=("stanley", "wcsac"))
-        self.stale_timeout = declare(self, "stale_timeout_s", 1.0,
-                                     "[s] wall time a frame may wait for its inputs before the node brakes",
-                                     lo=0.01, hi=60.0)
+        self.stale_timeout = declare(self, "stale_timeout_s", 0.3,
+                                     "[s] sim time a frame may wait for its inputs (newer ego states keep "
+                                     "arriving: real-time mode) before the node brakes", lo=0.01, hi=60.0)
+        self.stale_wall_timeout = declare(self, "stale_wall_timeout_s", 1.0,
+                                          "[s] wall time a frame may wait for its inputs before the node brakes "
+                                          "(synchronous mode: sim time waits)", lo=0.01, hi=60.0)
+        self.newest_ego_ns = None
         tracker = declare_dataclass(self, "tracker", TrackerParams, "tracker")
         stanley = declare_dataclass(self, "stanley", StanleyParams, "Stanley lateral law")
         speed = declare_dataclass(self, "speed", SpeedParams, "PI speed controller")
@@ -64,7 +72,7 @@ class ControllerNode(RoutedPipelineNode):
                               extra_ready=lambda slot: self._route_for(slot["ego"]) is not None,
                               on_rewind=self._rewind)
         self.subscribe_routes()
-        self.subscribe("/sim/ego/state", decode_ego_state, lambda s, v: self.sync.put("ego", v.stamp_ns, v))
+        self.subscribe("/sim/ego/state", decode_ego_state, self._on_ego)
         self.subscribe("/planning/trajectory/points", PlanCache().decode,
                        lambda s, v: self.sync.put("plan", s, v))
         self.subscribe("/prediction/latent", decode_latent,
@@ -73,7 +81,16 @@ class ControllerNode(RoutedPipelineNode):
         self.subscribe("/risk/assessment", lambda m: decode_risk(m, t=0.0),
                        lambda s, v: self.sync.put("risk", s, v))
         # an event-loop hook: it runs between frames in the thread that assembles them
-        self.watchdog = event_loop().every(min(0.05, self.stale_timeout / 4), self._watchdog, owner=self)
+        self.watchdog = event_loop().every(min(0.05, self.stale_wall_timeout / 4), self._watchdog, owner=self)
+        self.diag.set_watchdog("inputs", "OK", "waiting for the first frame")
+
+    def _on_ego(self, s, v) -> None:
+        if self.newest_ego_ns is None or v.stamp_ns > self.newest_ego_ns or \
+                v.stamp_ns < self.newest_ego_ns - self.sync.REWIND_NS:
+            self.newest_ego_ns = v.stamp_ns
+        self.sync.put("ego", v.stamp_ns, v)
+        if self.newest_ego_ns == v.stamp_ns:
+            self._watchdog()     # sim time moved on: a frame may have gone stale
 
     def on_frame(self, stamp_ns: int, slot) -> None:
         ego = slot["ego"]
@@ -87,18 +104,26 @@ class ControllerNode(RoutedPipelineNode):
             cmd = safe_command()
         self.pub.publish_value(stamp_ns, cmd, as_cdr(encode_command))
         self.diag.count("frames")
+        if self.diag.watchdog.get("inputs", ("OK",))[0] != "OK":
+            self.diag.set_watchdog("inputs", "OK", "inputs complete")
 
     def _watchdog(self) -> None:
         now = time.monotonic()
+        sim_ns = self.stale_timeout * 1e9
+        head = self.newest_ego_ns
         late = [s for s, slot in self.sync.pending.items()
-                if "ego" in slot and now - self.sync.arrived_wall.get(s, now) > self.stale_timeout]
+                if "ego" in slot and (now - self.sync.arrived_wall.get(s, now) > self.stale_wall_timeout
+                                      or (head is not None and head - s > sim_ns))]
         if not late:
             return
         newest = max(late)
+        missing = sorted(set(self.sync.names) - set(self.sync.pending[newest]))
         for s in late:
             self.sync.take(s)
         self.pub.publish(encode_command(newest, safe_command(), cdr=True))
         self.diag.count("stale_brakes")
+        self.diag.set_watchdog("inputs", "ERROR", f"no {', '.join(missing) or 'route'} for the frame at stamp "
+                               f"{newest}: safe stop (full brake)")
         self.get_logger().warning(f"inputs stale for {len(late)} frame(s): safe command (full brake)",
                                   throttle_duration_sec=1.0)
 

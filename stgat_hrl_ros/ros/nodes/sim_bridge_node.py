@@ -46,7 +46,7 @@ import numpy as np
 
 from ...config import SCENARIOS, STAGE_NODES
 from ...core.perception.sensor import TRACK_MEMORY_S
-from ...core.types import safe_command
+from ...core.types import CMD, EGO
 from ..codecs.control import decode_command
 from ..codecs.primitives import NS_PER_S, header_ns, seconds_to_ns
 from ..codecs.schema import CodecError, schema, takes_raw
@@ -234,6 +234,7 @@ class SimBridgeNode(LoopNode):
         self.base_ns = NS_PER_S                     # run-clock stamp of the current episode's t = 0
         self.episode, self.seed, self.done = 0, self.seed_start, 0   # the current episode, episodes finished
         self.obs = None                             # the env's latest observation
+        self.takeover_events: List[dict] = []       # this episode's take-overs (t, last valid t, speed, brake)
 
     # ---------------------------------------------------------------- callbacks
     def _on_command(self, msg) -> None:
@@ -359,6 +360,13 @@ class SimBridgeNode(LoopNode):
         cmd = wd.filter(float(obs.t), self.dt, newest, obs.ego, obs.objects)
         if wd.takeovers > before:
             self.diag.count("takeovers")
+            gap = float(obs.t) - newest[0] if newest is not None else float("nan")
+            ev = {"t": round(float(obs.t), 3), "last_valid_t": None if newest is None else round(newest[0], 3),
+                  "speed": round(float(obs.ego[EGO["speed"]]), 3), "brake": float(cmd[CMD["brake"]]),
+                  "wall": round(time.time(), 3)}
+            self.takeover_events.append(ev)
+            self.diag.values.update(last_takeover_t=repr(float(obs.t)), last_takeover_gap_s=repr(gap),
+                                    last_takeover_brake=repr(float(cmd[CMD["brake"]])))
             self.get_logger().warning(f"command watchdog: take-over at t = {obs.t:.2f} s ({wd.state[1]})")
         if wd.active:
             self.diag.count("takeover_frames")
@@ -396,6 +404,7 @@ class SimBridgeNode(LoopNode):
             for e in range(self.episodes):
                 self.episode, self.seed, self.done = e, self.seed_start + e, len(details)
                 self.watchdog.reset()
+                self.takeover_events: List[dict] = []
                 wd0 = (self.watchdog.takeovers, self.watchdog.takeover_frames, self.diag.counters["sync_timeouts"])
                 wall0 = time.time()
                 try:
@@ -416,6 +425,7 @@ class SimBridgeNode(LoopNode):
                     "seed": self.seed, "takeovers": self.watchdog.takeovers - wd0[0],
                     "takeover_frames": self.watchdog.takeover_frames - wd0[1],
                     "sync_timeouts": self.diag.counters["sync_timeouts"] - wd0[2],
+                    "takeover_events": self.takeover_events,
                     "wall_start": round(wall0, 3), "wall_end": round(time.time(), 3)})
                 self.diag.count("episodes_done")
                 succ = sum(x["outcome"] == "success" for x in details) / len(details)

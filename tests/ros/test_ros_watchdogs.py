@@ -1,0 +1,96 @@
+"""The watchdogs in real processes (issue 15): the controller_node is killed (SIGKILL) during a
+real-time run; the bridge's command watchdog must apply braking at the vehicle within 0.3 s of
+sim time after the last valid command and report the take-over on /diagnostics. Mutation check:
+with the bridge watchdog disabled (command_watchdog:=false) this test fails (the stale command
+keeps being applied)."""
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+
+import pytest
+from ros_helpers import spin_until  # noqa: E402
+
+from stgat_hrl_ros.core.types import EGO
+from stgat_hrl_ros.ros import codecs as codec
+from stgat_hrl_ros.ros.launcher import stop_process
+
+pytestmark = pytest.mark.slow      # starts the node graph
+
+DT = 0.1
+RTF = 0.5   # real time at half speed: the 2-core test machines keep up with the graph
+
+
+def _launch(tmp_path, *bridge_params):
+    over = tmp_path / "over.yaml"
+    extra = "".join(f"    {kv}\n" for kv in bridge_params)
+    over.write_text("sim_bridge_node:\n  ros__parameters:\n    time_limit_s: 30.0\n"
+                    f"    real_time_factor: {RTF}\n    diagnostics_period_s: 0.3\n{extra}")
+    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", "fiveway", "--policy", "classical",
+           "--episodes", "1", "--seed-start", "760000", "--json", str(tmp_path / "out.json"), "--params-file",
+           str(over), "--no-camera", "--mode", "real_time", "--log-dir", str(tmp_path / "logs")]
+    p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
+    threading.Thread(target=lambda: lines.extend(iter(p.stdout.readline, "")), daemon=True).start()
+    return p, lines
+
+
+def _pids(lines):
+    for ln in lines:
+        if "started " in ln:
+            return {n: int(pid) for n, pid in re.findall(r"(\w+_node) \(pid (\d+)\)", ln)}
+    return {}
+
+
+def test_bridge_brakes_within_0_3_s_sim_after_the_controller_dies(tmp_path, rclpy_node):
+    node = rclpy_node
+    states, cmds, diags = [], [], []
+    ss = codec.schema("/sim/ego/state")
+    node.create_subscription(ss.msg_class(), ss.topic, lambda m: states.append(codec.decode_ego_state(m)),
+                             ss.qos_profile())
+    cs = codec.schema("/control/command")
+    node.create_subscription(cs.msg_class(), cs.topic, lambda m: cmds.append(codec.header_ns(m)), cs.qos_profile())
+    ds = codec.schema("/diagnostics")
+    node.create_subscription(ds.msg_class(), ds.topic, lambda m: diags.extend(
+        {kv.key: kv.value for kv in s.values} for s in m.status if s.name == "sim_bridge_node"), ds.qos_profile())
+    p, lines = _launch(tmp_path)
+    try:
+        # kill once the ego is under way (fast enough that braking shows in its speed)
+        ok = spin_until(node, lambda: _pids(lines) and states and states[-1].t > 2.0
+                        and states[-1].ego[EGO["speed"]] > 1.5 and len(cmds) > 10, 240)
+        assert ok, ("the ego never got under way", "".join(lines)[-3000:])
+        os.kill(_pids(lines)["controller_node"], signal.SIGKILL)   # this pid only: the launcher's child
+        n_kill = len(states)
+        assert spin_until(node, lambda: len(states) > n_kill + 8, 60)
+        spin_until(node, lambda: any(d.get("watchdog/command", "").startswith("ERROR") for d in diags), 10)
+    finally:
+        stop_process(p, timeout=20)
+    by_stamp = {s.stamp_ns: s for s in states}
+    base = states[-1].stamp_ns - round(states[-1].t * 1e9)
+    # the last valid command before the gap the kill made (the restarted controller answers later frames)
+    kill_ns = states[n_kill - 1].stamp_ns
+    answered = sorted(c for c in set(cmds) if c in by_stamp and c >= kill_ns - 10**9)
+    last_ns = next((a for a, b in zip(answered, answered[1:]) if b - a > 1.5 * DT * 1e9), answered[-1])
+    t_last = (last_ns - base) / 1e9     # sim time of the last valid command's frame
+    after = [s for s in states if s.t > t_last + 1e-6]
+    # the frame at which braking must be in force: 0.3 s after the last valid command, at the latest
+    k = next((i for i, s in enumerate(after) if s.t >= t_last + 0.3 - 1e-6), None)
+    assert k is not None and k + 1 < len(after), ("the episode ended within 0.3 s of the last command", t_last,
+                                                  [(s.t, s.ego[EGO["speed"]]) for s in after], "".join(lines)[-2000:])
+    nxt = after[k + 1]        # the state that frame's command produced
+    v0 = after[k].ego[EGO["speed"]]
+    # at least the comfortable MRM rate (3 m/s^2) over that frame, or already at rest
+    assert v0 < 0.1 or nxt.ego[EGO["speed"]] - v0 <= -2.5 * DT, (t_last, [(s.t, s.ego[EGO["speed"]])
+                                                                          for s in after[:k + 3]])
+    # the ego did not speed up after the last valid command (a stale throttle is cut after one frame)
+    v_last = by_stamp[last_ns].ego[EGO["speed"]]
+    assert max(s.ego[EGO["speed"]] for s in after[: k + 2]) <= v_last + 1.0
+    taken = [d for d in diags if d.get("watchdog/command", "").startswith("ERROR")]
+    assert taken, "the take-over was not reported on /diagnostics"
+    assert int(taken[-1]["takeovers"]) >= 1 and float(taken[-1]["last_takeover_gap_s"]) <= 0.3 + 1e-6
+    if (tmp_path / "out.json").is_file():      # interrupted: the record is the incomplete one
+        rec = json.loads((tmp_path / "out.json").read_text())
+        assert rec["graph"]["takeovers"] >= 1
