@@ -2,9 +2,11 @@
 # One record with typed named fields and a header: the same codec path as every other record;
 # no common_interfaces message has these fields (a PointStamped would leave the risk unnamed).
 # per_step_cost / agent_risk arrays are not carried (decoded empty).
+# sensor_msgs/JointState as named values (codecs/named.py): name = the field names below,
+# position = their float64 values (first_conflict_time inf = none), printed by name by `ros2 topic echo`.
 topic: /risk/assessment
-type: sensor_msgs/msg/PointCloud2
-encoding: records
+type: sensor_msgs/msg/JointState
+encoding: named
 frame: map
 publisher: risk_node
 subscribers: [controller_node]

@@ -2,9 +2,11 @@
 # nav_msgs/Odometry (/sim/ego/odometry) is published beside it for tools; it cannot carry
 # acceleration, steering angle, size or turn signal, and a quaternion does not round-trip yaw
 # bit-exactly, so the lock-stepped stack reads this record instead (graph == in-process, bit for bit).
+# sensor_msgs/JointState as named values (codecs/named.py): name = the field names below,
+# position = their float64 values (exact), so `ros2 topic echo` prints them by name.
 topic: /sim/ego/state
-type: sensor_msgs/msg/PointCloud2
-encoding: records
+type: sensor_msgs/msg/JointState
+encoding: named
 frame: map
 publisher: sim_bridge_node
 subscribers: [perception_node, planner_node, risk_node, controller_node]

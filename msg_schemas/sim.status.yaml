@@ -1,7 +1,9 @@
 # Episode progress of the bridge: one record per frame (and one final record per episode).
+# sensor_msgs/JointState as named values (codecs/named.py): name = the field names below,
+# position = their float64 values, so `ros2 topic echo` prints them by name.
 topic: /sim/status
-type: sensor_msgs/msg/PointCloud2
-encoding: records
+type: sensor_msgs/msg/JointState
+encoding: named
 frame: map
 publisher: sim_bridge_node
 subscribers: ["tools, launcher progress"]

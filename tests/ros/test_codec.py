@@ -89,7 +89,7 @@ def test_ego_state_and_objects_round_trip_bit_exact():
     d = codec.decode_ego_state(m)
     assert d.stamp_ns == STAMP and d.t == 0.30000000000000004 and d.frame == 3 and d.episode == 2
     assert d.ego.tobytes() == ego.tobytes()
-    assert m.header.frame_id == "map" and m.point_step == 8 * (3 + len(EGO_FIELDS))
+    assert m.header.frame_id == "map" and list(m.name) == ["t", "frame", "episode", *EGO_FIELDS]
     obj = _objects(20)
     back = codec.decode_objects(codec.encode_objects(STAMP, obj))
     assert back.shape == (20, 12) and back.tobytes() == obj.tobytes()
@@ -239,7 +239,7 @@ def test_malformed_messages_raise_typed_errors_naming_the_problem():
     # unsorted ids, wrong message type
     o = _objects(3)[::-1].copy()
     assert _kind(codec.decode_objects, codec.encode_objects(STAMP, o)).kind == "value"
-    assert _kind(codec.decode_objects, codec.encode_ego_state(STAMP, 0.0, 0, 0, _ego())).kind == "layout"
+    assert _kind(codec.decode_objects, codec.encode_ego_state(STAMP, 0.0, 0, 0, _ego())).kind == "type"
     from nav_msgs.msg import Path
     assert _kind(codec.decode_objects, Path()).kind == "type"
     # graph: node 0 must be the ego
@@ -257,14 +257,54 @@ def test_malformed_messages_raise_typed_errors_naming_the_problem():
     assert codec.decode_objects(good).shape == (3, 12)
 
 
+# ------------------------------------------------------------------------------ named values (JointState)
+NAMED = ("/control/command", "/risk/assessment", "/sim/ego/state", "/sim/status")
+
+
+def test_one_record_streams_are_joint_states_that_name_their_numbers():
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+
+    for t in NAMED:
+        assert codec.schema(t).type == "sensor_msgs/msg/JointState" and codec.schema(t).encoding == "named"
+    cmd = np.array([0.1234567890123457, 0.5, 0.0, -1.0])
+    m = codec.encode_command(STAMP + 1, cmd)
+    assert list(m.name) == list(CMD_FIELDS) and list(m.position) == cmd.tolist() and m.header.frame_id == "ego_vehicle"
+    b = codec.encode_command(STAMP + 1, cmd, cdr=True)
+    assert b == serialize_message(m)                     # the patched template is rclpy's serialisation
+    back = codec.decode_command(deserialize_message(b, JointState))
+    assert back.tobytes() == cmd.tobytes()
+    assert codec.decode_command(b).tobytes() == cmd.tobytes()
+    ego = _ego()
+    for c in (0, 1):
+        m = codec.encode_ego_state(STAMP, 0.30000000000000004, 3, 2, ego, cdr=c)
+        e = codec.decode_ego_state(deserialize_message(m, JointState) if c else m)   # what a subscription takes
+        assert e.ego.tobytes() == ego.tobytes() and e.t == 0.30000000000000004 and e.stamp_ns == STAMP
+    r = codec.decode_risk(codec.encode_risk(STAMP, RiskAssessment(t=0.0, risk=0.25)), t=0.0)
+    assert r.risk == 0.25 and r.first_conflict_time == float("inf")
+
+
+def test_named_values_are_checked_by_name_and_count():
+    m = codec.encode_command(STAMP, np.array([0.0, 0.5, 0.0, 0.0]))
+    m.name = ["steer", "throttle", "brake", "signal"]
+    e = _kind(codec.decode_command, m)
+    assert e.kind == "layout" and "signal" in str(e)
+    m = codec.encode_command(STAMP, np.array([0.0, 0.5, 0.0, 0.0]))
+    m.position = [0.0, 0.5, 0.0]
+    assert _kind(codec.decode_command, m).kind == "layout"
+    m = codec.encode_command(STAMP, np.array([0.0, 0.5, 0.0, 0.0]))
+    m.velocity = [1.0, 1.0, 1.0, 1.0]
+    assert _kind(codec.decode_command, m).kind == "layout"
+    m = codec.encode_command(STAMP, np.array([0.0, 0.5, 0.0, 0.0]))
+    m.header.frame_id = "map"
+    assert _kind(codec.decode_command, m).kind == "frame"
+    assert _kind(codec.decode_command, codec.encode_objects(STAMP, _objects(1))).kind == "type"
+
+
 # ------------------------------------------------------------------------------ CDR bytes (raw take / publish)
 def _records_messages():
     """(decoder, message or its CDR bytes) for records topics the nodes exchange, several widths."""
     out = [(codec.decode_objects, codec.encode_objects(STAMP, _objects(n), cdr=c)) for n in (0, 1, 20) for c in (0, 1)]
-    out += [(codec.decode_ego_state, codec.encode_ego_state(STAMP, 0.30000000000000004, 3, 2, _ego(), cdr=c))
-            for c in (0, 1)]
-    out += [(codec.decode_command, codec.encode_command(STAMP + 1, np.array([0.25, 0.5, 0.0, -1.0]), cdr=c))
-            for c in (0, 1)]
     out += [(codec.decode_graph, codec.encode_graph(STAMP, _graph(), cdr=c)) for c in (0, 1)]
     return out
 

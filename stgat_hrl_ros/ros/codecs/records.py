@@ -17,8 +17,14 @@ def encode_records(sch: TopicSchema, stamp_ns: int, table: np.ndarray, height: i
                    width: Optional[int] = None, cdr: bool = False):
     """table: (height * width, n_fields) float array in schema field order (all-float64 schemas),
     or a structured array with dtype sch.np_dtype. Returns a PointCloud2, or with cdr=True its
-    serialized bytes (what rclpy's serialize_message gives, ~10 times faster; publish(bytes))."""
+    serialized bytes (what rclpy's serialize_message gives, ~10 times faster; publish(bytes)).
+    A "named" topic (one record as a JointState) goes to named.encode_named."""
     from sensor_msgs.msg import PointCloud2
+
+    if sch.encoding == "named":
+        from .named import encode_named
+
+        return encode_named(sch, stamp_ns, table, cdr=cdr)
 
     if table.dtype.names is None:
         if not sch.all_f64:
@@ -61,9 +67,14 @@ def as_cdr(encode):
 
 def decode_records(sch: TopicSchema, msg, height: Optional[int] = None, width: Optional[int] = None) -> np.ndarray:
     """Validate a PointCloud2 against its schema. Returns (height*width, n_fields) float64 for
-    all-float64 schemas, else a structured array. Raises CodecError."""
+    all-float64 schemas, else a structured array. Raises CodecError. A "named" topic (one
+    record as a JointState) goes to named.decode_named."""
     from sensor_msgs.msg import PointCloud2
 
+    if sch.encoding == "named":
+        from .named import decode_named
+
+        return decode_named(sch, msg)
     t = sch.topic
     if isinstance(msg, (bytes, memoryview)):
         msg = cloud_from_cdr(sch, msg)

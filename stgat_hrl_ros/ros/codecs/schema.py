@@ -80,7 +80,7 @@ class TopicSchema:
             for f in raw.get("fields", []))
         self.names: Tuple[str, ...] = tuple(f.name for f in self.fields)
         self.col: Dict[str, int] = {n: i for i, n in enumerate(self.names)}
-        if self.encoding == "records":
+        if self.encoding in ("records", "named"):
             self._init_records()
 
     # ---- records (PointCloud2) -------------------------------------------------------------------
@@ -94,6 +94,8 @@ class TopicSchema:
             (f.name, off, _DTYPES[f.dtype][0], 1) for f, off in zip(self.fields, offsets))
         self.point_step = self.np_dtype.itemsize
         self.all_f64 = all(f.dtype == "float64" for f in self.fields)
+        if self.encoding == "named" and not self.all_f64:
+            raise ValueError(f"{self.path}: a named (JointState) topic carries float64 fields only")
         fl = [f for f in self.fields if f.dtype.startswith("float")]
         self._float_idx = np.array([self.col[f.name] for f in fl], dtype=np.intp)
         self._finite_idx = np.array([self.col[f.name] for f in fl if not (f.allow_inf or f.nullable)],
