@@ -48,6 +48,7 @@ from ...config import SCENARIOS, STAGE_NODES
 from ...core.perception.sensor import TRACK_MEMORY_S
 from ...core.types import CMD, EGO
 from ..codecs.control import decode_command
+from ..codecs.frames import encode_ego_transform, encode_sensor_transform
 from ..codecs.primitives import NS_PER_S, header_ns, seconds_to_ns
 from ..codecs.schema import CodecError, schema, takes_raw
 from ..codecs.sim import (
@@ -165,6 +166,9 @@ class SimBridgeNode(LoopNode):
         self.camera_period = p("camera_period", 5, "[frames] camera image every N frames", lo=1, hi=100000)
         self.camera_downsample = p("camera_downsample", 2, "publish every N-th pixel row/column (640x480 / 2 = 320x240, "
                                    "small enough for Fast DDS shared memory)", lo=1, hi=16)
+        self.camera_view = p("camera_view", "ego", "ego: heading-up view around the ego with the sensor's field of "
+                             "view and the vehicles it sees (ros/egoview.py); map: env.render()'s top-down map",
+                             choices=("ego", "map"))
         self.results_json = p("results_json", "", "path of the evaluation record ('' = do not write)")
         # the stage nodes' own defaults are the classical stages; params/*.yaml and the launcher set the policy
         self.policy = p("policy", "classical", "policy name recorded in the evaluation record (and the "
@@ -217,6 +221,11 @@ class SimBridgeNode(LoopNode):
         self.pub_route_info = pub("/sim/ego/route_info")
         self.pub_status = pub("/sim/status")
         self.pub_image = pub("/sim/camera/image")
+        self.pub_camera_info = pub("/sim/camera/info")
+        self.pub_tf = pub("/sim/tf")
+        self.pub_tf_static = pub("/sim/tf_static")
+        self.pub_tf_static.publish(encode_sensor_transform(NS_PER_S, self._rig().mount_x_m))   # latched
+        self._route_xy = None                       # the episode's centreline, for the ego view
         sch = schema("/control/command")
         self.sub_cmd = event_loop().subscribe(self, sch.msg_class(), sch.topic, self._on_command, sch.qos_profile(),
                                               raw=takes_raw(sch))
@@ -295,6 +304,7 @@ class SimBridgeNode(LoopNode):
     def publish_route(self, route, seed: int) -> None:
         """The episode's latched route pair, stamped with its first frame (self.obs: the reset's)."""
         path, rinfo = encode_route(self.stamp(self.obs), route, episode=self.episode, seed=seed)
+        self._route_xy = getattr(route, "centerline", None)
         self.pub_route.publish(path)
         self.pub_route_info.publish(rinfo)
         self.diag.values.update(episode=str(self.episode), seed=str(seed))
@@ -312,13 +322,37 @@ class SimBridgeNode(LoopNode):
         # within the same frame.
         self.pub_clock.publish(encode_clock(stamp_ns))
         self.pub_odom.publish(encode_odometry(stamp_ns, obs.ego))
+        self.pub_tf.publish(encode_ego_transform(stamp_ns, obs.ego))
         self.pub_status.publish(encode_status(stamp_ns, episode, seed, obs.frame, obs.t, None, done,
                                               self.episodes, self.diag.counters["sync_timeouts"]))
         if self.camera_enabled and obs.frame % self.camera_period == 0:
+            self.publish_camera(stamp_ns, obs)
+
+    def _rig(self):
+        """The sensor rig perception_node uses (its sensor and FOV as recorded here)."""
+        from ...core.perception.sensor import FRONT_FOV_DEG, make_sensor
+
+        return make_sensor(self.sensor, fov_deg=self.fov_deg or FRONT_FOV_DEG)
+
+    def publish_camera(self, stamp_ns: int, obs) -> None:
+        """/sim/camera/image (the ego view or the map render) and its /sim/camera/info."""
+        k = self.camera_downsample
+        if self.camera_view == "ego":
+            from ..egoview import render_ego_view, view_scale
+
+            w, h = 640 // k, 480 // k
+            rig = self._rig()
+            img, mpp = render_ego_view(obs.ego, obs.objects, rig, w, h, route_xy=self._route_xy), view_scale(rig, h)
+        else:
             img = self.env.render()
-            if img is not None:
-                k = self.camera_downsample
-                self.pub_image.publish(encode_image(stamp_ns, img[::k, ::k] if k > 1 else img))
+            if img is None:
+                return
+            img = img[::k, ::k] if k > 1 else img
+            mpp = 0.0
+        self.pub_image.publish(encode_image(stamp_ns, img))
+        from ..egoview import camera_info
+
+        self.pub_camera_info.publish(camera_info(stamp_ns, img.shape[1], img.shape[0], mpp))
 
     def command_sync(self, stamp_ns: int, obs) -> np.ndarray:
         start = time.monotonic()
