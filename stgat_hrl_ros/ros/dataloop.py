@@ -42,6 +42,18 @@ __all__ = ["SERVICE_PERIOD_S", "DataLoop", "LoopNode", "data_loop", "spin_node"]
 SERVICE_PERIOD_S = 0.1   # [s] how often the loop answers parameter-service requests
 
 
+
+class _SignalGuard(SignalHandlerGuardCondition):
+    """rclpy's SIGINT guard condition, quiet when a signal shut the context down while it was
+    being built: the half-built object's __del__ raised AttributeError ("Exception ignored in",
+    a traceback on a clean Ctrl-C)."""
+
+    def __del__(self):
+        try:
+            super().__del__()
+        except AttributeError:
+            pass
+
 class DataLoop(EventLoop):
     """Subscriptions taken from one rclpy wait set plus steady-clock hooks (see module doc)."""
 
@@ -128,7 +140,7 @@ class DataLoop(EventLoop):
     def _wait_and_take(self, wait: float) -> int:
         if self._ws is None:
             if self._gc is None:
-                self._gc = SignalHandlerGuardCondition(self.context)
+                self._gc = _SignalGuard(self.context)
             self._ws = _rclpy.WaitSet(len(self._subs), 1, 0, 0, 0, 0, self.context.handle)
         ws = self._ws
         ws.clear_entities()

@@ -140,10 +140,25 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[List[str]]
         if rclpy.ok():
             raise
     finally:
+        # a second SIGINT / SIGTERM (a launch parent signals the process group, then each process)
+        # must not interrupt the teardown: it raised KeyboardInterrupt out of destroy_node before
+        _ignore_stop_signals()
         for node in nodes:
-            node.destroy_node()
+            try:
+                node.destroy_node()
+            except Exception:  # noqa: BLE001 - the context may already be shut down
+                pass
         rclpy.try_shutdown()
     return rc
+
+
+def _ignore_stop_signals() -> None:
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
 
 
 def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,

@@ -52,3 +52,31 @@ def launch_episode(tmp_path, scenario: str, seed: int, time_limit: float, *args:
     logs = {f.name: f.read_text()[-2000:] for f in (tmp_path / "logs").glob("*.log")}
     assert p.returncode == 0, (out[-3000:], logs)
     return json.loads((tmp_path / "e.json").read_text())
+
+
+def launch_lines(tmp_path, over_yaml: str, *args: str):
+    """`stgat-hrl-launch --scenario fiveway --policy classical --no-camera` (own session, node logs
+    in tmp_path/logs) with `over_yaml` as an extra parameter file and the extra `args`; returns
+    (process, the list its output lines are collected in, by a reader thread)."""
+    import subprocess
+    import threading
+
+    over = tmp_path / "over.yaml"
+    over.write_text(over_yaml)
+    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", "fiveway", "--policy", "classical",
+           "--json", str(tmp_path / "out.json"), "--params-file", str(over), "--no-camera",
+           "--log-dir", str(tmp_path / "logs"), *args]
+    p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
+    threading.Thread(target=lambda: lines.extend(iter(p.stdout.readline, "")), daemon=True).start()
+    return p, lines
+
+
+def started_pids(lines):
+    """{node: pid} from the launcher's 'started ...' line ({} before it)."""
+    import re
+
+    for ln in lines:
+        if "started " in ln:
+            return {n: int(pid) for n, pid in re.findall(r"(\w+_node) \(pid (\d+)\)", ln)}
+    return {}

@@ -2,7 +2,6 @@
 stale, and Ctrl-C stops every node process."""
 import json
 import os
-import re
 import signal
 import subprocess
 import sys
@@ -10,30 +9,19 @@ import threading
 import time
 
 import pytest
-from ros_helpers import command_digest, spin_until  # noqa: E402
+from ros_helpers import command_digest, launch_lines, spin_until, started_pids  # noqa: E402
 
 from stgat_hrl_ros.ros import codecs as codec
 from stgat_hrl_ros.ros.launcher import stop_process
 
 
 def _launch(tmp_path, episodes, time_limit):
-    over = tmp_path / "over.yaml"
-    over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {time_limit}\n"
-                    "controller_node:\n  ros__parameters:\n    stale_wall_timeout_s: 0.3\n    diagnostics_period_s: 0.3\n")
-    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", "fiveway", "--policy", "classical",
-           "--episodes", str(episodes), "--seed-start", "11", "--json", str(tmp_path / "out.json"), "--params-file", str(over), "--no-camera",
-           "--log-dir", str(tmp_path / "logs")]
-    p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    lines = []
-    threading.Thread(target=lambda: lines.extend(iter(p.stdout.readline, "")), daemon=True).start()
-    return p, lines
+    return launch_lines(tmp_path, f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {time_limit}\n"
+                        "controller_node:\n  ros__parameters:\n    stale_wall_timeout_s: 0.3\n"
+                        "    diagnostics_period_s: 0.3\n", "--episodes", str(episodes), "--seed-start", "11")
 
 
-def _pids(lines):
-    for ln in lines:
-        if "started " in ln:
-            return {n: int(pid) for n, pid in re.findall(r"(\w+_node) \(pid (\d+)\)", ln)}
-    return {}
+_pids = started_pids
 
 
 @pytest.mark.slow

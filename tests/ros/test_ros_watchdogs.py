@@ -5,14 +5,11 @@ with the bridge watchdog disabled (command_watchdog:=false) this test fails (the
 keeps being applied)."""
 import json
 import os
-import re
 import signal
-import subprocess
-import sys
-import threading
 
 import pytest
-from ros_helpers import spin_until  # noqa: E402
+from ros_helpers import launch_lines, spin_until  # noqa: E402
+from ros_helpers import started_pids as _pids
 
 from stgat_hrl_ros.core.types import EGO
 from stgat_hrl_ros.ros import codecs as codec
@@ -25,24 +22,10 @@ RTF = 0.5   # real time at half speed: the 2-core test machines keep up with the
 
 
 def _launch(tmp_path, *bridge_params):
-    over = tmp_path / "over.yaml"
     extra = "".join(f"    {kv}\n" for kv in bridge_params)
-    over.write_text("sim_bridge_node:\n  ros__parameters:\n    time_limit_s: 30.0\n"
-                    f"    real_time_factor: {RTF}\n    diagnostics_period_s: 0.3\n{extra}")
-    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", "fiveway", "--policy", "classical",
-           "--episodes", "1", "--seed-start", "760000", "--json", str(tmp_path / "out.json"), "--params-file",
-           str(over), "--no-camera", "--mode", "real_time", "--log-dir", str(tmp_path / "logs")]
-    p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    lines = []
-    threading.Thread(target=lambda: lines.extend(iter(p.stdout.readline, "")), daemon=True).start()
-    return p, lines
-
-
-def _pids(lines):
-    for ln in lines:
-        if "started " in ln:
-            return {n: int(pid) for n, pid in re.findall(r"(\w+_node) \(pid (\d+)\)", ln)}
-    return {}
+    return launch_lines(tmp_path, "sim_bridge_node:\n  ros__parameters:\n    time_limit_s: 30.0\n"
+                        f"    real_time_factor: {RTF}\n    diagnostics_period_s: 0.3\n{extra}",
+                        "--episodes", "1", "--seed-start", "760000", "--mode", "real_time")
 
 
 def test_bridge_brakes_within_0_3_s_sim_after_the_controller_dies(tmp_path, rclpy_node):

@@ -1,0 +1,104 @@
+"""Clean shutdown (issue 15): SIGINT / SIGTERM to a running graph's process group (what a launch
+parent does), to each node alone, and to the container, exits with code 0 and no traceback; an
+interrupted stgat-hrl-launch leaves the record of the finished episodes, marked incomplete."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from ros_helpers import launch_lines, node_cmd, spin_until
+
+from stgat_hrl_ros.config import NODES, STAGE_NODES
+from stgat_hrl_ros.ros import codecs as codec
+from stgat_hrl_ros.ros.launcher import stop_process
+
+pytestmark = pytest.mark.slow      # starts the node graph
+
+BRIDGE = ("-p", "scenario:=fiveway", "-p", "camera_enabled:=false", "-p", "episodes:=100",
+          "-p", "time_limit_s:=60.0")
+
+
+def _start_graph(rclpy_node, group: bool, container: bool = False):
+    """The six nodes (classical stages), in one process group (group) or each in its own session;
+    returns ({name: process}) once the bridge is stepping frames."""
+    status = []
+    ss = codec.schema("/sim/status")
+    sub = rclpy_node.create_subscription(ss.msg_class(), ss.topic, lambda m: status.append(1), ss.qos_profile())
+    procs, pgid = {}, None
+    units = [("stage_container", [sys.executable, "-m", "stgat_hrl_ros.ros.nodes.container", *STAGE_NODES])] \
+        if container else [(n, node_cmd(n)) for n in STAGE_NODES]
+    units.append(("sim_bridge_node", node_cmd("sim_bridge_node", *BRIDGE)))
+    for name, cmd in units:
+        # group: one new process group (in the test's session), as a launch parent's children share its group
+        kw = {"process_group": pgid or 0} if group else {"start_new_session": True}
+        p = subprocess.Popen(cmd, env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, **kw)
+        pgid = pgid or p.pid
+        procs[name] = p
+    try:
+        assert spin_until(rclpy_node, lambda: len(status) > 10, 180), "the graph did not start stepping"
+    except AssertionError:
+        for p in procs.values():
+            stop_process(p)
+        raise
+    finally:
+        rclpy_node.destroy_subscription(sub)
+    return procs, pgid
+
+
+def _check_exits(procs, timeout=60):
+    bad = []
+    for name, p in procs.items():
+        try:
+            rc = p.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            stop_process(p)
+            rc = "hung"
+        out = p.stdout.read().decode(errors="replace")
+        if rc != 0 or "Traceback" in out:
+            bad.append((name, rc, out[-2500:]))
+    assert not bad, bad
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_to_the_process_group_stops_every_node_cleanly(rclpy_node, sig):
+    procs, pgid = _start_graph(rclpy_node, group=True)
+    time.sleep(1.0)
+    os.killpg(pgid, sig)              # what ros2 launch / a terminal's Ctrl-C does
+    time.sleep(0.3)
+    os.killpg(pgid, sig)              # and again, while the nodes tear down (launch escalation)
+    _check_exits(procs)
+
+
+def test_sigint_to_each_node_alone_and_the_container(rclpy_node):
+    procs, _ = _start_graph(rclpy_node, group=False)
+    for i, name in enumerate(NODES):      # the stage nodes, then the bridge
+        os.killpg(procs[name].pid, signal.SIGINT if i % 2 == 0 else signal.SIGTERM)
+        _check_exits({name: procs[name]})
+    procs, _ = _start_graph(rclpy_node, group=False, container=True)
+    for name in ("stage_container", "sim_bridge_node"):
+        os.killpg(procs[name].pid, signal.SIGINT)
+        _check_exits({name: procs[name]})
+
+
+def test_interrupted_launcher_writes_the_finished_episodes_marked_incomplete(tmp_path, rclpy_node):
+    status = []
+    ss = codec.schema("/sim/status")
+    rclpy_node.create_subscription(ss.msg_class(), ss.topic, lambda m: status.append(codec.decode_status(m)),
+                                   ss.qos_profile())
+    p, lines = launch_lines(tmp_path, "sim_bridge_node:\n  ros__parameters:\n    time_limit_s: 1.0\n",
+                            "--episodes", "500", "--seed-start", "11")
+    try:
+        assert spin_until(rclpy_node, lambda: any(s["episodes_done"] >= 2 for s in status), 240), lines
+        os.killpg(p.pid, signal.SIGINT)
+        rc = p.wait(timeout=60)
+    finally:
+        stop_process(p)
+    assert rc == 130, "".join(lines)
+    rec = json.loads((tmp_path / "out.json").read_text())
+    assert rec["incomplete"] is True and rec["episodes_planned"] == 500 and 2 <= rec["episodes"] < 500
+    assert [d["seed"] for d in rec["episodes_detail"]] == list(range(11, 11 + rec["episodes"]))
+    for log in (tmp_path / "logs").glob("*.log"):
+        assert "Traceback" not in log.read_text(), log.name
