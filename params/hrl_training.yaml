@@ -79,7 +79,7 @@ configs:
     bc_weight_final: 0.5
     planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
     path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}
-  controller_v2:               # controller, second recipe (session 2): c_t from ST-GAT (eq. 7 for s^c),
+  controller_v2:               # controller, second recipe : c_t from ST-GAT (eq. 7 for s^c),
     demo_steps: 8000           # risk boxes from ST-GAT as deployed, density 28, twice the demonstrations,
     bc_updates: 4000           # a BC pull that stays (0.3 at the end): v1's BC-then-free-RL controller
     critic_warmup_updates: 1000  # collided 3x as often as the Stanley expert it was cloned from
@@ -87,7 +87,7 @@ configs:
     bc_weight_final: 0.3
     eval_every: 6000
     eval_episodes: 6
-  planner_v3:                  # planner against the controller_v2 controller (session 2): planner_v2's
+  planner_v3:                  # planner against the controller_v2 controller: planner_v2's
     demo_steps: 1500           # rewards with 2.5x the demonstrations, twice the RL decisions and a
     bc_updates: 3000           # larger validation set (12 episodes) for model selection
     critic_warmup_updates: 1000
@@ -98,7 +98,7 @@ configs:
     bc_weight_final: 0.5
     planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
     path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}
-  flat_v2:                     # flat-sac ablation with controller_v2's recipe (session 2)
+  flat_v2:                     # flat-sac ablation with controller_v2's recipe
     demo_steps: 8000
     bc_updates: 4000
     critic_warmup_updates: 1000
@@ -106,7 +106,7 @@ configs:
     bc_weight_final: 0.3
     eval_every: 6000
     eval_episodes: 6
-  controller_v2_surround:      # controller_v2 with the 360 deg sensor (session 6): does a stack trained
+  controller_v2_surround:      # controller_v2 with the 360 deg sensor: does a stack trained
     sensor: surround           # with no blind spots beat the front-camera weights run zero-shot on it?
     demo_steps: 8000
     bc_updates: 4000
