@@ -9,14 +9,15 @@
 Each ROS stage node wraps exactly one of these objects (decode -> step -> encode) and the
 in-process drivers chain them here, in the same order, once per frame: that is why the node graph
 in synchronous mode reproduces the in-process episodes seed for seed. The training environments
-call the same steps one by one where they inject a learner's action.
+(training.envs) chain the same stages through a Pipeline's sense / contexts and call the planner,
+risk and controller steps one by one where they inject a learner's action.
 
 c_t (eq. 7) for the learned stages comes from core.prediction.context; `context=None` passes the
 prediction stage's own latent (empty for cv / ctrv, which the classical stages ignore).
 """
 from __future__ import annotations
 
-from typing import NamedTuple, Optional
+from typing import NamedTuple, Optional, Tuple
 
 import numpy as np
 
@@ -63,13 +64,27 @@ class Pipeline:
     def context_of(self, kind: Optional[str], graph: Graph, pred: Prediction) -> np.ndarray:
         return pred.latent if kind is None else context_vector(kind, graph, pred)
 
-    def step(self, obs: Observation) -> Frame:
+    def sense(self, obs: Observation) -> Tuple[Graph, Prediction]:
+        """Perception and prediction of one frame."""
         graph = self.perception.step(obs)
-        pred = self.prediction.step(graph)
+        return graph, self.prediction.step(graph)
+
+    def controller_context_of(self, c_p: np.ndarray, graph: Graph, pred: Prediction) -> np.ndarray:
+        """The controller's c_t: the planner's c_p when both read the same kind."""
+        if self.controller_context == self.planner_context:
+            return c_p
+        return self.context_of(self.controller_context, graph, pred)
+
+    def contexts(self, graph: Graph, pred: Prediction) -> Tuple[np.ndarray, np.ndarray]:
+        """(c_t of the planner, c_t of the controller) of one frame."""
+        c_p = self.context_of(self.planner_context, graph, pred)
+        return c_p, self.controller_context_of(c_p, graph, pred)
+
+    def step(self, obs: Observation) -> Frame:
+        graph, pred = self.sense(obs)
         c_p = self.context_of(self.planner_context, graph, pred)
         plan = self.planner.step(obs.t, obs.ego, c_p)
         boxes = pred if self.risk_prediction is None else self.risk_prediction.step(graph)
         risk = self.risk.step(plan, boxes, obs.ego, graph)
-        c_c = c_p if self.controller_context == self.planner_context else self.context_of(self.controller_context,
-                                                                                        graph, pred)
+        c_c = self.controller_context_of(c_p, graph, pred)
         return Frame(graph, pred, plan, risk, self.controller.step(obs.t, obs.ego, plan, c_c, risk))
