@@ -43,7 +43,9 @@ setup(
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
         # Ray for scale-out (evaluate --backend ray, training rollouts); local by default
         "scale": ["ray>=2.40"],
-        "test": ["pytest>=7", "colcon-common-extensions", "ray>=2.40"],
+        # rosbag2 (MCAP) recording and replay without rosbag2 (stgat-hrl record / bag, stgat-hrl-launch --record)
+        "bags": ["rosbags>=0.10", "mcap>=1.1"],
+        "test": ["pytest>=7", "colcon-common-extensions", "ray>=2.40", "rosbags>=0.10", "mcap>=1.1"],
         "bench": ["stable-baselines3>=2.3"],
     },
     zip_safe=False,

@@ -25,20 +25,20 @@ ARGUMENTS = {   # name: (default, description)
     "namespace": ("", "namespace of every node"),
     "params_file": ("", "extra parameter file(s), ':'-separated, applied last"),
     "json": ("", "path of the evaluation record the bridge writes ('' = none)"),
-    "record": ("", "rosbag2 directory to record the run into ('' = no recording; not yet available)"),
+    "record": ("", "rosbag2 (MCAP) directory to record every topic into ('' = no recording)"),
     "camera": ("", "true | false: render /sim/camera/image ('' = the parameter file's)"),
 }
 
 
 def table(scenario="roundabout", policy="gat-hrl", sensor="front", mode="", episodes="1", seed_start="100000",
-          params_file="", json="", camera="", **_):
+          params_file="", json="", camera="", record="", **_):
     """The node table for these launch arguments (strings, as launch gives them)."""
     from stgat_hrl_ros.ros.launcher import graph_table
 
     cam = None if camera == "" else camera.lower() in ("1", "true", "yes")
     return graph_table(scenario, [p for p in params_file.split(":") if p], policy=policy, sensor=sensor,
                        mode=mode or None, episodes=int(episodes), seed_start=int(seed_start),
-                       json_path=os.path.abspath(json) if json else "", camera=cam)
+                       json_path=os.path.abspath(json) if json else "", camera=cam, record=bool(record))
 
 
 def _nodes(context, *_, **__):
@@ -62,8 +62,13 @@ def _nodes(context, *_, **__):
         actions.append(node)
         if s.name == BRIDGE_NODE:
             bridge = node
-    if args["record"]:
-        raise RuntimeError("record:= needs the bag recorder (stgat-hrl record), not in this version yet")
+    if args["record"]:   # the bridge waits for the recorder's ready (require_nodes) before frame 0
+        from launch.actions import ExecuteProcess
+
+        from stgat_hrl_ros.ros.launcher import recorder_command
+
+        actions.insert(0, ExecuteProcess(cmd=recorder_command(os.path.abspath(args["record"])), output="screen",
+                                         name="recorder"))
     # the bridge exits when its episodes are done: end the launch with it
     actions.append(RegisterEventHandler(OnProcessExit(target_action=bridge,
                                                       on_exit=[EmitEvent(event=Shutdown(reason="episodes done"))])))

@@ -90,10 +90,11 @@ def node_overrides(scenario: str, policy: str = DEFAULT_POLICY, episodes: int = 
                    json_path: str = "", sensor: str = "front", vehicles: Optional[int] = None,
                    busy_poll_us: Optional[int] = None, executor: Optional[str] = None,
                    memory_s: Optional[float] = None, fov_deg: Optional[float] = None, mode: Optional[str] = None,
-                   camera: Optional[bool] = None,
+                   camera: Optional[bool] = None, record: bool = False,
                    overrides: Optional[Dict[str, Dict[str, object]]] = None) -> Dict[str, Dict[str, object]]:
     """{node: {parameter: value}} the graph sets on top of params/<scenario>.yaml: the policy's stage
-    parameters (policy_params) and the run's (episodes, seeds, record path, sensor, ...)."""
+    parameters (policy_params) and the run's (episodes, seeds, record path, sensor, ...). record:
+    a bag recorder runs beside (ros/bag.py): the bridge waits for it to report ready before frame 0."""
     node_params: Dict[str, Dict[str, object]] = {n: {} for n in NODES}
     for node, kv in policy_params(policy, scenario).items():
         node_params[node].update(kv)
@@ -118,6 +119,10 @@ def node_overrides(scenario: str, policy: str = DEFAULT_POLICY, episodes: int = 
         node_params[BRIDGE_NODE]["mode"] = mode
     if camera is not None:
         node_params[BRIDGE_NODE]["camera_enabled"] = bool(camera)
+    if record:
+        from .bag import RECORDER_NODE
+
+        node_params[BRIDGE_NODE]["require_nodes"] = list(STAGE_NODES) + [RECORDER_NODE]
     for node, kv in (overrides or {}).items():
         node_params.setdefault(node, {}).update(kv)
     return node_params
@@ -140,6 +145,11 @@ def graph_table(scenario: str, params_files: Sequence[str] = (), **run) -> List[
     return node_table([str(scen)] + [str(Path(p).resolve()) for p in params_files], node_overrides(scenario, **run))
 
 
+def recorder_command(out_dir: str) -> List[str]:
+    """The bag recorder process of a recorded run (ros/bag.py), every topic of msg_schemas/."""
+    return [sys.executable, "-m", f"{PACKAGE}.ros.bag", "record", "--out", str(out_dir)]
+
+
 def write_overrides(node_params: Dict[str, Dict[str, object]], path) -> str:
     """The overrides as a ROS parameter file (one section per node that has any)."""
     doc = {n: {"ros__parameters": kv} for n, kv in node_params.items() if kv}
@@ -156,12 +166,15 @@ class GraphLauncher:
                  max_restarts: int = 3, log_dir: Optional[str] = None, env: Optional[Dict[str, str]] = None,
                  verbose: bool = True, stop_timeout: float = 5.0, container: bool = False,
                  memory_s: Optional[float] = None, busy_poll_us: Optional[int] = None,
-                 fov_deg: Optional[float] = None, executor: Optional[str] = None):
+                 fov_deg: Optional[float] = None, executor: Optional[str] = None, record_dir: Optional[str] = None):
         if policy not in GRAPH_POLICIES:
             raise ValueError(f"policy {policy!r} has no node graph; available: {', '.join(GRAPH_POLICIES)}")
         if executor is not None and executor not in EXECUTORS:
             raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
         self.executor = executor
+        self.record_dir = str(Path(record_dir).resolve()) if record_dir else None
+        if self.record_dir and Path(self.record_dir).exists():
+            raise ValueError(f"--record: {self.record_dir} exists (a bag is written to a new directory)")
         self.scenario, self.episodes, self.seed_start = scenario, int(episodes), int(seed_start)
         self.json_path = str(Path(json_path).resolve()) if json_path else ""
         self.policy, self.vehicles, self.sensor, self.memory_s = policy, vehicles, sensor, memory_s
@@ -201,7 +214,7 @@ class GraphLauncher:
         return node_overrides(self.scenario, self.policy, self.episodes, self.seed_start, self.json_path,
                               sensor=self.sensor, vehicles=self.vehicles, busy_poll_us=self.busy_poll_us,
                               executor=self.executor, memory_s=self.memory_s, fov_deg=self.fov_deg,
-                              overrides=self.overrides)
+                              record=bool(self.record_dir), overrides=self.overrides)
 
     def table(self) -> List[NodeSpec]:
         """The node table this launcher starts (node_table, the launch file's too)."""
@@ -238,6 +251,9 @@ class GraphLauncher:
                  f"ROS_AUTOMATIC_DISCOVERY_RANGE={self.env['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
         rc = 1
         try:
+            if self.record_dir:   # first: the bridge waits for it (require_nodes), it stops last
+                self.procs["recorder"] = subprocess.Popen(recorder_command(self.record_dir), env=self.env,
+                                                          start_new_session=True)
             for spec in self.table():   # the stage nodes (or their container), then the bridge
                 self._start(spec.name, override)
             self.say(f"started {', '.join(f'{n} (pid {p.pid})' for n, p in self.procs.items())}")
@@ -369,6 +385,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="[us] stage nodes poll this long for the next frame before they block (keeps their "
                         "core awake; try 3000 with --container, which has a core to itself; default: the "
                         "parameter files' 0)")
+    p.add_argument("--record", default=None, metavar="DIR",
+                   help="record every topic into a new rosbag2 (MCAP) directory DIR (ros/bag.py; needs rosbags)")
     p.add_argument("--executor", default=None, choices=EXECUTORS,
                    help="every node's event loop: dataloop (ros/dataloop.py, the default) or rclpy (rclpy's "
                         "SingleThreadedExecutor)")
@@ -391,7 +409,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                             params_files=args.params_file, vehicles=args.vehicles, sensor=args.sensor, overrides=ov,
                             max_restarts=args.max_restarts, log_dir=args.log_dir, container=args.container,
                             memory_s=args.memory_s, busy_poll_us=args.busy_poll_us, fov_deg=args.fov_deg,
-                            executor=args.executor)
+                            executor=args.executor, record_dir=args.record)
     except ValueError as e:
         print(f"stgat-hrl-launch: {e}", file=sys.stderr)
         return 2

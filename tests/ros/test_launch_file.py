@@ -33,13 +33,14 @@ def test_launch_file_node_table_equals_the_launchers(tmp_path, scenario, policy)
     extra.write_text("planner_node:\n  ros__parameters: {}\n")
     rec = str(tmp_path / "rec.json")
     lau = GraphLauncher(scenario, 3, 100_000, rec, policy=policy, params_files=[str(extra)], sensor="surround",
-                        overrides={BRIDGE_NODE: {"mode": "real_time"}}, verbose=False)
+                        overrides={BRIDGE_NODE: {"mode": "real_time"}}, verbose=False, record_dir=str(tmp_path / "bag"))
     got = mod.table(scenario=scenario, policy=policy, sensor="surround", mode="real_time", episodes="3",
-                    seed_start="100000", params_file=str(extra), json=rec)
+                    seed_start="100000", params_file=str(extra), json=rec, record=str(tmp_path / "bag"))
     assert got == lau.table()
     assert [s.name for s in got] == list(STAGE_NODES) + [BRIDGE_NODE]
     assert {s.executable for s in got} == set(NODES)            # the console scripts `ros2 run` finds
     assert got[-1].parameters["episodes"] == 3 and got[-1].parameters["results_json"] == rec
+    assert "stgat_hrl_recorder" in got[-1].parameters["require_nodes"]      # the bridge waits for the recorder
 
 
 def test_launch_file_defaults_are_the_launchers_defaults():
