@@ -7,7 +7,9 @@ a stage node) for the first six episodes of every twelve, `freeze` (SIGSTOP, the
 (numpy rng seeded with the episode's seed). The same seed also runs without a fault (baseline).
 
 An outside observer (an rclpy node in this process, like `ros2 topic echo`) reads /sim/ego/state.
-"Braking applied at the vehicle" is read off the ego itself: the first frame after the fault whose
+"Braking applied at the vehicle" is read off the ego itself (so a deceleration the policy was
+making anyway counts too; the bridge's first take-over after the fault and its gap to the last
+valid command are reported beside it, from the bridge's record): the first frame after the fault whose
 speed fell by at least `BRAKE_DV` (2 m/s^2 over one frame; the MRM's comfortable rate is 3) or that
 is at rest; its command was applied one frame earlier, so t_brake = that frame's t - dt. Reported
 per fault: fault sim / wall time, time to braking (sim and wall), ego speed at the fault and its
@@ -145,6 +147,14 @@ def run_one(node, scenario: str, policy: str, seed: int, fault: Optional[Dict], 
         if fault:
             res.update(fault)
             res.update(_measure(obs.states, injected, dt))
+            # the bridge's own account: its first take-over after the fault (t, the last valid command's t)
+            eps = (rec or {}).get("graph", {}).get("episodes") or [{}]
+            ev = [e for e in eps[0].get("takeover_events", []) if injected and e["t"] >= injected["t"] - 1e-6]
+            if ev:
+                res["takeover_after_fault_sim_s"] = round(ev[0]["t"] - injected["t"], 3)
+                res["takeover_gap_sim_s"] = (None if ev[0]["last_valid_t"] is None
+                                             else round(ev[0]["t"] - ev[0]["last_valid_t"], 3))
+                res["takeover_brake"] = ev[0]["brake"]
     return res
 
 

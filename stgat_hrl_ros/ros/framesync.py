@@ -118,3 +118,21 @@ class RouteBook:
         if c is None or c.episode != episode or (stamp_ns is not None and c.stamp_ns > stamp_ns):
             return None
         return c
+
+
+def stale_frame(sync: FrameSync, sim_s: float, wall_s: float, now: Optional[float] = None):
+    """A stage node's input watchdog: the oldest pending frame that still misses inputs while newer
+    inputs run `sim_s` of sim time ahead of it (real-time mode) or that has waited `wall_s` of wall
+    time (synchronous mode). Returns (stamp_ns, missing input names, reason) or None."""
+    if not sync.pending:
+        return None
+    now = time.monotonic() if now is None else now
+    head = max(sync.pending)
+    for s in sorted(sync.pending):
+        missing = [n for n in sync.names if n not in sync.pending[s]] or ["route"]
+        if head - s > sim_s * NS_PER_S:
+            return s, missing, f"{(head - s) / NS_PER_S:.2f} s (sim) behind the newest input"
+        waited = now - sync.arrived_wall.get(s, now)
+        if waited > wall_s:
+            return s, missing, f"waiting {waited:.1f} s (wall)"
+    return None

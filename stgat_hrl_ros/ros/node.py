@@ -17,7 +17,7 @@ from rclpy.node import Node
 from . import transport
 from .codecs.sim import decode_route_info
 from .diagnostics import Diagnostics, all_matched
-from .framesync import RouteBook
+from .framesync import RouteBook, stale_frame
 from .params import ParameterError, declare
 from .transport import LoopNode
 
@@ -56,6 +56,25 @@ class PipelineNode(LoopNode):
         self._data_subs: List = []
         self._data_pubs: List = []
         self.diag.set_ready_fn(lambda: all_matched(self._data_subs, self._data_pubs))
+        if self.INPUT_WATCHDOG:
+            self._input_wd = transport.event_loop().every(0.2, self._check_inputs, owner=self)
+
+    # the inputs' watchdog on /diagnostics (watchdog/inputs: WARN naming the missing inputs); the
+    # controller has its own, which brakes (controller_node)
+    INPUT_WATCHDOG = True
+    INPUT_STALE_SIM_S = 0.3     # [s sim] newer inputs this far ahead of an incomplete frame
+    INPUT_STALE_WALL_S = 1.0    # [s wall] an incomplete frame waiting this long
+
+    def _check_inputs(self) -> None:
+        sync = getattr(self, "sync", None)
+        if sync is None:
+            return
+        r = stale_frame(sync, self.INPUT_STALE_SIM_S, self.INPUT_STALE_WALL_S)
+        if r is None:
+            if self.diag.watchdog.get("inputs", ("",))[0] != "OK":
+                self.diag.set_watchdog("inputs", "OK", "inputs complete")
+        else:
+            self.diag.set_watchdog("inputs", "WARN", f"frame at stamp {r[0]} lacks {', '.join(r[1])}: {r[2]}")
 
     def warn_keys(self) -> Sequence[str]:
         return ()

@@ -32,6 +32,7 @@ from ..transport import event_loop
 
 class ControllerNode(RoutedPipelineNode):
     NODE_NAME = "controller_node"
+    INPUT_WATCHDOG = False      # its own watchdog brakes (_watchdog)
 
     def warn_keys(self):
         return ("stale_brakes",)
