@@ -22,6 +22,7 @@ DESIGN_TOPICS = {  # the node/topic table of DESIGN.md (+ the exact companions d
     "/sim/status", "/perception/graph", "/prediction/trajectories", "/prediction/latent",
     "/prediction/markers", "/risk/assessment", "/planning/trajectory", "/control/command",
     "/sim/ego/state", "/sim/ego/route_info", "/planning/trajectory/points",
+    "/sim/tf", "/sim/tf_static", "/sim/camera/info",          # frames (bags: /tf, /tf_static) and the camera model
 }
 COMMON_INTERFACES = {"std_msgs", "geometry_msgs", "nav_msgs", "sensor_msgs", "visualization_msgs",
                      "diagnostic_msgs", "trajectory_msgs", "shape_msgs", "rosgraph_msgs"}
