@@ -145,12 +145,20 @@ def test_files_written_before_the_format_load_through_the_one_loader(tmp_path):
 @pytest.mark.parametrize("name", sorted(str(p.relative_to(WEIGHTS_DIR)) for p in WEIGHTS_DIR.rglob("*.pt")))
 def test_shipped_files_load_through_the_one_loader_and_match_their_manifests(name):
     path = WEIGHTS_DIR / name
-    blob = torch.load(path, weights_only=True)
-    kind = "stgat" if path.name in ("stgat_default.pt", "hrl_stgat_context.pt") else "policy"
+    kind = "stgat" if path.name.startswith(("stgat_", "hrl_stgat_")) else "policy"
     wf = read_weights(path, kind, require_manifest=True)
     assert wf.manifest["sha256"] == wf.sha256
-    want = blob["actor"] if kind == "policy" else blob["state_dict"]
+    blob = torch.load(path, weights_only=True)
+    if blob["format"] == WEIGHTS_FORMAT:
+        want = blob["state"]["actor" if kind == "policy" else "model"]
+    else:                                   # written before the format: the tensors as they are in the file
+        assert blob["format"] == (LEGACY_POLICY_FORMAT if kind == "policy" else LEGACY_STGAT_FORMAT)
+        want = blob["actor"] if kind == "policy" else blob["state_dict"]
     have = wf.state["actor" if kind == "policy" else "model"]
     assert set(have) == set(want)
     for k, v in want.items():
         torch.testing.assert_close(have[k], v, rtol=0, atol=0)
+    if kind == "stgat":
+        load_weights(path)                  # and it builds the network its config names
+    else:
+        PolicyNet(path)
