@@ -31,12 +31,13 @@ ARGUMENTS = {   # name: (default, description)
 
 
 def table(scenario="roundabout", policy="gat-hrl", sensor="front", mode="", episodes="1", seed_start="100000",
-          params_file="", json="", camera="", record="", **_):
+          params_file="", json="", camera="", record="", namespace="", **_):
     """The node table for these launch arguments (strings, as launch gives them)."""
     from stgat_hrl_ros.ros.launcher import graph_table
 
     cam = None if camera == "" else camera.lower() in ("1", "true", "yes")
-    return graph_table(scenario, [p for p in params_file.split(":") if p], policy=policy, sensor=sensor,
+    return graph_table(scenario, [p for p in params_file.split(":") if p], namespace=namespace, policy=policy,
+                       sensor=sensor,
                        mode=mode or None, episodes=int(episodes), seed_start=int(seed_start),
                        json_path=os.path.abspath(json) if json else "", camera=cam, record=bool(record))
 
@@ -57,8 +58,9 @@ def _nodes(context, *_, **__):
     override = write_overrides({s.name: s.parameters for s in specs}, os.path.join(tmp, "overrides.yaml"))
     actions, bridge = [], None
     for s in specs:
-        node = Node(package=PACKAGE, executable=s.executable, name=s.name, namespace=args["namespace"],
-                    parameters=list(s.params_files) + [override], output="screen")
+        node = Node(package=PACKAGE, executable=s.executable, name=s.name, namespace=s.namespace or None,
+                    parameters=list(s.params_files) + [override], output="screen",
+                    remappings=[("/clock", f"{s.namespace}/clock")] if s.namespace else None)
         actions.append(node)
         if s.name == BRIDGE_NODE:
             bridge = node
@@ -67,7 +69,8 @@ def _nodes(context, *_, **__):
 
         from stgat_hrl_ros.ros.launcher import recorder_command
 
-        actions.insert(0, ExecuteProcess(cmd=recorder_command(os.path.abspath(args["record"])), output="screen",
+        actions.insert(0, ExecuteProcess(cmd=recorder_command(os.path.abspath(args["record"]), specs[0].namespace),
+                                         output="screen",
                                          name="recorder"))
     # the bridge exits when its episodes are done: end the launch with it
     actions.append(RegisterEventHandler(OnProcessExit(target_action=bridge,

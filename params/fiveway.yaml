@@ -6,7 +6,7 @@
 # (or the kinds cv / rule / stanley, motion_check false) runs the rule-based stack.
 # A weights value: "" = the stage's packaged default, a bare file name = that file of the package's
 # stgat_hrl_ros/weights/, else a path.
-sim_bridge_node:
+/**/sim_bridge_node:
   ros__parameters:
     use_sim_time: false            # the bridge *is* the clock
     scenario: fiveway
@@ -30,7 +30,7 @@ sim_bridge_node:
     sensor: front
     memory_s: 2.0                  # [s] recorded only (perception_node's memory_s drives)
     diagnostics_period_s: 1.0      # [s]
-perception_node:
+/**/perception_node:
   ros__parameters:
     use_sim_time: true
     sensor: front                  # front | surround
@@ -39,14 +39,14 @@ perception_node:
     memory_s: 2.0                  # [s] coast a lost track this long (0 = the paper's memoryless camera)
     T_h: 10                        # [frames]
     max_agents: 64
-prediction_node:
+/**/prediction_node:
   ros__parameters:
     use_sim_time: true
     kind: stgat                    # cv | ctrv | stgat
     T_f: 30                        # [frames]
     weights: hrl_stgat_context.pt  # the ST-GAT whose c_t the SAC planner was trained on
     marker_period: 5               # [frames] 0 = off
-planner_node:
+/**/planner_node:
   ros__parameters:
     use_sim_time: true
     kind: sac                      # rule | sac
@@ -55,12 +55,12 @@ planner_node:
     sac:
       weights: hrl_planner_stgat_both.pt   # "" = weights/hrl_planner_<context>_<scenario|both>.pt
       context: stgat               # stgat | none (c_t of eq. 7: /prediction/latent)
-risk_node:
+/**/risk_node:
   ros__parameters:
     use_sim_time: true
     T_f: 30                        # [frames]
     motion_check: true             # AEB time (motion_conflict_time), read by wcsac.aeb_time
-controller_node:
+/**/controller_node:
   ros__parameters:
     use_sim_time: true
     kind: wcsac                    # stanley | wcsac

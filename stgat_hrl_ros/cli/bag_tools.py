@@ -19,7 +19,7 @@ def cmd_record(args) -> int:
     from ..ros.bag import record
 
     try:
-        record(args.out, args.topics or None, duration=args.duration)
+        record(args.out, args.topics or None, duration=args.duration, namespace=args.namespace)
     except ValueError as e:
         print(f"stgat-hrl record: {e}", file=sys.stderr)
         return 2
@@ -71,6 +71,8 @@ def _record_args(p: argparse.ArgumentParser) -> None:
                    help="topics to record (names, or prefixes ending in '/', e.g. /sim/); default: every topic "
                         "of msg_schemas/")
     p.add_argument("--duration", type=float, default=None, help="[s] stop after this long (default: Ctrl-C)")
+    p.add_argument("--namespace", default="", help="record the stack under this namespace (e.g. /car1); the bag "
+                   "holds its topics under their own names")
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -68,14 +68,15 @@ def _sch_topics():
 
 # ============================================================================ recording
 class BagRecorder:
-    """Subscribes to `topics` (schema topics; default all) on `node` and writes them to `out`."""
+    """Subscribes to `topics` (schema topics; default all) on `node` and writes them to `out`.
+    namespace ('/car1'): reads the stack under it and writes its topics under their own names."""
 
-    def __init__(self, node, out: str, topics: Optional[Sequence[str]] = None):
+    def __init__(self, node, out: str, topics: Optional[Sequence[str]] = None, namespace: str = ""):
         from rosbags.rosbag2 import StoragePlugin, Writer
 
         from .codecs.schema import load_schemas
 
-        self.node, self.out = node, Path(out)
+        self.node, self.out, self.ns = node, Path(out), namespace.rstrip("/")
         schemas = load_schemas()
         self.topics = _select(sorted(schemas), topics)
         unknown = [t for t in (topics or ()) if not t.endswith("/") and t not in schemas]
@@ -91,7 +92,7 @@ class BagRecorder:
             if t in TF_ALIASES:
                 self.conns[TF_ALIASES[t]] = self.writer.add_connection(TF_ALIASES[t], "tf2_msgs/msg/TFMessage",
                                                                        typestore=self.ts)
-            self.subs[t] = node.create_subscription(sch.msg_class(), t, lambda m, _t=t: self._on(_t, m),
+            self.subs[t] = node.create_subscription(sch.msg_class(), self.ns + t, lambda m, _t=t: self._on(_t, m),
                                                     sch.qos_profile(), raw=True)
             self.counts[t] = 0
 
@@ -109,7 +110,7 @@ class BagRecorder:
     def ready(self) -> bool:
         """Reading the bridge's and the controller's streams (what a run's record needs first)."""
         need = [t for t in ("/sim/ego/state", "/control/command") if t in self.subs]
-        return all(self.node.count_publishers(t) > 0 for t in need)
+        return all(self.node.count_publishers(self.ns + t) > 0 for t in need)
 
     def close(self) -> None:
         for s in self.subs.values():
@@ -119,7 +120,7 @@ class BagRecorder:
 
 
 def record(out: str, topics: Optional[Sequence[str]] = None, duration: Optional[float] = None,
-           verbose: bool = True) -> Dict[str, int]:
+           verbose: bool = True, namespace: str = "") -> Dict[str, int]:
     """Record until Ctrl-C / SIGINT / SIGTERM or `duration` wall seconds; returns the counts."""
     import signal
 
@@ -132,8 +133,8 @@ def record(out: str, topics: Optional[Sequence[str]] = None, duration: Optional[
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.update(now=True))
     node = rclpy.create_node(RECORDER_NODE)
-    rec = BagRecorder(node, out, topics)
-    diag = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+    rec = BagRecorder(node, out, topics, namespace)
+    diag = node.create_publisher(DiagnosticArray, f"{rec.ns}/diagnostics", 10)
 
     def report():
         st = DiagnosticStatus(level=DiagnosticStatus.OK, name=RECORDER_NODE, message="recording",

@@ -72,7 +72,9 @@ class DataLoop(EventLoop):
     def subscribe(self, node: "LoopNode", msg_class, topic: str, callback: Callable, qos, raw: bool = False):
         """node.create_subscription(...), taken by this loop instead of an executor (raw: the
         callback gets the serialized bytes)."""
-        return self.adopt(node, node.create_subscription(msg_class, topic, callback, qos, raw=raw))
+        from .transport import ros_name
+
+        return self.adopt(node, node.create_subscription(msg_class, ros_name(topic), callback, qos, raw=raw))
 
     def adopt(self, node: "LoopNode", sub, late: bool = False):
         """Take over an existing subscription of `node` (e.g. its TimeSource's /clock). late: when

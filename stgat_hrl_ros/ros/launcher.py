@@ -84,6 +84,14 @@ class NodeSpec:
     name: str
     params_files: Tuple[str, ...]
     parameters: Dict[str, object] = field(default_factory=dict)
+    namespace: str = ""     # '' = none; else '/car1': topics, /clock and /diagnostics move with it
+
+    def ros_args(self) -> List[str]:
+        """The namespace as ROS arguments: the node's namespace, and the sim clock the bridge
+        publishes in it (rclpy's time source subscribes to the absolute /clock)."""
+        if not self.namespace:
+            return []
+        return ["-r", f"__ns:={self.namespace}", "-r", f"/clock:={self.namespace}/clock"]
 
 
 def node_overrides(scenario: str, policy: str = DEFAULT_POLICY, episodes: int = 1, seed_start: int = 100_000,
@@ -128,31 +136,44 @@ def node_overrides(scenario: str, policy: str = DEFAULT_POLICY, episodes: int = 
     return node_params
 
 
+def check_namespace(namespace: str) -> str:
+    """'' or an absolute ROS namespace ('/car1'); ValueError otherwise."""
+    ns = (namespace or "").rstrip("/")
+    if ns and (not ns.startswith("/") or not all(p and (p[0].isalpha() or p[0] == "_") and
+                                                  all(c.isalnum() or c == "_" for c in p) for p in ns[1:].split("/"))):
+        raise ValueError(f"namespace must be '' or absolute like '/car1', got {namespace!r}")
+    return ns
+
+
 def node_table(params_files: Sequence[str], node_params: Dict[str, Dict[str, object]],
-               units: Sequence[str] = STAGE_NODES) -> List[NodeSpec]:
+               units: Sequence[str] = STAGE_NODES, namespace: str = "") -> List[NodeSpec]:
     """The graph's processes in start order: the stage nodes, then the bridge (it starts the
     episodes once every stage reports ready). params_files: params/<scenario>.yaml + the user's."""
     files = tuple(str(p) for p in params_files)
-    return [NodeSpec(n, n, files, dict(node_params.get(n, {}))) for n in tuple(units) + (BRIDGE_NODE,)]
+    ns = check_namespace(namespace)
+    return [NodeSpec(n, n, files, dict(node_params.get(n, {})), ns) for n in tuple(units) + (BRIDGE_NODE,)]
 
 
-def graph_table(scenario: str, params_files: Sequence[str] = (), **run) -> List[NodeSpec]:
+def graph_table(scenario: str, params_files: Sequence[str] = (), namespace: str = "", **run) -> List[NodeSpec]:
     """node_table for a run given by its arguments (node_overrides' keywords): what
     launch/graph.launch.py starts."""
     scen = share_dir("params") / f"{scenario}.yaml"
     if not scen.is_file():
         raise FileNotFoundError(f"no parameter file for scenario {scenario!r}: {scen}")
-    return node_table([str(scen)] + [str(Path(p).resolve()) for p in params_files], node_overrides(scenario, **run))
+    return node_table([str(scen)] + [str(Path(p).resolve()) for p in params_files], node_overrides(scenario, **run),
+                      namespace=namespace)
 
 
-def recorder_command(out_dir: str) -> List[str]:
+def recorder_command(out_dir: str, namespace: str = "") -> List[str]:
     """The bag recorder process of a recorded run (ros/bag.py), every topic of msg_schemas/."""
-    return [sys.executable, "-m", f"{PACKAGE}.ros.bag", "record", "--out", str(out_dir)]
+    return [sys.executable, "-m", f"{PACKAGE}.ros.bag", "record", "--out", str(out_dir)] + (
+        ["--namespace", namespace] if namespace else [])
 
 
 def write_overrides(node_params: Dict[str, Dict[str, object]], path) -> str:
-    """The overrides as a ROS parameter file (one section per node that has any)."""
-    doc = {n: {"ros__parameters": kv} for n, kv in node_params.items() if kv}
+    """The overrides as a ROS parameter file (one section per node that has any, keyed `/**/<node>`:
+    any namespace)."""
+    doc = {f"/**/{n}": {"ros__parameters": kv} for n, kv in node_params.items() if kv}
     Path(path).write_text(yaml.safe_dump(doc, sort_keys=True))
     return str(path)
 
@@ -166,12 +187,14 @@ class GraphLauncher:
                  max_restarts: int = 3, log_dir: Optional[str] = None, env: Optional[Dict[str, str]] = None,
                  verbose: bool = True, stop_timeout: float = 5.0, container: bool = False,
                  memory_s: Optional[float] = None, busy_poll_us: Optional[int] = None,
-                 fov_deg: Optional[float] = None, executor: Optional[str] = None, record_dir: Optional[str] = None):
+                 fov_deg: Optional[float] = None, executor: Optional[str] = None, record_dir: Optional[str] = None,
+                 namespace: str = ""):
         if policy not in GRAPH_POLICIES:
             raise ValueError(f"policy {policy!r} has no node graph; available: {', '.join(GRAPH_POLICIES)}")
         if executor is not None and executor not in EXECUTORS:
             raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
         self.executor = executor
+        self.namespace = check_namespace(namespace)
         self.record_dir = str(Path(record_dir).resolve()) if record_dir else None
         if self.record_dir and Path(self.record_dir).exists():
             raise ValueError(f"--record: {self.record_dir} exists (a bag is written to a new directory)")
@@ -218,7 +241,7 @@ class GraphLauncher:
 
     def table(self) -> List[NodeSpec]:
         """The node table this launcher starts (node_table, the launch file's too)."""
-        return node_table(self.params_files, self.node_params(), units=self.units)
+        return node_table(self.params_files, self.node_params(), units=self.units, namespace=self.namespace)
 
     def _override_file(self) -> str:
         path = Path(self._tmp.name) / "overrides.yaml"
@@ -232,7 +255,7 @@ class GraphLauncher:
             cmd = [sys.executable, "-m", f"{PACKAGE}.ros.nodes.{node}", "--ros-args"]
         for p in self.params_files + [override]:
             cmd += ["--params-file", p]
-        return cmd
+        return cmd + NodeSpec(node, node, (), {}, self.namespace).ros_args()
 
     def _start(self, node: str, override: str) -> None:
         out = None
@@ -252,7 +275,7 @@ class GraphLauncher:
         rc = 1
         try:
             if self.record_dir:   # first: the bridge waits for it (require_nodes), it stops last
-                self.procs["recorder"] = subprocess.Popen(recorder_command(self.record_dir), env=self.env,
+                self.procs["recorder"] = subprocess.Popen(recorder_command(self.record_dir, self.namespace), env=self.env,
                                                           start_new_session=True)
             for spec in self.table():   # the stage nodes (or their container), then the bridge
                 self._start(spec.name, override)
@@ -385,6 +408,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="[us] stage nodes poll this long for the next frame before they block (keeps their "
                         "core awake; try 3000 with --container, which has a core to itself; default: the "
                         "parameter files' 0)")
+    p.add_argument("--namespace", default="", help="run the graph under this namespace (e.g. /car1): its topics, "
+                   "/clock and /diagnostics move with it, so several graphs share one ROS domain")
     p.add_argument("--record", default=None, metavar="DIR",
                    help="record every topic into a new rosbag2 (MCAP) directory DIR (ros/bag.py; needs rosbags)")
     p.add_argument("--executor", default=None, choices=EXECUTORS,
@@ -409,7 +434,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                             params_files=args.params_file, vehicles=args.vehicles, sensor=args.sensor, overrides=ov,
                             max_restarts=args.max_restarts, log_dir=args.log_dir, container=args.container,
                             memory_s=args.memory_s, busy_poll_us=args.busy_poll_us, fov_deg=args.fov_deg,
-                            executor=args.executor, record_dir=args.record)
+                            executor=args.executor, record_dir=args.record, namespace=args.namespace)
     except ValueError as e:
         print(f"stgat-hrl-launch: {e}", file=sys.stderr)
         return 2

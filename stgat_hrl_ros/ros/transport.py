@@ -172,7 +172,7 @@ class ExecutorLoop(EventLoop):
             self._taken += 1
             _cb(msg)
 
-        return self.adopt(node, node.create_subscription(msg_class, topic, counted, qos, raw=raw))
+        return self.adopt(node, node.create_subscription(msg_class, ros_name(topic), counted, qos, raw=raw))
 
     def adopt(self, node, sub, late=False):
         # `late` (run after a frame's data when both are ready): the executor keeps its own order
@@ -279,6 +279,13 @@ def spin_node(nodes, body: Optional[Callable[[], int]] = None) -> int:
 
 
 # ============================================================================ publishers, subscriptions
+def ros_name(topic: str) -> str:
+    """The name a node publishes / subscribes `topic` (msg_schemas/' absolute names) under: relative,
+    so a node started in a namespace (`-r __ns:=/car1`) uses /car1/sim/objects; without one it is
+    the same /sim/objects. The schemas, the codecs and the in-process bus keep the absolute name."""
+    return topic[1:] if topic.startswith("/") else topic
+
+
 def create_publisher(node: Node, topic: str, msg_class=None, qos=None):
     """node.create_publisher with the schema's type and QoS and no QoS-event handlers. rclpy gives
     every publisher two (incompatible QoS / type) that an executor puts in every wait set and
@@ -288,7 +295,7 @@ def create_publisher(node: Node, topic: str, msg_class=None, qos=None):
     from rclpy.event_handler import PublisherEventCallbacks
 
     sch = schema(topic) if msg_class is None or qos is None else None
-    return node.create_publisher(msg_class or sch.msg_class(), topic, qos or sch.qos_profile(),
+    return node.create_publisher(msg_class or sch.msg_class(), ros_name(topic), qos or sch.qos_profile(),
                                  event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
 
 

@@ -160,7 +160,7 @@ def test_busy_poll_option_reaches_every_stage_node_and_only_them(tmp_path):
 
     def params(**kw):
         lau = GraphLauncher("roundabout", 1, 0, str(tmp_path / "x.json"), verbose=False, **kw)
-        return yaml.safe_load(open(lau._override_file()))
+        return {k.split("/")[-1]: v for k, v in yaml.safe_load(open(lau._override_file())).items()}
 
     doc = params(busy_poll_us=3000, container=True)
     assert all(doc[n]["ros__parameters"]["busy_poll_us"] == 3000 for n in STAGES)
@@ -179,7 +179,7 @@ def test_fov_option_reaches_perception_and_the_record(tmp_path):
 
     def params(**kw):
         lau = GraphLauncher("fiveway", 1, 0, str(tmp_path / "x.json"), verbose=False, **kw)
-        return yaml.safe_load(open(lau._override_file()))
+        return {k.split("/")[-1]: v for k, v in yaml.safe_load(open(lau._override_file())).items()}
 
     doc = params(fov_deg=150.0)
     assert doc["perception_node"]["ros__parameters"]["fov_deg"] == 150.0

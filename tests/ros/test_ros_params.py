@@ -105,6 +105,8 @@ def test_parameter_files_run_the_default_policy():
     assert build_parser().parse_args(["--scenario", "fiveway", "--policy", "classical"]).policy == "classical"
     for scenario in SCENARIOS:
         doc = yaml.safe_load((share_dir("params") / f"{scenario}.yaml").read_text())
+        assert all(k.startswith("/**/") for k in doc)            # any namespace (ros2 -r __ns:=/car1)
+        doc = {k[len("/**/"):]: v for k, v in doc.items()}
         assert doc["sim_bridge_node"]["ros__parameters"]["policy"] == DEFAULT_POLICY
         for node, want in policy_params(DEFAULT_POLICY, scenario).items():
             have = _flat(doc[node]["ros__parameters"])
