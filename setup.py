@@ -26,6 +26,8 @@ setup(
         (f"share/{PACKAGE}/params", _files("params/*.yaml")),
         (f"share/{PACKAGE}/msg_schemas", _files("msg_schemas/*.yaml")),
         (f"share/{PACKAGE}/launch", _files("launch/*.launch.py")),
+        (f"share/{PACKAGE}/rviz", _files("rviz/*.rviz")),
+        (f"share/{PACKAGE}/foxglove", _files("foxglove/*.json")),
     ],
     python_requires=">=3.10",
     install_requires=[

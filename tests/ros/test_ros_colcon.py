@@ -39,6 +39,7 @@ def test_colcon_layout_has_every_node_and_the_ament_index(install):
     assert (share / "package.xml").is_file()
     assert {p.name for p in (share / "msg_schemas").glob("*.yaml")} == {p.name for p in (REPO / "msg_schemas").glob("*.yaml")}
     assert {"roundabout.yaml", "fiveway.yaml"} <= {p.name for p in (share / "params").glob("*.yaml")}
+    assert (share / "launch" / "graph.launch.py").is_file()          # ros2 launch stgat_hrl_ros graph.launch.py
 
 
 def test_installed_node_runs_and_reads_the_installed_schemas(install):
