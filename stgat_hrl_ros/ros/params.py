@@ -30,11 +30,22 @@ _PTYPE = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEG
           float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
 
 
+READ_ONLY_WHY = "read-only: fixed at start (the node's stage, topics or episode plan are built from it; restart the node to change it)"
+
+
 def declare(node: Node, name: str, default: Any, description: str, *, lo: Optional[float] = None,
             hi: Optional[float] = None, choices: Optional[Sequence[str]] = None, step: float = 0.0,
-            read_only: bool = True) -> Any:
+            read_only: bool = True, on_set: Optional[Callable[[Any], None]] = None) -> Any:
     """Declare one typed parameter with a descriptor (and range / choices) and return its value.
-    Out-of-range, wrong-type or unknown-choice values raise ParameterError naming the parameter."""
+    Out-of-range, wrong-type or unknown-choice values raise ParameterError naming the parameter.
+    on_set: the parameter is settable at run time (`ros2 param set`): a new value is checked like
+    a start value (type, range, choices; refused naming the parameter) and then handed to on_set.
+    Without it the parameter is read-only and the descriptor says why (READ_ONLY_WHY)."""
+    read_only = read_only and on_set is None
+    if read_only:
+        description = f"{description} [{READ_ONLY_WHY}]"
+    else:
+        description = f"{description} [settable at run time]"
     desc = ParameterDescriptor(name=name, description=description, read_only=read_only)
     kind = type(default)
     if isinstance(default, (list, tuple)):
@@ -61,7 +72,45 @@ def declare(node: Node, name: str, default: Any, description: str, *, lo: Option
         value = float(value)
     if choices and value not in choices:
         raise ParameterError(name, f"{value!r} is not one of {list(choices)}")
+    if on_set is not None:
+        _runtime(node)[name] = (kind, lo, hi, tuple(choices or ()), on_set)
     return value
+
+
+def _runtime(node: Node) -> Dict[str, tuple]:
+    """The node's run-time settable parameters, with one on-set callback that validates them."""
+    reg = getattr(node, "_stgat_runtime_params", None)
+    if reg is None:
+        reg = node._stgat_runtime_params = {}
+        node.add_on_set_parameters_callback(lambda params: _on_set(reg, params))
+    return reg
+
+
+def _on_set(reg: Dict[str, tuple], params) -> "object":
+    """Accept all of `params` or none: every settable one is checked first, then applied."""
+    from rcl_interfaces.msg import SetParametersResult
+
+    checked = []
+    for prm in params:
+        if prm.name not in reg:
+            continue            # rclpy refuses read-only ones itself (the descriptor), with its own reason
+        kind, lo, hi, choices, apply = reg[prm.name]
+        v = prm.value
+        if kind is float and isinstance(v, int) and not isinstance(v, bool):
+            v = float(v)
+        if type(v) is not kind:
+            return SetParametersResult(successful=False,
+                                       reason=f"invalid parameter '{prm.name}': expected {kind.__name__}, got {v!r}")
+        if (lo is not None and v < lo) or (hi is not None and v > hi):
+            return SetParametersResult(successful=False,
+                                       reason=f"invalid parameter '{prm.name}': {v!r} outside [{lo}, {hi}]")
+        if choices and v not in choices:
+            return SetParametersResult(successful=False,
+                                       reason=f"invalid parameter '{prm.name}': {v!r} is not one of {list(choices)}")
+        checked.append((apply, v))
+    for apply, v in checked:
+        apply(v)
+    return SetParametersResult(successful=True)
 
 
 def _why(e: Exception) -> str:

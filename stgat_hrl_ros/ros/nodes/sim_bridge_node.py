@@ -138,7 +138,7 @@ class SimBridgeNode(LoopNode):
         self.mode = p("mode", "synchronous", "synchronous: wait for each frame's command; real_time: wall-clock steps",
                       choices=("synchronous", "real_time"))
         self.real_time_factor = p("real_time_factor", 1.0, "real_time mode: sim seconds per wall second",
-                                  lo=0.01, hi=100.0)
+                                  lo=0.01, hi=100.0, on_set=lambda v: setattr(self, "real_time_factor", v))
         self.command_timeout_s = p("command_timeout_s", 0.2, "[s] real_time: sim time after the newest valid command's "
                                    "frame before the watchdog takes over (minimal-risk manoeuvre)", lo=0.001, hi=600.0)
         self.command_resume_s = p("command_resume_s", 0.3, "[s] real_time: sim time of valid commands in a row before "
@@ -163,12 +163,15 @@ class SimBridgeNode(LoopNode):
         self.require_nodes = p("require_nodes", list(STAGE_NODES),
                                "nodes that must report ready on /diagnostics before frame 0 ([''] = none)")
         self.camera_enabled = p("camera_enabled", True, "publish /sim/camera/image (env.render())")
-        self.camera_period = p("camera_period", 5, "[frames] camera image every N frames", lo=1, hi=100000)
+        # the camera only feeds tools: its settings can change while the episodes run
+        self.camera_period = p("camera_period", 5, "[frames] camera image every N frames", lo=1, hi=100000,
+                               on_set=lambda v: setattr(self, "camera_period", v))
         self.camera_downsample = p("camera_downsample", 2, "publish every N-th pixel row/column (640x480 / 2 = 320x240, "
-                                   "small enough for Fast DDS shared memory)", lo=1, hi=16)
+                                   "small enough for Fast DDS shared memory)", lo=1, hi=16,
+                                   on_set=lambda v: setattr(self, "camera_downsample", v))
         self.camera_view = p("camera_view", "ego", "ego: heading-up view around the ego with the sensor's field of "
                              "view and the vehicles it sees (ros/egoview.py); map: env.render()'s top-down map",
-                             choices=("ego", "map"))
+                             choices=("ego", "map"), on_set=lambda v: setattr(self, "camera_view", v))
         self.results_json = p("results_json", "", "path of the evaluation record ('' = do not write)")
         # the stage nodes' own defaults are the classical stages; params/*.yaml and the launcher set the policy
         self.policy = p("policy", "classical", "policy name recorded in the evaluation record (and the "
