@@ -80,7 +80,7 @@ class CommandWatchdog:
         if fresh:
             self.state = ("OK", "commands fresh")
             return newest[1]
-        if age is not None and age <= self.p.timeout_s + eps:
+        if age is not None and age < self.p.timeout_s - eps:    # none newer than timeout_s: take over
             cmd = np.array(newest[1], dtype=np.float64)
             cmd[CMD["throttle"]] = 0.0
             self.state = ("WARN", f"command stale ({age:.2f} s sim): throttle cut")

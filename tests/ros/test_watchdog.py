@@ -29,9 +29,11 @@ def test_fresh_stale_takeover_and_hand_back():
     far = _objs((100.0, 0.0))
     assert np.array_equal(wd.filter(1.0, DT, (1.0, GO), _ego(), far), GO)        # answers this frame
     assert np.array_equal(wd.filter(1.1, DT, (1.0, GO), _ego(), far), GO)        # one frame old: still fresh
+    wd.p.timeout_s = 0.25                                                        # (a timeout between frames)
     c = wd.filter(1.2, DT, (1.0, GO), _ego(), far)                               # 0.2 s: throttle cut
     assert c[CMD["throttle"]] == 0.0 and c[CMD["steer"]] == GO[CMD["steer"]] and not wd.active
     assert wd.state[0] == "WARN"
+    wd.p.timeout_s = 0.2
     c = wd.filter(1.3, DT, (1.0, GO), _ego(), far)                               # 0.3 s > 0.2 s: take-over
     assert wd.active and wd.takeovers == 1 and wd.state[0] == "ERROR"
     assert c[CMD["throttle"]] == 0.0 and c[CMD["brake"]] == 0.375 and c[CMD["steer"]] == 0.0
@@ -41,6 +43,14 @@ def test_fresh_stale_takeover_and_hand_back():
         assert wd.active and c[CMD["brake"]] > 0 and c[CMD["throttle"]] == 0.0
     c = wd.filter(1.7, DT, (1.7, GO), _ego(), far)
     assert not wd.active and np.array_equal(c, GO) and wd.takeovers == 1 and wd.takeover_frames == 4
+
+
+def test_no_command_newer_than_the_timeout_takes_over():
+    wd = CommandWatchdog(WatchdogParams(timeout_s=0.2))
+    wd.filter(1.1, DT, (1.0, GO), _ego(), None)
+    assert wd.state[0] == "OK"
+    wd.filter(1.2, DT, (1.0, GO), _ego(), None)                                  # 0.2 s old: none newer
+    assert wd.active and wd.takeovers == 1
 
 
 def test_a_gap_in_the_fresh_run_restarts_the_hand_back_clock():

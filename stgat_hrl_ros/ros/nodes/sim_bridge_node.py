@@ -16,10 +16,10 @@ under the command watchdog (CommandWatchdog):
 Command watchdog (the vehicle interface's minimal-risk manoeuvre, MRM). The age of the newest
 valid command is the sim time of the current frame minus the sim time of the frame it answers.
 - age <= one frame: the command is applied as sent (state OK).
-- one frame < age <= `command_timeout_s` (default 0.2 s sim time): the newest command is held
+- one frame < age < `command_timeout_s` (default 0.2 s sim time): the newest command is held
   with its throttle cut to 0 (steer and brake kept) -- a stale throttle is never applied for
   more than one frame (state WARN "command stale").
-- age > `command_timeout_s`: take-over (counted: takeovers, takeover_frames; state ERROR with the
+- age >= `command_timeout_s` (no valid command newer than it): take-over (counted: takeovers, takeover_frames; state ERROR with the
   reason on /diagnostics). Wheels straight, throttle 0, turn signal 0 (the command has no hazard
   light), brake `mrm_brake` (comfortable, 0.375 = 3 m/s^2) or `mrm_emergency_brake` (1.0 =
   8 m/s^2) when the ego is faster than `mrm_fast_speed_mps` or another vehicle is within
