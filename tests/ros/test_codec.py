@@ -272,7 +272,13 @@ def test_one_record_streams_are_joint_states_that_name_their_numbers():
     m = codec.encode_command(STAMP + 1, cmd)
     assert list(m.name) == list(CMD_FIELDS) and list(m.position) == cmd.tolist() and m.header.frame_id == "ego_vehicle"
     b = codec.encode_command(STAMP + 1, cmd, cdr=True)
-    assert b == serialize_message(m)                     # the patched template is rclpy's serialisation
+    # rclpy's serialisation, field for field (its alignment padding bytes are not initialised, so the
+    # byte strings themselves may differ there from run to run)
+    ref = serialize_message(m)
+    assert len(b) == len(ref)
+    fields = lambda x: (x.header.stamp.sec, x.header.stamp.nanosec, x.header.frame_id, list(x.name),  # noqa: E731
+                        np.asarray(x.position).tobytes(), list(x.velocity), list(x.effort))
+    assert fields(deserialize_message(b, JointState)) == fields(deserialize_message(ref, JointState)) == fields(m)
     back = codec.decode_command(deserialize_message(b, JointState))
     assert back.tobytes() == cmd.tobytes()
     assert codec.decode_command(b).tobytes() == cmd.tobytes()
