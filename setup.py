@@ -47,7 +47,10 @@ setup(
         "scale": ["ray>=2.40"],
         # rosbag2 (MCAP) recording and replay without rosbag2 (stgat-hrl record / bag, stgat-hrl-launch --record)
         "bags": ["rosbags>=0.10", "mcap>=1.1"],
-        "test": ["pytest>=7", "colcon-common-extensions", "ray>=2.40", "rosbags>=0.10", "mcap>=1.1"],
+        # TensorBoard event files beside the training CSV logs (stgat-hrl train; without it: CSV + PNG only)
+        "train": ["tensorboard>=2.14"],
+        "test": ["pytest>=7", "colcon-common-extensions", "ray>=2.40", "rosbags>=0.10", "mcap>=1.1",
+                 "tensorboard>=2.14"],
         "bench": ["stable-baselines3>=2.3"],
     },
     zip_safe=False,

@@ -127,3 +127,14 @@ configs:
     bc_weight_final: 0.5
     planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
     path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}
+  planner_v3_bc0:              # planner_v3 with the BC pull annealed to zero by the end of the RL phase
+    demo_steps: 1500           # (issue: does the planner need the expert to the end? chosen on validation)
+    bc_updates: 3000
+    critic_warmup_updates: 1000
+    update_every: 2
+    eval_every: 2000
+    eval_episodes: 6
+    bc_weight: 1.0
+    bc_weight_final: 0.0
+    planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
+    path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}

@@ -90,8 +90,8 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as e:
         raise SystemExit(f"--stress: {e}")
     if args.graph and stress is not None:
-        raise SystemExit("--stress is in-process only for now (the node graph's bridge and perception_node do "
-                         "not take it yet)")
+        raise SystemExit("--stress: in-process only (the node graph's bridge and perception_node have no "
+                         "stress parameters)")
     if args.graph and args.intent != "signal":
         raise SystemExit("--intent is in-process only (the graph's bridge runs the default: signal)")
     if args.graph:

@@ -29,12 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="benchmarks that print ratios against an in-process baseline")
     bench_sub = bench.add_subparsers(dest="target", required=True)
     for name in _MODULES:
-        try:
-            mod = importlib.import_module(name)
-        except ModuleNotFoundError as exc:  # a tool module not written yet must not break the rest
-            if exc.name != name:
-                raise
-            continue
+        mod = importlib.import_module(name)
         if hasattr(mod, "register"):
             mod.register(sub)
         if hasattr(mod, "register_bench"):

@@ -226,10 +226,27 @@ def read_weights(path, kind: str, expect: Optional[Dict] = None, manifest=None, 
 
 
 # ------------------------------------------------------------------------------------ policies
-def save_policy(path, actor_state: Dict, obs_dim: int, act_dim: int, hidden: Sequence[int], meta: Dict) -> str:
-    """Write a policy weights file (actor only, kind "policy"); returns its sha256."""
-    return write_weights(path, "policy", {"actor": actor_state},
-                         {"obs_dim": int(obs_dim), "act_dim": int(act_dim), "hidden": [int(h) for h in hidden]}, meta)
+def save_policy(path, actor_state: Dict, obs_dim: int, act_dim: int, hidden: Sequence[int], meta: Dict,
+                critic_state: Optional[Dict] = None, n_critics: int = 0) -> str:
+    """Write a policy weights file (kind "policy"): the actor, and optionally the critic ensemble it was
+    trained with (`critic_state`, `n_critics` members: Q_reward,1..2 then the safety critics), so what
+    the critics predict can be checked from the shipped file (CriticNet). Returns its sha256."""
+    state = {"actor": actor_state}
+    config = {"obs_dim": int(obs_dim), "act_dim": int(act_dim), "hidden": [int(h) for h in hidden]}
+    if critic_state is not None:
+        state["critic"] = critic_state
+        config["n_critics"] = int(n_critics)
+    return write_weights(path, "policy", state, config, meta)
+
+
+def _loaded(module, wf: WeightsFile, key: str):
+    """`module` with the state dict wf.state[key] loaded, in eval mode; WeightsError naming the file
+    and the part when they do not match."""
+    try:
+        module.load_state_dict(wf.state[key])
+    except (RuntimeError, KeyError) as exc:
+        raise WeightsError(f"{wf.path}: {key} weights do not match ({exc})") from exc
+    return module.eval()
 
 
 class PolicyNet:
@@ -250,12 +267,7 @@ class PolicyNet:
             raise
         self.path, self.sha256, self.meta = wf.path, wf.sha256, wf.meta
         self.obs_dim, self.act_dim = int(wf.config["obs_dim"]), int(wf.config["act_dim"])
-        self.actor = Actor(self.obs_dim, self.act_dim, tuple(wf.config["hidden"]))
-        try:
-            self.actor.load_state_dict(wf.state["actor"])
-        except (RuntimeError, KeyError) as exc:
-            raise WeightsError(f"{path}: actor weights do not match ({exc})") from exc
-        self.actor.eval()
+        self.actor = _loaded(Actor(self.obs_dim, self.act_dim, tuple(wf.config["hidden"])), wf, "actor")
         self._torch = torch
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
@@ -265,3 +277,32 @@ class PolicyNet:
         with self._torch.inference_mode():
             mean, _ = self.actor(self._torch.from_numpy(obs)[None])
             return self._torch.tanh(mean)[0].numpy().astype(np.float64)
+
+
+class CriticNet:
+    """The critic ensemble shipped in a policy weights file (save_policy's `critic_state`):
+    `q(obs, act)` -> (n_critics,) with members 0-1 Q_reward,1..2 and 2.. the safety critics (WCSAC
+    hinge: Q_safe,1..2, in the units of the training cost, discounted). WeightsError when the file has none."""
+
+    def __init__(self, path, check_manifest: bool = True):
+        import torch
+
+        from .rl.sac import QEnsemble
+
+        wf = read_weights(path, "policy", check_manifest=check_manifest, what="hierarchical-policy weights")
+        if "critic" not in wf.state:
+            raise WeightsError(f"{path}: no critics in this file (written without them; retrain to ship them)")
+        self.path, self.sha256, self.meta = wf.path, wf.sha256, wf.meta
+        self.obs_dim, self.act_dim = int(wf.config["obs_dim"]), int(wf.config["act_dim"])
+        self.n = int(wf.config["n_critics"])
+        self.net = _loaded(QEnsemble(self.n, self.obs_dim + self.act_dim, tuple(wf.config["hidden"])), wf, "critic")
+        self._torch = torch
+
+    def q(self, obs: np.ndarray, act: np.ndarray) -> np.ndarray:
+        """All members at a batch (B, obs_dim) x (B, act_dim) -> (n, B), or one state -> (n,)."""
+        obs, act = np.asarray(obs, np.float32), np.asarray(act, np.float32)
+        one = obs.ndim == 1
+        with self._torch.inference_mode():
+            out = self.net(self._torch.from_numpy(np.atleast_2d(obs)), self._torch.from_numpy(np.atleast_2d(act)))
+        out = out.numpy().astype(np.float64)
+        return out[:, 0] if one else out

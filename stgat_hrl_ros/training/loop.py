@@ -121,9 +121,23 @@ def store_step(env, buf: ReplayBuffer, obs, act, env_act=None):
     return next_obs, reward, cost, terminated, truncated, info
 
 
+def _tensorboard(out: Path):
+    """A TensorBoard writer on OUT/tb (the CSV logs' scalars, step = env step), or None where the
+    tensorboard package is not installed (the CSV logs and PNG curves are written either way)."""
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:
+        print("tensorboard not installed: CSV logs and PNG curves only (pip install tensorboard)", flush=True)
+        return None
+    return SummaryWriter(log_dir=str(out / "tb"))
+
+
 class _CSV:
-    def __init__(self, path: Path, fields: List[str]):
-        self.path, self.fields = path, fields
+    """One CSV log (appended across resumes); its numeric columns also go to TensorBoard as
+    `<tag>/<column>` at step `env_step`."""
+
+    def __init__(self, path: Path, fields: List[str], tb=None, tag: str = ""):
+        self.path, self.fields, self.tb, self.tag = path, fields, tb, tag
         new = not path.is_file()
         self.fh = open(path, "a", newline="")
         self.w = csv.DictWriter(self.fh, fieldnames=fields, extrasaction="ignore")
@@ -133,9 +147,16 @@ class _CSV:
     def row(self, d: Dict) -> None:
         self.w.writerow({k: (round(v, 5) if isinstance(v, float) else v) for k, v in d.items()})
         self.fh.flush()
+        if self.tb is not None and "env_step" in d:
+            for k in self.fields:
+                v = d.get(k)
+                if k != "env_step" and isinstance(v, (int, float)) and not isinstance(v, bool):
+                    self.tb.add_scalar(f"{self.tag}/{k}", float(v), int(d["env_step"]))
 
     def close(self):
         self.fh.close()
+        if self.tb is not None:
+            self.tb.flush()
 
 
 def _scenarios(arg: str):
@@ -303,12 +324,14 @@ def train(stage: str, scenario: str, steps: int, out: str, resume: bool = False,
     if stage == "planner":
         meta["controller_context"] = getattr(env, "controller_context", "none")
         meta["controller_weights_sha256"] = (env.controller_policy.sha256 if env.controller_policy else None)
+    tb = _tensorboard(out)
     train_csv = _CSV(out / "train.csv", ["env_step", "episode", "phase", "scenario", "seed", "outcome", "return",
-                                         "cost", "length", "wall_s"])
+                                         "cost", "length", "wall_s"], tb, "train")
     upd_csv = _CSV(out / "updates.csv", ["update", "env_step", "q_loss", "actor_loss", "alpha", "entropy",
-                                         "q_reward", "q_safe", "safety_value", "bc_loss", "wall_s"])
+                                         "q_reward", "q_safe", "safety_value", "hinge_active", "bc_weight",
+                                         "bc_loss", "wall_s"], tb, "updates")
     eval_csv = _CSV(out / "eval.csv", ["env_step", "phase", "success_rate", "mean_return", "mean_cost",
-                                       "outcomes", "expert_success_rate", "wall_s"])
+                                       "outcomes", "expert_success_rate", "wall_s"], tb, "validation")
     val_seeds = [int(cfg["val_seed_base"]) + i for i in range(int(cfg["eval_episodes"]))]
     t_start = time.time() - st["wall_s"]
     last_ck = time.time()
@@ -330,7 +353,8 @@ def train(stage: str, scenario: str, steps: int, out: str, resume: bool = False,
         atomic_write_json(ck / "state.json", st)
 
     def export(path: Path, metrics: Dict) -> Dict:
-        sha = save_policy(path, agent.actor.state_dict(), obs_dim, act_dim, cfg["sac"]["hidden"], meta)
+        sha = save_policy(path, agent.actor.state_dict(), obs_dim, act_dim, cfg["sac"]["hidden"], meta,
+                          critic_state=agent.critic.state_dict(), n_critics=2 + agent.n_safety)
         return write_manifest(
             path, sha, "policy", **meta, obs_dim=obs_dim, act_dim=act_dim, config=cfg, metrics=metrics,
             train_seeds=[int(cfg["seed_base"]), int(cfg["seed_base"]) + st["episodes"]], val_seeds=val_seeds,
@@ -415,12 +439,14 @@ def train(stage: str, scenario: str, steps: int, out: str, resume: bool = False,
                 st["rl_steps"] += 1
                 if st["rl_steps"] % int(cfg["update_every"]) == 0 and len(buf) >= agent.config.batch_size:
                     frac = min(1.0, st["rl_steps"] / max(steps, 1))
+                    bc_w = bc_w0 + (bc_w1 - bc_w0) * frac
                     for _ in range(int(cfg["updates_per"])):
                         uinfo = agent.update(buf.sample(agent.config.batch_size))
-                        bl = bc_step(agent, demo, agent.config.batch_size, bc_w0 + (bc_w1 - bc_w0) * frac, None)
+                        bl = bc_step(agent, demo, agent.config.batch_size, bc_w, None) if bc_w > 0 else 0.0
                         st["updates"] += 1
                         if st["updates"] % int(cfg["log_every"]) == 0:
                             upd_csv.row({"update": st["updates"], "env_step": st["env_steps"], "bc_loss": bl,
+                                         "bc_weight": bc_w,
                                          "wall_s": time.time() - t_start,
                                          **{k: float(v) for k, v in uinfo.items()}})
             if te or tr:

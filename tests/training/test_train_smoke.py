@@ -7,7 +7,9 @@ import json
 import pytest
 
 from stgat_hrl_ros.core.control.wcsac_controller import CONTROLLER_FIELDS
-from stgat_hrl_ros.core.weights import PolicyNet
+import numpy as np
+
+from stgat_hrl_ros.core.weights import CriticNet, PolicyNet
 from stgat_hrl_ros.training.loop import train
 
 pytestmark = pytest.mark.slow      # training runs
@@ -49,6 +51,22 @@ def test_controller_smoke_outputs_and_resume(tmp_path):
     assert m["val_seeds"] == [50000] and m["train_seeds"][0] == 1000
     net = PolicyNet(w, expect={"stage": "controller"})
     assert net.obs_dim == len(CONTROLLER_FIELDS) and net.act_dim == 3
+    # the critics travel with the actor: Q_reward,1..2 and WCSAC's Q_safe,1..2, as trained
+    crit = CriticNet(w)
+    obs = np.zeros((5, net.obs_dim))
+    q = crit.q(obs, np.stack([net(o) for o in obs]))
+    assert crit.n == 4 and q.shape == (4, 5) and np.isfinite(q).all()
+    # the constraint's activity is logged with the updates, the logs also as TensorBoard events
+    upd = _rows(out / "updates.csv")
+    assert upd and all(0.0 <= float(r["hinge_active"]) <= 1.0 for r in upd)
+    assert all(0.0 <= float(r["bc_weight"]) <= 1.0 for r in upd)
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    ea = EventAccumulator(str(out / "tb"))
+    ea.Reload()
+    tags = set(ea.Tags()["scalars"])
+    assert {"updates/hinge_active", "validation/success_rate", "train/return"} <= tags
+    assert len(ea.Scalars("validation/success_rate")) == len(ev)
 
 
 @pytest.mark.parametrize("stage", ["planner", "flat"])

@@ -161,6 +161,8 @@ class WCSAC(SAC):
         cfg: WCSACConfig = self.config
         value = self._safety_value(safe_pi)             # min_j Q_safe,j(s, π(s)) or CVaR_α(s, π(s))
         info["safety_value"] = value.detach().mean()
+        # share of the batch where the constraint binds (min_j Q_safe,j > d, or CVaR_a > d)
+        info["hinge_active"] = (value.detach() > self.d).float().mean()
         if cfg.safety_form == "hinge":
             return cfg.beta * (value - self.d).clamp(min=0.0).mean()        # β max(0, min_j Q_safe,j - d)
         self._cvar_pi = value.detach().mean()
