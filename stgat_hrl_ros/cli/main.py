@@ -15,6 +15,7 @@ _MODULES = (
     "stgat_hrl_ros.cli.rl_tools",
     "stgat_hrl_ros.cli.risk_tools",
     "stgat_hrl_ros.cli.train_tools",
+    "stgat_hrl_ros.cli.validate_tools",
     "stgat_hrl_ros.cli.graph_tools",
     "stgat_hrl_ros.cli.failure_tools",
     "stgat_hrl_ros.cli.stress_tools",

@@ -61,3 +61,39 @@ def register(sub) -> None:
     p.add_argument("--max-wall-s", type=float, help="stop (checkpointed, resumable) after this wall time")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_run)
+    register_critic(sub)
+
+
+def _run_critic_check(args: argparse.Namespace) -> int:
+    import os
+
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from stgat_hrl_ros.core.files import atomic_write_json
+    from stgat_hrl_ros.core.weights import WeightsError
+    from stgat_hrl_ros.training.safety_critic import critic_check
+
+    try:
+        rec = critic_check(args.weights, episodes=args.episodes, seed_start=args.seed_start,
+                           scenarios=args.scenario or ("roundabout", "fiveway"), run_dir=args.run)
+    except (WeightsError, OSError, ValueError, KeyError) as exc:
+        raise SystemExit(f"stgat-hrl safety-critic: {exc}")
+    atomic_write_json(args.json, rec)
+    th = rec["training_hinge"] or {}
+    print(f"{rec['frames']} frames, outcomes {rec['outcomes']}: predicted {rec['mean_pred']:.3f} vs realised "
+          f"{rec['mean_real']:.3f} (corr {rec['corr']}), hinge active {100 * rec['hinge_active_eval']:.1f} % "
+          f"at evaluation, realised > d {100 * rec['realised_above_d']:.1f} %; in training "
+          f"{th.get('mean', float('nan')) * 100:.1f} % (last quarter {th.get('last_quarter_mean', float('nan')) * 100:.1f} %)")
+    return 0
+
+
+def register_critic(sub) -> None:
+    p = sub.add_parser("safety-critic", help="a WCSAC controller's safety critic: predicted vs realised cost, "
+                       "hinge activity", description=__import__("stgat_hrl_ros.training.safety_critic",
+                                                                 fromlist=["x"]).__doc__)
+    p.add_argument("--weights", required=True, help="controller .pt written with its critics (stgat-hrl train)")
+    p.add_argument("--episodes", type=int, default=20, help="validation episodes per scenario")
+    p.add_argument("--seed-start", type=int, default=50000)
+    p.add_argument("--scenario", action="append", choices=("roundabout", "fiveway"))
+    p.add_argument("--run", help="the training run directory: its updates.csv gives the hinge activity in training")
+    p.add_argument("--json", required=True)
+    p.set_defaults(func=_run_critic_check)

@@ -1,0 +1,44 @@
+"""`stgat-hrl validate`: choose among trained weight sets on validation seeds (evaluation/validation.py).
+
+    stgat-hrl validate --policy gat-hrl-mapless --episodes 100 --workers 2 \
+        --candidate s0=runs/plan_mapless_s0/weights/hrl_planner_stgat_both.pt \
+        --candidate s1=runs/plan_mapless_s1/weights/hrl_planner_stgat_both.pt \
+        --json results/validation/gat-hrl-mapless.json
+"""
+from __future__ import annotations
+
+import argparse
+
+from ..config import HIERARCHICAL, SCENARIOS, VALIDATION_SEED_START
+
+
+def register(sub) -> None:
+    p = sub.add_parser("validate", help="select among trained weights on validation seeds (rates with standard errors)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--policy", required=True, choices=HIERARCHICAL)
+    p.add_argument("--candidate", action="append", required=True, metavar="NAME=PLANNER.pt[,CONTROLLER.pt]",
+                   help="a weight set (repeatable; an empty file keeps the packaged one)")
+    p.add_argument("--episodes", type=int, default=100, help="validation episodes per scenario (default 100)")
+    p.add_argument("--seed-start", type=int, default=VALIDATION_SEED_START)
+    p.add_argument("--scenario", action="append", choices=SCENARIOS, help="default: both")
+    p.add_argument("--sensor", choices=("front", "surround"), default="front")
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--json", required=True, help="output path (written atomically)")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..core.files import atomic_write_json
+    from ..evaluation.validation import format_rows, validate
+
+    try:
+        rec = validate(args.policy, args.candidate, episodes=args.episodes, seed_start=args.seed_start,
+                       scenarios=args.scenario or SCENARIOS, workers=args.workers, progress=not args.no_progress,
+                       sensor=args.sensor)
+    except (ValueError, OSError, RuntimeError) as exc:
+        raise SystemExit(f"stgat-hrl validate: {exc}")
+    atomic_write_json(args.json, rec)
+    print(format_rows(rec))
+    print(f"selected: {rec['selected']}")
+    return 0

@@ -1,0 +1,121 @@
+"""Model selection on validation seeds (the benchmark's protocol): every candidate weight set of a
+policy is evaluated on the same validation episodes of both scenarios, its rates reported with
+their standard errors, and one is selected by validation alone. Test seeds (config.TEST_SEED_START
+and above) are refused here: they are evaluated once, on the selected candidate, with
+`stgat-hrl evaluate`.
+
+A candidate is `NAME=PLANNER.pt` or `NAME=PLANNER.pt,CONTROLLER.pt` (either may be empty to keep
+the packaged file); selection: the highest mean strict success over the scenarios, then the
+higher mean collision-free rate, then the lower mean t50.
+"""
+from __future__ import annotations
+
+import math
+from typing import Dict, List, Optional, Sequence, Tuple
+
+from ..config import SCENARIOS, TEST_SEED_START, VALIDATION_SEED_START
+from .records import collision_free_rate, success_time
+
+
+def standard_error(p: float, n: int) -> float:
+    """Binomial standard error of a rate p measured on n episodes."""
+    return math.sqrt(max(p * (1.0 - p), 0.0) / n) if n > 0 else float("nan")
+
+
+def parse_candidate(text: str) -> Tuple[str, Optional[str], Optional[str]]:
+    """'NAME=PLANNER[,CONTROLLER]' -> (name, planner or None, controller or None); ValueError naming
+    what is wrong."""
+    name, sep, files = text.partition("=")
+    if not sep or not name.strip():
+        raise ValueError(f"candidate {text!r}: expected NAME=PLANNER.pt[,CONTROLLER.pt]")
+    parts = [p.strip() for p in files.split(",")]
+    if len(parts) > 2:
+        raise ValueError(f"candidate {text!r}: at most a planner and a controller file")
+    planner = parts[0] or None
+    controller = (parts[1] or None) if len(parts) == 2 else None
+    return name.strip(), planner, controller
+
+
+def check_validation_seeds(seed_start: int, episodes: int) -> None:
+    """Validation seeds only: [VALIDATION_SEED_START, TEST_SEED_START)."""
+    if episodes <= 0:
+        raise ValueError(f"episodes must be > 0, got {episodes}")
+    if seed_start < VALIDATION_SEED_START or seed_start + episodes > TEST_SEED_START:
+        raise ValueError(f"validation seeds are {VALIDATION_SEED_START}..{TEST_SEED_START - 1}; "
+                         f"{seed_start}..{seed_start + episodes - 1} is outside (test seeds are evaluated once, "
+                         "with stgat-hrl evaluate, after the selection)")
+
+
+def row(name: str, records: Dict[str, Dict]) -> Dict:
+    """One candidate's validation figures: per scenario and averaged over the scenarios."""
+    out: Dict = {"candidate": name, "scenarios": {}}
+    for scen, rec in records.items():
+        n = int(rec["episodes"])
+        s, cf = float(rec["success_rate"]), collision_free_rate(rec)
+        out["scenarios"][scen] = {"episodes": n, "success": s, "success_se": standard_error(s, n),
+                                  "collision_free": cf, "collision_free_se": standard_error(cf, n),
+                                  "collision": float(rec["collision_rate"]), "timeout": float(rec["timeout_rate"]),
+                                  "t50_s": success_time(rec, 50.0), "p95_s": success_time(rec, 95.0)}
+    sc = list(out["scenarios"].values())
+    k = len(sc)
+    out["mean_success"] = sum(r["success"] for r in sc) / k
+    # the mean of independent rates: SE = sqrt(sum SE_i^2) / k
+    out["mean_success_se"] = math.sqrt(sum(r["success_se"] ** 2 for r in sc)) / k
+    out["mean_collision_free"] = sum(r["collision_free"] for r in sc) / k
+    t50 = [r["t50_s"] for r in sc if r["t50_s"] is not None]
+    out["mean_t50_s"] = sum(t50) / len(t50) if len(t50) == k else None
+    return out
+
+
+def select(rows: Sequence[Dict]) -> str:
+    """The selected candidate's name (module docstring's order)."""
+    def key(r):
+        return (r["mean_success"], r["mean_collision_free"], -(r["mean_t50_s"] if r["mean_t50_s"] is not None
+                                                               else float("inf")))
+    return max(rows, key=key)["candidate"]
+
+
+def validate(policy: str, candidates: Sequence[str], episodes: int = 100, seed_start: int = VALIDATION_SEED_START,
+             scenarios: Sequence[str] = SCENARIOS, workers: int = 1, progress: bool = True, **evaluate_kw) -> Dict:
+    """Evaluate each candidate (parse_candidate) of `policy` on `episodes` validation seeds per
+    scenario; the record: the candidates' rows, the selected one and the evaluation records."""
+    from .runner import evaluate
+
+    check_validation_seeds(seed_start, episodes)
+    parsed = [parse_candidate(c) for c in candidates]
+    names = [p[0] for p in parsed]
+    if len(set(names)) != len(names):
+        raise ValueError(f"candidate names must differ: {names}")
+    unknown = set(scenarios) - set(SCENARIOS)
+    if unknown:
+        raise ValueError(f"unknown scenario(s) {sorted(unknown)}; known: {', '.join(SCENARIOS)}")
+    rows: List[Dict] = []
+    records: Dict[str, Dict[str, Dict]] = {}
+    for name, planner, controller in parsed:
+        records[name] = {scen: evaluate(scen, policy, episodes, seed_start, workers=workers, progress=progress,
+                                        planner_weights=planner, controller_weights=controller, **evaluate_kw)
+                         for scen in scenarios}
+        r = row(name, records[name])
+        r.update(planner_weights=planner, controller_weights=controller)
+        rows.append(r)
+    return {"protocol": "validation", "policy": policy, "episodes_per_scenario": episodes, "seed_start": seed_start,
+            "scenarios": list(scenarios), "rows": rows, "selected": select(rows), "records": records}
+
+
+def format_rows(rec: Dict) -> str:
+    """A markdown table of a validation record: success and collision-free with standard errors."""
+    scen = rec["scenarios"]
+    head = "| candidate | " + " | ".join(f"{s} success | {s} collision-free | {s} t50" for s in scen) + \
+           " | mean success |"
+    lines = [head, "|" + "---|" * (2 + 3 * len(scen))]
+    for r in rec["rows"]:
+        cells = []
+        for s in scen:
+            x = r["scenarios"][s]
+            t50 = "-" if x["t50_s"] is None else f"{x['t50_s']:.1f} s"
+            cells += [f"{100 * x['success']:.1f} ± {100 * x['success_se']:.1f} %",
+                      f"{100 * x['collision_free']:.1f} ± {100 * x['collision_free_se']:.1f} %", t50]
+        mark = " (selected)" if r["candidate"] == rec["selected"] else ""
+        lines.append(f"| {r['candidate']}{mark} | " + " | ".join(cells) +
+                     f" | {100 * r['mean_success']:.1f} ± {100 * r['mean_success_se']:.1f} % |")
+    return "\n".join(lines)

@@ -1,0 +1,62 @@
+"""evaluation/validation.py: the selection protocol (validation seeds only, rates with standard
+errors, a deterministic choice) and `stgat-hrl validate`."""
+import math
+
+import pytest
+
+from stgat_hrl_ros.evaluation.validation import (
+    check_validation_seeds,
+    format_rows,
+    parse_candidate,
+    row,
+    select,
+    standard_error,
+    validate,
+)
+
+
+def test_parse_candidate():
+    assert parse_candidate("s0=a.pt") == ("s0", "a.pt", None)
+    assert parse_candidate("s1=a.pt,b.pt") == ("s1", "a.pt", "b.pt")
+    assert parse_candidate("ctrl=,b.pt") == ("ctrl", None, "b.pt")
+    for bad in ("a.pt", "=a.pt", "x=a,b,c"):
+        with pytest.raises(ValueError, match="candidate"):
+            parse_candidate(bad)
+
+
+def test_only_validation_seeds():
+    check_validation_seeds(50000, 100)
+    check_validation_seeds(99900, 100)
+    for start, n in ((49999, 10), (99950, 51), (100000, 10), (60000, 0)):
+        with pytest.raises(ValueError):
+            check_validation_seeds(start, n)
+
+
+def _rec(succ, coll, n=100, t=20.0):
+    det = ([{"outcome": "success", "sim_time_s": t, "seed": i} for i in range(succ)] +
+           [{"outcome": "collision", "sim_time_s": 5.0, "seed": 1000 + i} for i in range(coll)] +
+           [{"outcome": "timeout", "sim_time_s": 120.0, "seed": 2000 + i} for i in range(n - succ - coll)])
+    return {"episodes": n, "success_rate": succ / n, "collision_rate": coll / n, "timeout_rate": (n - succ - coll) / n,
+            "episodes_detail": det}
+
+
+def test_rows_standard_errors_and_selection():
+    assert standard_error(0.9, 100) == pytest.approx(0.03)
+    a = row("a", {"roundabout": _rec(96, 2), "fiveway": _rec(90, 4)})
+    assert a["mean_success"] == pytest.approx(0.93)
+    assert a["scenarios"]["fiveway"]["collision_free"] == pytest.approx(0.96)
+    assert a["mean_success_se"] == pytest.approx(math.sqrt(0.96 * 0.04 / 100 + 0.09 / 100) / 2)
+    b = row("b", {"roundabout": _rec(95, 1), "fiveway": _rec(91, 1)})      # same mean success, fewer collisions
+    c = row("c", {"roundabout": _rec(95, 1, t=30.0), "fiveway": _rec(91, 1, t=30.0)})   # ... but slower
+    assert select([a, b, c]) == "b" and select([c, a]) == "c"
+    table = format_rows({"scenarios": ["roundabout", "fiveway"], "rows": [a, b], "selected": "b"})
+    assert "b (selected)" in table and "96.0 ± 2.0 %" in table
+
+
+@pytest.mark.slow
+def test_validate_runs_candidates_on_the_same_validation_seeds(tmp_path):
+    rec = validate("gat-hrl", ["packaged="], episodes=2, scenarios=["roundabout"], progress=False, time_limit_s=4.0)
+    assert rec["selected"] == "packaged" and rec["seed_start"] == 50000
+    r = rec["records"]["packaged"]["roundabout"]
+    assert [d["seed"] for d in r["episodes_detail"]] == [50000, 50001]
+    assert rec["rows"][0]["scenarios"]["roundabout"]["episodes"] == 2
