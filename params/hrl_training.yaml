@@ -38,6 +38,8 @@ common:
     buffer_size: 200000
   wcsac:
     safety_form: hinge         # hinge (eq. 10) | cvar
+    safety_target: max         # twin safety critics' aggregation in the hinge target: max (pessimistic) | mean | min
+                               # (core/rl/wcsac.py; a manifest without the key was trained with min)
     d: 0.5                     # limit on min_j Q_safe (discounted risk sum)
     beta: 5.0
     risk_level: 0.5
@@ -138,3 +140,11 @@ configs:
     bc_weight_final: 0.0
     planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
     path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}
+  controller_v2_bc0:           # controller_v2 with the BC pull annealed to zero by the end of the RL phase
+    demo_steps: 8000           # (is the expert needed to the end? chosen on validation)
+    bc_updates: 4000
+    critic_warmup_updates: 1000
+    bc_weight: 1.0
+    bc_weight_final: 0.0
+    eval_every: 6000
+    eval_episodes: 6

@@ -158,3 +158,36 @@ def test_wcsac_checkpoint_roundtrip_and_form_mismatch(tmp_path):
         WCSAC(3, 1, _cfg("hinge")).load_state_dict(load_checkpoint(path))
     with pytest.raises(CheckpointError, match="WCSAC"):
         SAC.load(path)
+
+
+def test_safety_target_aggregation():
+    from stgat_hrl_ros.core.rl.wcsac import aggregate_safety_target
+
+    t = torch.tensor([[0.1, 0.5], [0.3, 0.2]])
+    assert aggregate_safety_target(t, "max").tolist() == pytest.approx([0.3, 0.5])
+    assert aggregate_safety_target(t, "mean").tolist() == pytest.approx([0.2, 0.35])
+    assert aggregate_safety_target(t, "min").tolist() == pytest.approx([0.1, 0.2])
+    with pytest.raises(ValueError, match="safety_target"):
+        _cfg("hinge", safety_target="median")
+
+
+@pytest.mark.slow      # a training run (1,500 updates)
+def test_hinge_safety_critic_reaches_the_discounted_cost_of_a_sparse_cost():
+    """A sparse cost (1 on 10 % of the transitions, none terminal), gamma 0.8: the expected
+    discounted cost is 0.1 / (1 - 0.8) = 0.5 everywhere. The pessimistic target gets there; the
+    twin-critic min settles below it (the optimism that kept the controller's hinge idle)."""
+    def fit(how):
+        torch.manual_seed(0)
+        agent = WCSAC(3, 1, _cfg("hinge", gamma=0.8, hidden=(64, 64), q_lr=3e-3, tau=0.05, safety_target=how))
+        rng = np.random.default_rng(0)
+        buf = ReplayBuffer(3, 1, 2000, seed=0)
+        buf.add(rng.normal(size=(2000, 3)), rng.uniform(-1, 1, (2000, 1)), np.zeros(2000),
+                (rng.uniform(size=2000) < 0.1).astype(float), rng.normal(size=(2000, 3)), np.zeros(2000))
+        for _ in range(1500):
+            agent.update(buf.sample(128))
+        with torch.no_grad():
+            return float(agent.critic(torch.from_numpy(buf.obs), torch.from_numpy(buf.act))[2:].min(0).values.mean())
+
+    q_max, q_min = fit("max"), fit("min")
+    assert q_max == pytest.approx(0.5, abs=0.1)
+    assert q_min < q_max - 0.05

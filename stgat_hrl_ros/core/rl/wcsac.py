@@ -5,7 +5,13 @@ discounted cost return of the risk signal c; `safety_form` selects how it enters
 
 "hinge" (the paper's eq. 10, fixed weight β, twin safety critics Q_safe,1..2):
     L(π)      = E[α log π(a|s) - min_j Q_reward,j(s,a) + β max(0, min_j Q_safe,j(s,a) - d)]
-    L(Q_safe) = Σ_j E[(Q_safe,j(s,a) - y_c)^2],   y_c = c + γ(1-done) min_j Q'_safe,j(s',a')
+    L(Q_safe) = Σ_j E[(Q_safe,j(s,a) - y_c)^2],   y_c = c + γ(1-done) agg_j Q'_safe,j(s',a')
+    The paper gives eq. 10 only; the target's aggregation over the twin critics, `safety_target`, is
+    "max" by default: pessimistic for a cost. TD3/SAC's clipped double-Q (min) fights the
+    over-estimation of a reward; on a cost the same min is optimism that compounds through the
+    bootstrap: measured on a 58k-frame controller replay, the min target sat at -0.01 against a
+    realised discounted cost of 0.29, the hinge never acting (training/safety_critic.py), while
+    max rose to 0.22 in 4k updates and mean to 0.11.
 
 "cvar" (Yang et al. 2021, Gaussian safety critic N(Qc, Vc), learned multiplier κ ≥ 0):
     Q̂c  = c + γ(1-done) Qc'(s',a')
@@ -32,6 +38,18 @@ from stgat_hrl_ros.core.rl.replay import Batch
 from stgat_hrl_ros.core.rl.sac import SAC, CheckpointError, SACConfig
 
 SAFETY_FORMS = ("hinge", "cvar")
+SAFETY_TARGETS = ("max", "mean", "min")     # aggregation of the twin safety critics in the hinge target
+
+
+def aggregate_safety_target(safe_next: torch.Tensor, how: str) -> torch.Tensor:
+    """(n, B) target safety-critic outputs at (s', a') -> (B,): their max, mean or min."""
+    if how == "max":
+        return safe_next.max(0).values
+    if how == "mean":
+        return safe_next.mean(0)
+    if how == "min":
+        return safe_next.min(0).values
+    raise ValueError(f"safety_target must be one of {SAFETY_TARGETS}, got {how!r}")
 
 
 def cost_limit_d(cost_lim: float, episode_len: int, gamma: float) -> float:
@@ -78,6 +96,7 @@ class WCSACConfig(SACConfig):
     episode_len: int = 1000       # [steps] T used to turn cost_lim into d
     d: Optional[float] = None     # limit in Q_safe units; None -> cost_limit_d(cost_lim, T, γ)
     beta: float = 10.0            # hinge weight β (fixed)
+    safety_target: str = "max"    # hinge: twin-critic aggregation in the target (SAFETY_TARGETS, module docstring)
     risk_level: float = 0.5       # CVaR risk level α (1 = risk neutral)
     kappa_init: float = 0.0       # initial multiplier κ
     kappa_lr: float = 1e-2        # multiplier learning rate (larger than the critics')
@@ -86,6 +105,8 @@ class WCSACConfig(SACConfig):
     def __post_init__(self) -> None:
         if self.safety_form not in SAFETY_FORMS:
             raise ValueError(f"safety_form must be one of {SAFETY_FORMS}, got {self.safety_form!r}")
+        if self.safety_target not in SAFETY_TARGETS:
+            raise ValueError(f"safety_target must be one of {SAFETY_TARGETS}, got {self.safety_target!r}")
 
     @property
     def limit(self) -> float:
@@ -144,8 +165,8 @@ class WCSAC(SAC):
         cfg: WCSACConfig = self.config
         c, gamma = batch.cost, cfg.gamma
         if cfg.safety_form == "hinge":
-            # y_c = c + γ(1-done) min_j Q'_safe,j(s', a')
-            y_c = (c + gamma * (1.0 - batch.done) * safe_next.min(0).values).detach()
+            # y_c = c + γ(1-done) agg_j Q'_safe,j(s', a')
+            y_c = (c + gamma * (1.0 - batch.done) * aggregate_safety_target(safe_next, cfg.safety_target)).detach()
             loss = (safe - y_c).pow(2).mean(1).sum()
             info.update(q_safe_loss=loss.detach(), q_safe=safe.detach().mean())
             return loss
