@@ -24,6 +24,8 @@ def register(sub) -> None:
     p.add_argument("--sensor", choices=("front", "surround"), default="front")
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--json", required=True, help="output path (written atomically)")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the candidates already in --json (same protocol), evaluate the others")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=run)
 
@@ -32,10 +34,14 @@ def run(args: argparse.Namespace) -> int:
     from ..core.files import atomic_write_json
     from ..evaluation.validation import format_rows, validate
 
+    import json
+    from pathlib import Path
+
     try:
+        previous = json.loads(Path(args.json).read_text()) if args.resume and Path(args.json).is_file() else None
         rec = validate(args.policy, args.candidate, episodes=args.episodes, seed_start=args.seed_start,
                        scenarios=args.scenario or SCENARIOS, workers=args.workers, progress=not args.no_progress,
-                       sensor=args.sensor)
+                       previous=previous, on_candidate=lambda r: atomic_write_json(args.json, r), sensor=args.sensor)
     except (ValueError, OSError, RuntimeError) as exc:
         raise SystemExit(f"stgat-hrl validate: {exc}")
     atomic_write_json(args.json, rec)

@@ -76,9 +76,14 @@ def select(rows: Sequence[Dict]) -> str:
 
 
 def validate(policy: str, candidates: Sequence[str], episodes: int = 100, seed_start: int = VALIDATION_SEED_START,
-             scenarios: Sequence[str] = SCENARIOS, workers: int = 1, progress: bool = True, **evaluate_kw) -> Dict:
+             scenarios: Sequence[str] = SCENARIOS, workers: int = 1, progress: bool = True,
+             previous: Optional[Dict] = None, on_candidate=None, **evaluate_kw) -> Dict:
     """Evaluate each candidate (parse_candidate) of `policy` on `episodes` validation seeds per
-    scenario; the record: the candidates' rows, the selected one and the evaluation records."""
+    scenario; the record: the candidates' rows, the selected one and the evaluation records.
+    previous: an earlier record of the same protocol (policy, episodes, seeds, scenarios, options):
+    its candidates are kept without re-running them (a candidate of the same name must name the
+    same files), the new ones added, the selection made over all. on_candidate(record): called after
+    each candidate, e.g. to write the record so far."""
     from .runner import evaluate
 
     check_validation_seeds(seed_start, episodes)
@@ -89,17 +94,34 @@ def validate(policy: str, candidates: Sequence[str], episodes: int = 100, seed_s
     unknown = set(scenarios) - set(SCENARIOS)
     if unknown:
         raise ValueError(f"unknown scenario(s) {sorted(unknown)}; known: {', '.join(SCENARIOS)}")
+    head = {"protocol": "validation", "policy": policy, "episodes_per_scenario": episodes, "seed_start": seed_start,
+            "scenarios": list(scenarios), "options": {k: v for k, v in sorted(evaluate_kw.items())}}
     rows: List[Dict] = []
     records: Dict[str, Dict[str, Dict]] = {}
+    if previous is not None:
+        differ = [k for k in head if previous.get(k) != head[k]]
+        if differ:
+            raise ValueError(f"the earlier validation record differs in {', '.join(differ)}: start a new one")
+        rows, records = list(previous["rows"]), dict(previous["records"])
+    done = {r["candidate"]: r for r in rows}
+
+    def record() -> Dict:
+        return {**head, "rows": rows, "selected": select(rows), "records": records}
+
     for name, planner, controller in parsed:
+        if name in done:
+            if (done[name]["planner_weights"], done[name]["controller_weights"]) != (planner, controller):
+                raise ValueError(f"candidate {name!r} is in the earlier record with other files")
+            continue
         records[name] = {scen: evaluate(scen, policy, episodes, seed_start, workers=workers, progress=progress,
                                         planner_weights=planner, controller_weights=controller, **evaluate_kw)
                          for scen in scenarios}
         r = row(name, records[name])
         r.update(planner_weights=planner, controller_weights=controller)
         rows.append(r)
-    return {"protocol": "validation", "policy": policy, "episodes_per_scenario": episodes, "seed_start": seed_start,
-            "scenarios": list(scenarios), "rows": rows, "selected": select(rows), "records": records}
+        if on_candidate is not None:
+            on_candidate(record())
+    return record()
 
 
 def format_rows(rec: Dict) -> str:

@@ -60,3 +60,25 @@ def test_validate_runs_candidates_on_the_same_validation_seeds(tmp_path):
     r = rec["records"]["packaged"]["roundabout"]
     assert [d["seed"] for d in r["episodes_detail"]] == [50000, 50001]
     assert rec["rows"][0]["scenarios"]["roundabout"]["episodes"] == 2
+
+
+def test_validate_resumes_an_earlier_record(monkeypatch):
+    """--resume: the candidates of an earlier record of the same protocol are kept, not re-run."""
+    import stgat_hrl_ros.evaluation.runner as runner
+
+    calls = []
+
+    def fake_evaluate(scen, policy, episodes, seed_start, planner_weights=None, **kw):
+        calls.append((scen, planner_weights))
+        return {**_rec(90 if planner_weights == "a.pt" else 95, 2), "episodes": 100}
+
+    monkeypatch.setattr(runner, "evaluate", fake_evaluate)
+    written = []
+    first = validate("gat-hrl", ["a=a.pt"], progress=False, on_candidate=written.append)
+    assert len(calls) == 2 and written[-1]["rows"] == first["rows"]
+    both = validate("gat-hrl", ["a=a.pt", "b=b.pt"], progress=False, previous=first)
+    assert calls[2:] == [("roundabout", "b.pt"), ("fiveway", "b.pt")] and both["selected"] == "b"
+    with pytest.raises(ValueError, match="other files"):
+        validate("gat-hrl", ["a=c.pt"], progress=False, previous=first)
+    with pytest.raises(ValueError, match="episodes_per_scenario"):
+        validate("gat-hrl", ["b=b.pt"], episodes=50, progress=False, previous=first)
