@@ -13,3 +13,24 @@ else:
     os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 200)
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
+
+
+def _tx_packets() -> dict:
+    """Packets sent so far on every network interface but loopback (/proc/net/dev)."""
+    out = {}
+    with open("/proc/net/dev") as f:
+        for line in f.readlines()[2:]:
+            name, data = line.split(":", 1)
+            if name.strip() != "lo":
+                out[name.strip()] = int(data.split()[9])
+    return out
+
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def tx_packets():
+    """The interface counters' reader: a test reads it before and after to show that nothing left
+    the machine (Ray's local settings, DDS on LOCALHOST)."""
+    return _tx_packets

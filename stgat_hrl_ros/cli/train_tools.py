@@ -31,9 +31,12 @@ def _run(args: argparse.Namespace) -> int:
         over["seed"] = args.seed
     if args.state:
         over["state"] = args.state
-    man = train(args.stage, args.scenario, args.steps, args.out, resume=args.resume, config=args.config,
-                overrides=over, controller_weights=args.controller_weights, progress=not args.no_progress,
-                max_wall_s=args.max_wall_s)
+    try:
+        man = train(args.stage, args.scenario, args.steps, args.out, resume=args.resume, config=args.config,
+                    overrides=over, controller_weights=args.controller_weights, progress=not args.no_progress,
+                    max_wall_s=args.max_wall_s, workers=args.workers, ray_address=args.ray_address)
+    except ValueError as exc:
+        raise SystemExit(f"stgat-hrl train: {exc}")
     best = man.get("metrics") or {}
     print(json.dumps({"weights": man["file"], "sha256": man["sha256"], "complete": man.get("complete"),
                       "env_steps": man.get("total_env_steps"), "wall_s": man.get("total_wall_s"),
@@ -59,6 +62,9 @@ def register(sub) -> None:
     p.add_argument("--state", choices=("map", "mapless", "norisk"),
                    help="learned state fields (config default: map; norisk: controller only)")
     p.add_argument("--max-wall-s", type=float, help="stop (checkpointed, resumable) after this wall time")
+    p.add_argument("--workers", type=int, default=0,
+                   help="rollout workers on Ray (training/rollouts.py; 0 = the learner steps one environment itself)")
+    p.add_argument("--ray-address", help="an existing Ray cluster (default: a local one of --workers cores)")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_run)
     register_critic(sub)
@@ -97,3 +103,35 @@ def register_critic(sub) -> None:
     p.add_argument("--run", help="the training run directory: its updates.csv gives the hinge activity in training")
     p.add_argument("--json", required=True)
     p.set_defaults(func=_run_critic_check)
+
+
+def _run_bench(args: argparse.Namespace) -> int:
+    import os
+
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from stgat_hrl_ros.core.files import atomic_write_json
+    from stgat_hrl_ros.training.rollouts import bench_train
+
+    try:
+        workers = [int(w) for w in args.workers.split(",") if w.strip()]
+    except ValueError:
+        raise SystemExit(f"--workers: a comma list of worker counts, got {args.workers!r}")
+    if 0 not in workers:
+        workers = [0] + workers          # the local loop is the baseline of the ratios
+    rec = bench_train(workers, steps=args.steps, ray_address=args.ray_address)
+    atomic_write_json(args.json, rec)
+    print(f"{'workers':>8}{'frames/s':>10}{'updates/s':>11}{'learner idle':>14}{'ratio':>7}")
+    for r in rec["rows"]:
+        idle = r.get("learner_idle_share")
+        print(f"{r['workers']:>8}{r['frames_per_s']:>10.1f}{r['updates_per_s']:>11.1f}"
+              f"{'-' if idle is None else f'{100 * idle:.0f} %':>14}{r['frames_ratio_to_local']:>7.2f}")
+    return 0
+
+
+def register_bench(bench_sub) -> None:
+    p = bench_sub.add_parser("train", help="training throughput against the rollout worker count (Ray)")
+    p.add_argument("--workers", default="1,2", help="comma list of worker counts (0, the local loop, is always run)")
+    p.add_argument("--steps", type=int, default=2000, help="RL frames per run")
+    p.add_argument("--ray-address")
+    p.add_argument("--json", required=True)
+    p.set_defaults(func=_run_bench)

@@ -273,207 +273,186 @@ def plot_curves(out: Path) -> None:
 
 
 # ------------------------------------------------------------------------------------ train
-def train(stage: str, scenario: str, steps: int, out: str, resume: bool = False, config: str = "default",
-          overrides: Optional[Dict] = None, controller_weights: Optional[str] = None, progress: bool = True,
-          max_wall_s: Optional[float] = None) -> Dict:
-    """Train one stage; returns the manifest dict of the exported weights (see module docstring)."""
-    from tqdm import tqdm
+class _Run:
+    """One training run's state: configuration, environment (the learner's: it steps the episodes
+    of the local loop, and only evaluates with rollout workers), agent, buffers, counters, logs,
+    checkpoints and exports. The loops (_local_loop, training.rollouts.ray_loop) drive it."""
 
-    from .config import load_config
+    def __init__(self, stage: str, scenario: str, steps: int, out: str, resume: bool, config: str,
+                 overrides: Optional[Dict], controller_weights: Optional[str], progress: bool,
+                 max_wall_s: Optional[float]):
+        from tqdm import tqdm
 
-    torch.set_num_threads(1)
-    cfg = load_config(config, overrides=overrides)
-    cfg["stage"], cfg["scenario"], cfg["steps"] = stage, scenario, int(steps)
-    if stage == "flat":
-        cfg["context"] = "mlp"
-    out = Path(out)
-    ck = out / "ckpt"
-    ck.mkdir(parents=True, exist_ok=True)
-    scen = _scenarios(scenario)
-    torch.manual_seed(cfg["seed"])
-    env = make_stage_env(stage, cfg, scen, controller_weights)
-    obs_dim, act_dim = env.obs_dim, env.action_space.shape[0]
-    agent = make_agent(stage, cfg, obs_dim, act_dim)
-    buf = ReplayBuffer(obs_dim, act_dim, int(cfg["sac"]["buffer_size"]), seed=cfg["seed"])
-    demo = DemoBuffer(obs_dim, act_dim, int(cfg["sac"]["buffer_size"]), seed=cfg["seed"])
-    st = {"phase": "demo", "env_steps": 0, "demo_steps": 0, "rl_steps": 0, "updates": 0, "episodes": 0,
-          "wall_s": 0.0, "best": None, "bc_done": 0, "critic_done": 0, "evals": 0}
-    if resume and (ck / "state.json").is_file():
-        st = json.loads((ck / "state.json").read_text())
-        agent.load_state_dict(load_checkpoint(ck / "agent.pt"))
-        buf = ReplayBuffer.load(ck / "replay.npz", capacity=int(cfg["sac"]["buffer_size"]))
-        demo.load(ck / "demo.npz")
-        torch.set_rng_state(torch.load(ck / "torch_rng.pt", weights_only=True))
-        print(f"resumed {stage} at phase {st['phase']}, env step {st['env_steps']}", flush=True)
-    elif not resume:
-        for f in ("train.csv", "updates.csv", "eval.csv"):
-            if (out / f).is_file():
-                (out / f).unlink()
-    name = f"hrl_{stage}_{cfg['context']}_{scenario}"
-    (out / "weights").mkdir(exist_ok=True)
-    meta = {"stage": stage, "context": cfg["context"], "scenario": scenario, "prediction": cfg["prediction"],
-            "controller_context": cfg["context"] if stage == "controller" else None}
-    if cfg["prediction"] == "stgat" or cfg["context"] == "stgat":
-        from ..core.files import sha256_file
-        from ..core.prediction.stgat import DEFAULT_WEIGHTS
+        from .config import load_config
 
-        meta["stgat_sha256"] = sha256_file(cfg.get("stgat_weights") or DEFAULT_WEIGHTS)
-    if stage in ("planner", "controller"):
-        meta["state"] = cfg.get("state") or "map"
-        meta["state_fields"] = list(state_fields(stage, cfg))
-    if stage == "planner":
-        meta["controller_context"] = getattr(env, "controller_context", "none")
-        meta["controller_weights_sha256"] = (env.controller_policy.sha256 if env.controller_policy else None)
-    tb = _tensorboard(out)
-    train_csv = _CSV(out / "train.csv", ["env_step", "episode", "phase", "scenario", "seed", "outcome", "return",
-                                         "cost", "length", "wall_s"], tb, "train")
-    upd_csv = _CSV(out / "updates.csv", ["update", "env_step", "q_loss", "actor_loss", "alpha", "entropy",
-                                         "q_reward", "q_safe", "safety_value", "hinge_active", "bc_weight",
-                                         "bc_loss", "wall_s"], tb, "updates")
-    eval_csv = _CSV(out / "eval.csv", ["env_step", "phase", "success_rate", "mean_return", "mean_cost",
-                                       "outcomes", "expert_success_rate", "wall_s"], tb, "validation")
-    val_seeds = [int(cfg["val_seed_base"]) + i for i in range(int(cfg["eval_episodes"]))]
-    t_start = time.time() - st["wall_s"]
-    last_ck = time.time()
-    total = int(cfg["demo_steps"]) + int(steps)
-    bar = tqdm(total=total, initial=min(st["env_steps"], total), desc=f"train {stage}@{scenario}",
-               disable=not progress, unit="step")
+        torch.set_num_threads(1)
+        cfg = load_config(config, overrides=overrides)
+        cfg["stage"], cfg["scenario"], cfg["steps"] = stage, scenario, int(steps)
+        if stage == "flat":
+            cfg["context"] = "mlp"
+        self.stage, self.scenario, self.steps, self.cfg = stage, scenario, int(steps), cfg
+        self.controller_weights, self.max_wall_s = controller_weights, max_wall_s
+        self.out = out = Path(out)
+        self.ck = ck = out / "ckpt"
+        ck.mkdir(parents=True, exist_ok=True)
+        self.scen = _scenarios(scenario)
+        torch.manual_seed(cfg["seed"])
+        self.env = env = make_stage_env(stage, cfg, self.scen, controller_weights)
+        self.obs_dim, self.act_dim = obs_dim, act_dim = env.obs_dim, env.action_space.shape[0]
+        self.agent = make_agent(stage, cfg, obs_dim, act_dim)
+        self.buf = ReplayBuffer(obs_dim, act_dim, int(cfg["sac"]["buffer_size"]), seed=cfg["seed"])
+        self.demo = DemoBuffer(obs_dim, act_dim, int(cfg["sac"]["buffer_size"]), seed=cfg["seed"])
+        self.st = {"phase": "demo", "env_steps": 0, "demo_steps": 0, "rl_steps": 0, "updates": 0, "episodes": 0,
+                   "wall_s": 0.0, "best": None, "bc_done": 0, "critic_done": 0, "evals": 0}
+        if resume and (ck / "state.json").is_file():
+            self.st = json.loads((ck / "state.json").read_text())
+            self.agent.load_state_dict(load_checkpoint(ck / "agent.pt"))
+            self.buf = ReplayBuffer.load(ck / "replay.npz", capacity=int(cfg["sac"]["buffer_size"]))
+            self.demo.load(ck / "demo.npz")
+            torch.set_rng_state(torch.load(ck / "torch_rng.pt", weights_only=True))
+            print(f"resumed {stage} at phase {self.st['phase']}, env step {self.st['env_steps']}", flush=True)
+        elif not resume:
+            for f in ("train.csv", "updates.csv", "eval.csv"):
+                if (out / f).is_file():
+                    (out / f).unlink()
+        self.name = f"hrl_{stage}_{cfg['context']}_{scenario}"
+        (out / "weights").mkdir(exist_ok=True)
+        meta = {"stage": stage, "context": cfg["context"], "scenario": scenario, "prediction": cfg["prediction"],
+                "controller_context": cfg["context"] if stage == "controller" else None}
+        if cfg["prediction"] == "stgat" or cfg["context"] == "stgat":
+            from ..core.files import sha256_file
+            from ..core.prediction.stgat import DEFAULT_WEIGHTS
 
-    def act_policy(o):
-        return agent.act(o, deterministic=True)
+            meta["stgat_sha256"] = sha256_file(cfg.get("stgat_weights") or DEFAULT_WEIGHTS)
+        if stage in ("planner", "controller"):
+            meta["state"] = cfg.get("state") or "map"
+            meta["state_fields"] = list(state_fields(stage, cfg))
+        if stage == "planner":
+            meta["controller_context"] = getattr(env, "controller_context", "none")
+            meta["controller_weights_sha256"] = (env.controller_policy.sha256 if env.controller_policy else None)
+        self.meta = meta
+        tb = _tensorboard(out)
+        self.train_csv = _CSV(out / "train.csv", ["env_step", "episode", "phase", "scenario", "seed", "outcome",
+                                                  "return", "cost", "length", "wall_s"], tb, "train")
+        self.upd_csv = _CSV(out / "updates.csv", ["update", "env_step", "q_loss", "actor_loss", "alpha", "entropy",
+                                                  "q_reward", "q_safe", "safety_value", "hinge_active", "bc_weight",
+                                                  "bc_loss", "wall_s"], tb, "updates")
+        self.eval_csv = _CSV(out / "eval.csv", ["env_step", "phase", "success_rate", "mean_return", "mean_cost",
+                                                "outcomes", "expert_success_rate", "wall_s"], tb, "validation")
+        self.val_seeds = [int(cfg["val_seed_base"]) + i for i in range(int(cfg["eval_episodes"]))]
+        self.t_start = time.time() - self.st["wall_s"]
+        self.last_ck = time.time()
+        self.total = int(cfg["demo_steps"]) + int(steps)
+        self.bar = tqdm(total=self.total, initial=min(self.st["env_steps"], self.total),
+                        desc=f"train {stage}@{scenario}", disable=not progress, unit="step")
+        self.expert_eval = None
+        self.bc_w0, self.bc_w1 = float(cfg["bc_weight"]), float(cfg["bc_weight_final"])
+        self.last_info: Dict = {}
+        self.stop = False
 
-    def save_ckpt():
-        st["wall_s"] = time.time() - t_start
-        agent.save(ck / "agent.pt")
-        buf.save(ck / "replay.npz")
-        demo.save(ck / "demo.npz")
+    # ---- what both loops share
+    def wall(self) -> float:
+        return time.time() - self.t_start
+
+    def should_stop(self) -> bool:
+        """A wall-time budget or a SIGTERM: stop (checkpointed, resumable)."""
+        if self.max_wall_s is not None and self.wall() > self.max_wall_s:
+            print("wall-time budget reached", flush=True)
+            return True
+        if self.stop:
+            print("SIGTERM: stopping (checkpointed, resume with --resume)", flush=True)
+            return True
+        return False
+
+    def save_ckpt(self) -> None:
+        st = self.st
+        st["wall_s"] = self.wall()
+        self.agent.save(self.ck / "agent.pt")
+        self.buf.save(self.ck / "replay.npz")
+        self.demo.save(self.ck / "demo.npz")
         b = __import__("io").BytesIO()
         torch.save(torch.get_rng_state(), b)
-        atomic_write_bytes(ck / "torch_rng.pt", b.getvalue())
-        atomic_write_json(ck / "state.json", st)
+        atomic_write_bytes(self.ck / "torch_rng.pt", b.getvalue())
+        atomic_write_json(self.ck / "state.json", st)
 
-    def export(path: Path, metrics: Dict) -> Dict:
-        sha = save_policy(path, agent.actor.state_dict(), obs_dim, act_dim, cfg["sac"]["hidden"], meta,
+    def maybe_ckpt(self) -> None:
+        every = float(self.cfg["checkpoint_every_s"])
+        if every > 0 and time.time() - self.last_ck >= every:
+            self.save_ckpt()
+            self.last_ck = time.time()
+
+    def export(self, path: Path, metrics: Dict) -> Dict:
+        agent, cfg, st = self.agent, self.cfg, self.st
+        sha = save_policy(path, agent.actor.state_dict(), self.obs_dim, self.act_dim, cfg["sac"]["hidden"], self.meta,
                           critic_state=agent.critic.state_dict(), n_critics=2 + agent.n_safety)
         return write_manifest(
-            path, sha, "policy", **meta, obs_dim=obs_dim, act_dim=act_dim, config=cfg, metrics=metrics,
-            train_seeds=[int(cfg["seed_base"]), int(cfg["seed_base"]) + st["episodes"]], val_seeds=val_seeds,
+            path, sha, "policy", **self.meta, obs_dim=self.obs_dim, act_dim=self.act_dim, config=cfg, metrics=metrics,
+            train_seeds=[int(cfg["seed_base"]), int(cfg["seed_base"]) + st["episodes"]], val_seeds=self.val_seeds,
             env_steps=st["env_steps"], demo_steps=st["demo_steps"], rl_steps=st["rl_steps"], updates=st["updates"],
-            wall_s=round(time.time() - t_start, 1), torch=torch.__version__)
+            wall_s=round(self.wall(), 1), torch=torch.__version__)
 
-    expert_eval = None
-
-    def do_eval(phase: str):
-        nonlocal expert_eval
-        if expert_eval is None:
-            expert_eval = st.get("expert_eval") or evaluate_actor(env, None, val_seeds, scen)
-            st["expert_eval"] = expert_eval
-        m = evaluate_actor(env, act_policy, val_seeds, scen)
+    def do_eval(self, phase: str) -> Dict:
+        st = self.st
+        if self.expert_eval is None:
+            self.expert_eval = st.get("expert_eval") or evaluate_actor(self.env, None, self.val_seeds, self.scen)
+            st["expert_eval"] = self.expert_eval
+        m = evaluate_actor(self.env, lambda o: self.agent.act(o, deterministic=True), self.val_seeds, self.scen)
         st["evals"] += 1
-        eval_csv.row({"env_step": st["env_steps"], "phase": phase, "success_rate": m["success_rate"],
-                      "mean_return": m["mean_return"], "mean_cost": m["mean_cost"],
-                      "outcomes": json.dumps(m["outcomes"]), "expert_success_rate": expert_eval["success_rate"],
-                      "wall_s": time.time() - t_start})
+        self.eval_csv.row({"env_step": st["env_steps"], "phase": phase, "success_rate": m["success_rate"],
+                           "mean_return": m["mean_return"], "mean_cost": m["mean_cost"],
+                           "outcomes": json.dumps(m["outcomes"]), "expert_success_rate": self.expert_eval["success_rate"],
+                           "wall_s": self.wall()})
         key = [m["success_rate"], m["mean_return"]]
         if st["best"] is None or key > st["best"]["key"]:
             st["best"] = {"key": key, "env_step": st["env_steps"], "phase": phase, **m}
-            export(out / "weights" / f"{name}.best.pt", m)
-        plot_curves(out)
-        # the episode in progress was interrupted by the evaluation episodes: start a new one
+            self.export(self.out / "weights" / f"{self.name}.best.pt", m)
+        plot_curves(self.out)
         return m
 
-    seed = int(cfg["seed_base"]) + st["episodes"]
-    o, info = env.reset(seed=seed)
-    ep_ret, ep_cost, ep_len = 0.0, 0.0, 0
-    bc_w0, bc_w1 = float(cfg["bc_weight"]), float(cfg["bc_weight_final"])
-    last_info = {}
-    import signal
-    import threading
+    def bc_phase(self) -> None:
+        """Behaviour cloning on the demonstrations, critic warm-up, the first evaluation."""
+        cfg, st, agent = self.cfg, self.st, self.agent
+        n_bc, n_cr = int(cfg["bc_updates"]), int(cfg["critic_warmup_updates"])
+        while st["bc_done"] < n_bc:
+            self.last_info["bc_loss"] = bc_step(agent, self.demo, agent.config.batch_size, 1.0, cfg["bc_log_std"])
+            st["bc_done"] += 1
+        while st["critic_done"] < n_cr:
+            critic_step(agent, self.buf.sample(agent.config.batch_size))
+            st["critic_done"] += 1
+        st["phase"] = "rl"
+        self.do_eval("bc")
+        self.save_ckpt()
 
-    stop = {"flag": False}
+    def update(self) -> None:
+        """`updates_per` gradient updates (SAC / WCSAC + the annealed BC step), logged every log_every."""
+        cfg, st, agent = self.cfg, self.st, self.agent
+        frac = min(1.0, st["rl_steps"] / max(self.steps, 1))
+        bc_w = self.bc_w0 + (self.bc_w1 - self.bc_w0) * frac
+        for _ in range(int(cfg["updates_per"])):
+            uinfo = agent.update(self.buf.sample(agent.config.batch_size))
+            bl = bc_step(agent, self.demo, agent.config.batch_size, bc_w, None) if bc_w > 0 else 0.0
+            st["updates"] += 1
+            if st["updates"] % int(cfg["log_every"]) == 0:
+                self.upd_csv.row({"update": st["updates"], "env_step": st["env_steps"], "bc_loss": bl,
+                                  "bc_weight": bc_w, "wall_s": self.wall(),
+                                  **{k: float(v) for k, v in uinfo.items()}})
 
-    def _on_term(signum, frame):  # graceful kill: checkpoint + export, resumable with --resume
-        stop["flag"] = True
+    def episode_done(self, episode: int, seed: int, scenario, outcome: str, ret: float, cost: float,
+                     length: int, phase: Optional[str] = None) -> None:
+        st = self.st
+        self.train_csv.row({"env_step": st["env_steps"], "episode": episode, "phase": phase or st["phase"],
+                            "scenario": scenario, "seed": seed, "outcome": outcome, "return": ret, "cost": cost,
+                            "length": length, "wall_s": self.wall()})
+        self.bar.set_postfix(ep=episode, out=outcome, ret=f"{ret:.1f}")
 
-    old_handler = (signal.signal(signal.SIGTERM, _on_term)
-                   if threading.current_thread() is threading.main_thread() else None)
-    try:
-        while True:
-            if max_wall_s is not None and time.time() - t_start > max_wall_s:
-                print("wall-time budget reached", flush=True)
-                break
-            if stop["flag"]:
-                print("SIGTERM: stopping (checkpointed, resume with --resume)", flush=True)
-                break
-            if st["phase"] == "bc":
-                n_bc, n_cr = int(cfg["bc_updates"]), int(cfg["critic_warmup_updates"])
-                while st["bc_done"] < n_bc:
-                    last_info["bc_loss"] = bc_step(agent, demo, agent.config.batch_size, 1.0, cfg["bc_log_std"])
-                    st["bc_done"] += 1
-                while st["critic_done"] < n_cr:
-                    critic_step(agent, buf.sample(agent.config.batch_size))
-                    st["critic_done"] += 1
-                st["phase"] = "rl"
-                do_eval("bc")
-                save_ckpt()
-                seed = int(cfg["seed_base"]) + st["episodes"]
-                o, info = env.reset(seed=seed)
-                ep_ret, ep_cost, ep_len = 0.0, 0.0, 0
-                continue
-            if st["phase"] == "rl" and st["rl_steps"] >= steps:
-                break
-            expert = np.asarray(info["expert_action"], np.float32)
-            if st["phase"] == "demo":
-                a = expert
-            else:
-                a = agent.act(o)
-            o2, r, c, te, tr, info = store_step(env, buf, o, a)
-            demo.add(o, expert)
-            st["env_steps"] += 1
-            bar.update(1)
-            ep_ret, ep_cost, ep_len = ep_ret + r, ep_cost + c, ep_len + 1
-            o = o2
-            if st["phase"] == "demo":
-                st["demo_steps"] += 1
-            else:
-                st["rl_steps"] += 1
-                if st["rl_steps"] % int(cfg["update_every"]) == 0 and len(buf) >= agent.config.batch_size:
-                    frac = min(1.0, st["rl_steps"] / max(steps, 1))
-                    bc_w = bc_w0 + (bc_w1 - bc_w0) * frac
-                    for _ in range(int(cfg["updates_per"])):
-                        uinfo = agent.update(buf.sample(agent.config.batch_size))
-                        bl = bc_step(agent, demo, agent.config.batch_size, bc_w, None) if bc_w > 0 else 0.0
-                        st["updates"] += 1
-                        if st["updates"] % int(cfg["log_every"]) == 0:
-                            upd_csv.row({"update": st["updates"], "env_step": st["env_steps"], "bc_loss": bl,
-                                         "bc_weight": bc_w,
-                                         "wall_s": time.time() - t_start,
-                                         **{k: float(v) for k, v in uinfo.items()}})
-            if te or tr:
-                train_csv.row({"env_step": st["env_steps"], "episode": st["episodes"], "phase": st["phase"],
-                               "scenario": info.get("scenario"), "seed": seed, "outcome": info["outcome"],
-                               "return": ep_ret, "cost": ep_cost, "length": ep_len, "wall_s": time.time() - t_start})
-                bar.set_postfix(ep=st["episodes"], out=info["outcome"], ret=f"{ep_ret:.1f}")
-                st["episodes"] += 1
-                seed = int(cfg["seed_base"]) + st["episodes"]
-                o, info = env.reset(seed=seed)
-                ep_ret, ep_cost, ep_len = 0.0, 0.0, 0
-            if st["phase"] == "demo" and st["demo_steps"] >= int(cfg["demo_steps"]):
-                st["phase"] = "bc"
-                continue
-            if st["phase"] == "rl" and st["rl_steps"] % int(cfg["eval_every"]) == 0:
-                do_eval("rl")
-                seed = int(cfg["seed_base"]) + st["episodes"]
-                o, info = env.reset(seed=seed)
-                ep_ret, ep_cost, ep_len = 0.0, 0.0, 0
-            if time.time() - last_ck >= float(cfg["checkpoint_every_s"]) and float(cfg["checkpoint_every_s"]) > 0:
-                save_ckpt()
-                last_ck = time.time()
-        done = st["phase"] == "rl" and st["rl_steps"] >= steps
+    def finish(self) -> Dict:
+        """Final evaluation (if the run ended between two), checkpoint, exports; the manifest."""
+        st, cfg, out, name = self.st, self.cfg, self.out, self.name
+        done = st["phase"] == "rl" and st["rl_steps"] >= self.steps
         if done and (st["rl_steps"] % int(cfg["eval_every"]) != 0):
-            do_eval("final")
-        save_ckpt()
-        export(out / "weights" / f"{name}.last.pt", st["best"] or {})
+            self.do_eval("final")
+        self.save_ckpt()
+        self.export(out / "weights" / f"{name}.last.pt", st["best"] or {})
         best = st["best"] or {}
         # the shipped file: the best validated actor (or the last one if none was evaluated)
         src = out / "weights" / (f"{name}.best.pt" if (out / "weights" / f"{name}.best.pt").is_file() else f"{name}.last.pt")
@@ -482,14 +461,111 @@ def train(stage: str, scenario: str, steps: int, out: str, resume: bool = False,
         man = json.loads(src.with_suffix(".json").read_text())
         man.update(file=f"{name}.pt", selected=src.name, expert_val=st.get("expert_eval"), complete=done,
                    total_env_steps=st["env_steps"], total_updates=st["updates"],
-                   total_wall_s=round(time.time() - t_start, 1), best_env_step=best.get("env_step"))
+                   total_wall_s=round(self.wall(), 1), best_env_step=best.get("env_step"))
+        man.update(self.extra_manifest)
         atomic_write_json(out / "weights" / f"{name}.json", man)
         plot_curves(out)
         return man
+
+    extra_manifest: Dict = {}
+
+    def close(self) -> None:
+        self.bar.close()
+        for c in (self.train_csv, self.upd_csv, self.eval_csv):
+            c.close()
+        self.env.close()
+
+
+def _local_loop(run: _Run) -> None:
+    """The learner steps one environment itself: act, step, store, update every update_every."""
+    cfg, st, env, agent = run.cfg, run.st, run.env, run.agent
+    steps = run.steps
+    timing = {"workers": 0, "rl_frames": 0, "rl_updates": 0, "rl_wall_s": 0.0}    # RL phase, evaluations excluded
+    t_rl = None
+    seed = int(cfg["seed_base"]) + st["episodes"]
+    o, info = env.reset(seed=seed)
+    ep_ret, ep_cost, ep_len = 0.0, 0.0, 0
+    while True:
+        if run.should_stop():
+            break
+        if st["phase"] == "bc":
+            run.bc_phase()
+            seed = int(cfg["seed_base"]) + st["episodes"]
+            o, info = env.reset(seed=seed)
+            ep_ret, ep_cost, ep_len = 0.0, 0.0, 0
+            continue
+        if st["phase"] == "rl" and st["rl_steps"] >= steps:
+            break
+        if st["phase"] == "rl" and t_rl is None:
+            t_rl, u_rl = time.perf_counter(), st["updates"]
+        expert = np.asarray(info["expert_action"], np.float32)
+        a = expert if st["phase"] == "demo" else agent.act(o)
+        o2, r, c, te, tr, info = store_step(env, run.buf, o, a)
+        run.demo.add(o, expert)
+        st["env_steps"] += 1
+        run.bar.update(1)
+        ep_ret, ep_cost, ep_len = ep_ret + r, ep_cost + c, ep_len + 1
+        o = o2
+        if st["phase"] == "demo":
+            st["demo_steps"] += 1
+        else:
+            st["rl_steps"] += 1
+            timing["rl_frames"] += 1
+            if st["rl_steps"] % int(cfg["update_every"]) == 0 and len(run.buf) >= agent.config.batch_size:
+                run.update()
+        if te or tr:
+            run.episode_done(st["episodes"], seed, info.get("scenario"), info["outcome"], ep_ret, ep_cost, ep_len)
+            st["episodes"] += 1
+            seed = int(cfg["seed_base"]) + st["episodes"]
+            o, info = env.reset(seed=seed)
+            ep_ret, ep_cost, ep_len = 0.0, 0.0, 0
+        if st["phase"] == "demo" and st["demo_steps"] >= int(cfg["demo_steps"]):
+            st["phase"] = "bc"
+            continue
+        if st["phase"] == "rl" and st["rl_steps"] % int(cfg["eval_every"]) == 0:
+            timing["rl_wall_s"] += time.perf_counter() - t_rl
+            timing["rl_updates"] += st["updates"] - u_rl
+            run.do_eval("rl")
+            t_rl, u_rl = time.perf_counter(), st["updates"]
+            # the episode in progress was interrupted by the evaluation episodes: start a new one
+            seed = int(cfg["seed_base"]) + st["episodes"]
+            o, info = env.reset(seed=seed)
+            ep_ret, ep_cost, ep_len = 0.0, 0.0, 0
+        run.maybe_ckpt()
+    if t_rl is not None:
+        timing["rl_wall_s"] += time.perf_counter() - t_rl
+        timing["rl_updates"] += st["updates"] - u_rl
+    w = timing["rl_wall_s"]
+    timing["frames_per_s"] = timing["rl_frames"] / w if w > 0 else None
+    timing["updates_per_s"] = timing["rl_updates"] / w if w > 0 else None
+    run.extra_manifest = {"rollouts": timing}
+
+
+def train(stage: str, scenario: str, steps: int, out: str, resume: bool = False, config: str = "default",
+          overrides: Optional[Dict] = None, controller_weights: Optional[str] = None, progress: bool = True,
+          max_wall_s: Optional[float] = None, workers: int = 0, ray_address: Optional[str] = None) -> Dict:
+    """Train one stage; returns the manifest dict of the exported weights (see module docstring).
+    workers: 0 = the learner steps one environment itself; N >= 1 = N rollout workers on Ray
+    (training.rollouts: a local cluster, or the one at ray_address) feed the learner."""
+    import signal
+    import threading
+
+    run = _Run(stage, scenario, steps, out, resume, config, overrides, controller_weights, progress, max_wall_s)
+
+    def _on_term(signum, frame):  # graceful kill: checkpoint + export, resumable with --resume
+        run.stop = True
+
+    old_handler = (signal.signal(signal.SIGTERM, _on_term)
+                   if threading.current_thread() is threading.main_thread() else None)
+    try:
+        if workers and workers > 0:
+            from .rollouts import ray_loop
+
+            ray_loop(run, int(workers), ray_address)
+        else:
+            _local_loop(run)
+        return run.finish()
     finally:
         if old_handler is not None:
             signal.signal(signal.SIGTERM, old_handler)
-        bar.close()
-        for c in (train_csv, upd_csv, eval_csv):
-            c.close()
-        env.close()
+        run.close()

@@ -8,20 +8,10 @@ from stgat_hrl_ros.scaleout import chunks
 pytestmark = pytest.mark.slow
 
 
-def _tx_packets() -> dict:
-    out = {}
-    with open("/proc/net/dev") as f:
-        for line in f.readlines()[2:]:
-            name, data = line.split(":", 1)
-            if name.strip() != "lo":
-                out[name.strip()] = int(data.split()[9])
-    return out
-
-
 @pytest.fixture(scope="module")
-def ray_cluster():
+def ray_cluster(tx_packets):
     ray = pytest.importorskip("ray")
-    before = _tx_packets()
+    before = tx_packets()
     from stgat_hrl_ros.scaleout import init_ray
 
     init_ray(num_cpus=2)
@@ -37,8 +27,8 @@ def test_ray_backend_equals_local(ray_cluster, scenario, policy):
     assert remote == local                           # rates, options and every episode's detail
 
 
-def test_no_packet_left_the_machine(ray_cluster):
-    after = _tx_packets()
+def test_no_packet_left_the_machine(ray_cluster, tx_packets):
+    after = tx_packets()
     assert {k: after.get(k, 0) - v for k, v in ray_cluster.items()} == {k: 0 for k in ray_cluster}
 
 
