@@ -13,17 +13,14 @@ ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless already set (as stgat-hrl-launch)
 `table(**arguments)` (no launch import) is what the unit test compares with the launcher's.
 """
 import os
-import tempfile
+
+from stgat_hrl_ros.ros.launch_actions import COMMON_ARGUMENTS
 
 ARGUMENTS = {   # name: (default, description)
-    "scenario": ("roundabout", "roundabout | fiveway (params/<scenario>.yaml)"),
-    "policy": ("gat-hrl", "a graph policy: classical | gat-hrl | gat-hrl-noaeb"),
-    "sensor": ("front", "front | surround"),
+    **COMMON_ARGUMENTS,
     "mode": ("", "synchronous | real_time ('' = the parameter file's)"),
     "episodes": ("1", "episodes to run"),
     "seed_start": ("100000", "seed of the first episode"),
-    "namespace": ("", "namespace of every node"),
-    "params_file": ("", "extra parameter file(s), ':'-separated, applied last"),
     "json": ("", "path of the evaluation record the bridge writes ('' = none)"),
     "record": ("", "rosbag2 (MCAP) directory to record every topic into ('' = no recording)"),
     "camera": ("", "true | false: render /sim/camera/image ('' = the parameter file's)"),
@@ -43,49 +40,31 @@ def table(scenario="roundabout", policy="gat-hrl", sensor="front", mode="", epis
 
 
 def _nodes(context, *_, **__):
-    from launch.actions import EmitEvent, RegisterEventHandler
-    from launch.event_handlers import OnProcessExit
-    from launch.events import Shutdown
     from launch.substitutions import LaunchConfiguration
-    from launch_ros.actions import Node
 
-    from stgat_hrl_ros.config import BRIDGE_NODE, PACKAGE
-    from stgat_hrl_ros.ros.launcher import write_overrides
+    from stgat_hrl_ros.config import BRIDGE_NODE
+    from stgat_hrl_ros.ros.launch_actions import node_actions
 
     args = {k: context.perform_substitution(LaunchConfiguration(k)) for k in ARGUMENTS}
     specs = table(**args)
-    tmp = tempfile.mkdtemp(prefix="stgat_hrl_launch_")
-    override = write_overrides({s.name: s.parameters for s in specs}, os.path.join(tmp, "overrides.yaml"))
-    actions, bridge = [], None
-    for s in specs:
-        node = Node(package=PACKAGE, executable=s.executable, name=s.name, namespace=s.namespace or None,
-                    parameters=list(s.params_files) + [override], output="screen",
-                    remappings=[("/clock", f"{s.namespace}/clock")] if s.namespace else None)
-        actions.append(node)
-        if s.name == BRIDGE_NODE:
-            bridge = node
+    # the bridge exits when its episodes are done: end the launch with it
+    actions = node_actions(specs, end_with=BRIDGE_NODE)
     if args["record"]:   # the bridge waits for the recorder's ready (require_nodes) before frame 0
         from launch.actions import ExecuteProcess
 
         from stgat_hrl_ros.ros.launcher import recorder_command
 
         actions.insert(0, ExecuteProcess(cmd=recorder_command(os.path.abspath(args["record"]), specs[0].namespace),
-                                         output="screen",
-                                         name="recorder"))
-    # the bridge exits when its episodes are done: end the launch with it
-    actions.append(RegisterEventHandler(OnProcessExit(target_action=bridge,
-                                                      on_exit=[EmitEvent(event=Shutdown(reason="episodes done"))])))
+                                         output="screen", name="recorder"))
     return actions
 
 
 def generate_launch_description():
     from launch import LaunchDescription
-    from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
+    from launch.actions import DeclareLaunchArgument, OpaqueFunction
 
-    env = []
-    if not os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):
-        env.append(SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"))
-    env.append(SetEnvironmentVariable("OMP_NUM_THREADS", os.environ.get("OMP_NUM_THREADS", "1")))
+    from stgat_hrl_ros.ros.launch_actions import discovery_environment
+
     return LaunchDescription(
         [DeclareLaunchArgument(k, default_value=d, description=h) for k, (d, h) in ARGUMENTS.items()]
-        + env + [OpaqueFunction(function=_nodes)])
+        + discovery_environment() + [OpaqueFunction(function=_nodes)])

@@ -72,3 +72,4 @@
       context: stgat               # none | stgat
       aeb_time: 1.0                # [s] AEB shield (0 = off; drivers.registry.AEB_TIME_S)
       stall_s: 4.0                 # [s] standoff release (0 = off; needs aeb_time; drivers.registry.STALL_S)
+      breaker_reads_map: true      # StallBreaker keeps still before yield zones (false: gat-hrl-mapless)

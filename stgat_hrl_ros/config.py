@@ -19,12 +19,12 @@ NODES = STAGE_NODES + (BRIDGE_NODE,)
 CONTAINER_NODE = "stage_container"   # the five stage nodes in one process (stgat-hrl-launch --container)
 
 # ---------------------------------------------------------------------------------- policies
-POLICIES = ("idm", "fsm-ttc", "classical", "gat-hrl", "flat-sac", "hrl-mlp", "gat-hrl-noaeb")
+POLICIES = ("idm", "fsm-ttc", "classical", "gat-hrl", "flat-sac", "hrl-mlp", "gat-hrl-noaeb", "gat-hrl-mapless")
 DEFAULT_POLICY = "gat-hrl"           # the paper's system; `classical` is the rule-based stack
 # the policies whose SAC planner / WCSAC controller weight files can be given
-HIERARCHICAL = ("gat-hrl", "gat-hrl-noaeb", "hrl-mlp")
+HIERARCHICAL = ("gat-hrl", "gat-hrl-noaeb", "hrl-mlp", "gat-hrl-mapless")
 # the policies the node graph runs (the others are in-process drivers without stage nodes)
-GRAPH_POLICIES = ("classical", "gat-hrl", "gat-hrl-noaeb")
+GRAPH_POLICIES = ("classical", "gat-hrl", "gat-hrl-noaeb", "gat-hrl-mapless")
 
 # ---------------------------------------------------------------------------------- scenarios
 SCENARIOS = ("roundabout", "fiveway")
@@ -38,6 +38,10 @@ TEST_SEED_START = 100_000
 # ---------------------------------------------------------------------------------- data files
 PACKAGE_DIR = Path(__file__).resolve().parent
 WEIGHTS_DIR = PACKAGE_DIR / "weights"
+# gat-hrl-mapless's planner (the paper's eq. 5 state, no map): weights/mapless/hrl_planner_stgat_both.pt
+MAPLESS_WEIGHTS_DIR = WEIGHTS_DIR / "mapless"
+# each sensor rig's own trained weights (a file missing there: the front camera's, run on that rig)
+SENSOR_WEIGHTS_DIRS = {"front": WEIGHTS_DIR, "surround": WEIGHTS_DIR / "surround"}
 DATA_DIRS = ("params", "msg_schemas", "launch")
 
 

@@ -13,7 +13,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ..config import WEIGHTS_DIR
+from ..config import MAPLESS_WEIGHTS_DIR, SENSOR_WEIGHTS_DIRS, WEIGHTS_DIR
 from ..core.control.shield import aeb_override
 from ..core.control.wcsac_controller import CONTROLLER_FIELDS, WCSACController, WCSACControllerParams, action_to_command
 from ..core.flat import FLAT_OBS_DIM, flat_state
@@ -23,7 +23,7 @@ from ..core.perception.stage import PerceptionStage
 from ..core.perception.stress import SensingStress
 from ..core.pipeline import Pipeline
 from ..core.planning.rule import PlannerStage
-from ..core.planning.sac_planner import PLANNER_FIELDS, SACPlanner
+from ..core.planning.sac_planner import MAPLESS_PLANNER_FIELDS, PLANNER_FIELDS, SACPlanner
 from ..core.prediction.context import CONTEXTS
 from ..core.prediction.stage import PredictionStage
 from ..core.risk import RiskStage, aeb_conflict_time
@@ -32,10 +32,26 @@ from ..core.weights import HRLWeightsError, PolicyNet
 from .classical import ClassicalStack
 
 
-def default_weights(stage: str, context: str, scenario: str) -> Path:
-    """weights/hrl_<stage>_<context>_<scenario>.pt if present, else ..._both.pt."""
-    own = WEIGHTS_DIR / f"hrl_{stage}_{context}_{scenario}.pt"
-    return own if own.is_file() else WEIGHTS_DIR / f"hrl_{stage}_{context}_both.pt"
+def _weights_in(folder: Path, stage: str, context: str, scenario: str) -> Path:
+    own = folder / f"hrl_{stage}_{context}_{scenario}.pt"
+    return own if own.is_file() else folder / f"hrl_{stage}_{context}_both.pt"
+
+
+def default_weights(stage: str, context: str, scenario: str, sensor: str = "front") -> Path:
+    """The sensor rig's own file (config.SENSOR_WEIGHTS_DIRS: weights/ for the front camera,
+    weights/surround/ for the 360 deg rig), hrl_<stage>_<context>_<scenario>.pt if present, else
+    ..._both.pt; where the rig has none, the front camera's file."""
+    if sensor not in SENSOR_WEIGHTS_DIRS:
+        raise ValueError(f"sensor must be one of {', '.join(SENSOR_WEIGHTS_DIRS)}, got {sensor!r}")
+    own = _weights_in(SENSOR_WEIGHTS_DIRS[sensor], stage, context, scenario)
+    return own if own.is_file() else _weights_in(WEIGHTS_DIR, stage, context, scenario)
+
+
+def trained_against(planner: Path, context: str, scenario: str, sensor: str = "front") -> Path:
+    """The controller file a planner was trained against: the one beside it (a folder of weights
+    trained together, e.g. weights/surround/), else default_weights'."""
+    beside = _weights_in(Path(planner).parent, "controller", context, scenario)
+    return beside if beside.is_file() else default_weights("controller", context, scenario, sensor)
 
 
 # ------------------------------------------------------------------------------------ loading
@@ -70,7 +86,8 @@ def matching_stgat_weights(want: Optional[str], given=None) -> Optional[Path]:
 
 
 def resolve_hrl(scenario: str, context: str = "stgat", prediction: Optional[str] = None, planner_weights=None,
-                controller_weights=None, stgat_weights=None, controller_context: Optional[str] = None) -> HrlConfig:
+                controller_weights=None, stgat_weights=None, controller_context: Optional[str] = None,
+                sensor: str = "front") -> HrlConfig:
     """Which planner / controller / ST-GAT files a `context` stack uses in `scenario`: the planner
     defaults to weights/hrl_planner_<context>_<scenario|both>.pt; the controller is the one the
     planner was trained against (its manifest's controller_context); the ST-GAT file is the one
@@ -79,10 +96,10 @@ def resolve_hrl(scenario: str, context: str = "stgat", prediction: Optional[str]
     if context not in CONTEXTS:
         raise ValueError(f"context must be one of {CONTEXTS}, got {context!r}")
     prediction = prediction or ("stgat" if context == "stgat" else "cv")
-    pw = Path(planner_weights or default_weights("planner", context, scenario))
+    pw = Path(planner_weights or default_weights("planner", context, scenario, sensor))
     pmeta = PolicyNet(pw, check_manifest=False).meta
     cctx = controller_context or pmeta.get("controller_context") or context
-    cw = Path(controller_weights or default_weights("controller", cctx, scenario))
+    cw = Path(controller_weights or trained_against(pw, cctx, scenario, sensor))
     sw = None
     if prediction == "stgat" or "stgat" in (context, cctx):
         want = pmeta.get("stgat_sha256") or PolicyNet(cw, check_manifest=False).meta.get("stgat_sha256")
@@ -129,6 +146,9 @@ class GatHrlStack(ClassicalStack):
     predictor when it should differ from `prediction` (e.g. "cv": c_t from ST-GAT, boxes from CV). Weights default to
     weights/hrl_{planner,controller}_<context>_{<scenario>|both}.pt. aeb_time [s]: the AEB shield (0 = off);
     stall_s [s]: the standoff release behind it (core.control.shield.StallBreaker; 0 = off, needs the AEB).
+    mapless: `gat-hrl-mapless`, the paper's claim: the planner file (default weights/mapless/) must have
+    been trained on eq. 5's state (MAPLESS_PLANNER_FIELDS) and the StallBreaker reads no yield zones,
+    so nothing from the map but the route's Frenet frame reaches the stack.
     """
 
     def __init__(self, scenario: str = "roundabout", sensor: str = "front", context: str = "stgat",
@@ -136,14 +156,22 @@ class GatHrlStack(ClassicalStack):
                  controller_weights=None, stgat_weights=None, controller_context: Optional[str] = None,
                  risk_prediction: Optional[str] = None, aeb_time: float = 0.0,
                  memory_s: float = TRACK_MEMORY_S, stall_s: float = 0.0, fov_deg: float = FRONT_FOV_DEG,
-                 sensing: Optional[SensingStress] = None):
+                 sensing: Optional[SensingStress] = None, mapless: bool = False):
         prediction = prediction or ("stgat" if context == "stgat" else "cv")
         self.name = {"stgat": "gat-hrl", "mlp": "hrl-mlp"}.get(context, f"hrl-{context}")
         self.scenario = scenario
+        if mapless:
+            self.name = f"{self.name}-mapless"
+            planner_weights = planner_weights or MAPLESS_WEIGHTS_DIR / f"hrl_planner_{context}_both.pt"
         cfg = resolve_hrl(scenario, context, prediction=prediction, planner_weights=planner_weights,
                           controller_weights=controller_weights, stgat_weights=stgat_weights,
-                          controller_context=controller_context)
+                          controller_context=controller_context, sensor=sensor)
         self.files = cfg   # the files this stack runs (ros.policy_params gives the node graph the same)
+        planner = load_sac_planner(scenario, context, cfg.planner_weights, period=planner_period)
+        if mapless and tuple(planner.fields) != MAPLESS_PLANNER_FIELDS:
+            raise HRLWeightsError(f"{cfg.planner_weights}: a mapless stack needs a planner trained on eq. 5's "
+                                  f"state (stgat-hrl train --stage planner --state mapless), this one reads "
+                                  f"{', '.join(f for f in planner.fields if f not in MAPLESS_PLANNER_FIELDS)}")
         self.stgat_weights = cfg.stgat_weights
         # the risk module's predictor (default: the same one); "cv" with prediction "stgat" keeps c_t
         # from ST-GAT but checks the plan against constant-velocity boxes
@@ -152,10 +180,11 @@ class GatHrlStack(ClassicalStack):
         Pipeline.__init__(
             self, PerceptionStage(sensor=sensor, memory_s=memory_s, fov_deg=fov_deg, sensing=sensing),
             PredictionStage(prediction, weights=cfg.stgat_weights),
-            load_sac_planner(scenario, context, cfg.planner_weights, period=planner_period),
+            planner,
             RiskStage(motion_check=aeb_time > 0),
             load_wcsac_controller(cfg.controller_context, cfg.controller_weights, scenario,
-                                  WCSACControllerParams(aeb_time=aeb_time, stall_s=stall_s)),
+                                  WCSACControllerParams(aeb_time=aeb_time, stall_s=stall_s,
+                                                        breaker_reads_map=not mapless)),
             planner_context=context, controller_context=cfg.controller_context,
             risk_prediction=(None if self.risk_prediction_kind == prediction
                              else PredictionStage(self.risk_prediction_kind, weights=cfg.stgat_weights)))
@@ -175,7 +204,7 @@ class FlatSacDriver:
         self.scenario = scenario
         self.aeb_time, self.aeb_margin = float(aeb_time), float(aeb_margin)
         self.perception = PerceptionStage(sensor=sensor, memory_s=memory_s, fov_deg=fov_deg, sensing=sensing)
-        self.net = PolicyNet(weights or default_weights("flat", "mlp", scenario), expect={"stage": "flat"})
+        self.net = PolicyNet(weights or default_weights("flat", "mlp", scenario, sensor), expect={"stage": "flat"})
         if self.net.obs_dim != FLAT_OBS_DIM:
             raise HRLWeightsError(f"flat weights expect obs {self.net.obs_dim}, need {FLAT_OBS_DIM}")
         self._rule = PlannerStage("rule", period=1)

@@ -27,7 +27,7 @@ OPTION_POLICIES: Dict[str, Tuple[str, ...]] = {
     "controller_weights": HIERARCHICAL,
     "risk_prediction": HIERARCHICAL,
     "context": ("gat-hrl", "gat-hrl-noaeb"),
-    "stgat_weights": ("gat-hrl", "gat-hrl-noaeb"),
+    "stgat_weights": ("gat-hrl", "gat-hrl-noaeb", "gat-hrl-mapless"),
     "flat_weights": ("flat-sac",),
 }
 RISK_PREDICTIONS = ("cv", "ctrv", "stgat")
@@ -89,6 +89,11 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
                                               memory_s=m, stall_s=STALL_S, fov_deg=f, sensing=sensing, **w),
         "gat-hrl-noaeb": lambda: _learned().GatHrlStack(scenario=scenario, sensor=sensor, context=ctx, memory_s=m,
                                                     fov_deg=f, sensing=sensing, **w),
+        # the paper's mapless claim: planner state eq. 5 + c_t (a planner file trained with --state mapless,
+        # checked), controller eq. 6 + c_t, a StallBreaker that reads no yield zones
+        "gat-hrl-mapless": lambda: _learned().GatHrlStack(
+            scenario=scenario, sensor=sensor, context="stgat", aeb_time=AEB_TIME_S, memory_s=m, stall_s=STALL_S,
+            fov_deg=f, sensing=sensing, mapless=True, **w),
         "hrl-mlp": lambda: _learned().GatHrlStack(scenario=scenario, sensor=sensor, context="mlp", aeb_time=AEB_TIME_S,
                                               memory_s=m, stall_s=STALL_S, fov_deg=f, sensing=sensing, **w),
         "flat-sac": lambda: _learned().FlatSacDriver(scenario=scenario, sensor=sensor, aeb_time=AEB_TIME_S, memory_s=m,

@@ -7,6 +7,7 @@ import hashlib
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable, Dict, Iterable, List, Optional
 
 import numpy as np
@@ -111,6 +112,27 @@ def run_conditions(scenario: str, sensor: str = "front", time_limit_s: Optional[
     return out
 
 
+def driver_files(policy: str, scenario: str, sensor: str = "front", memory_s: float = TRACK_MEMORY_S,
+                 options: Optional[Dict] = None) -> Dict[str, Dict[str, str]]:
+    """The weight files a learned policy drives on, {part: {path, sha256}} (paths relative to the
+    package's weights/ where they lie there); {} for the rule-based ones. Builds the driver once,
+    so a policy option that does not apply, or a missing file, fails before any episode."""
+    from ..config import WEIGHTS_DIR
+    from ..core.files import sha256_file
+    from ..drivers.registry import make_driver
+
+    drv = make_driver(policy, scenario=scenario, sensor=sensor, memory_s=memory_s, **(options or {}))
+    files = getattr(drv, "files", None)
+    parts = ({"planner": files.planner_weights, "controller": files.controller_weights, "stgat": files.stgat_weights}
+             if files is not None else {"flat": getattr(getattr(drv, "net", None), "path", None)})
+
+    def name(p: Path) -> str:
+        p = Path(p).resolve()
+        return str(p.relative_to(WEIGHTS_DIR.resolve())) if p.is_relative_to(WEIGHTS_DIR.resolve()) else str(p)
+
+    return {k: {"path": name(v), "sha256": sha256_file(v)} for k, v in parts.items() if v is not None}
+
+
 def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers: int = 1,
              vehicles: Optional[int] = None, sensor: str = "front", progress: bool = True,
              memory_s: float = TRACK_MEMORY_S, time_limit_s: Optional[float] = None,
@@ -143,11 +165,12 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
                           flat_weights=flat_weights)
     if given:
         from ..core.files import sha256_file
-        from ..drivers.registry import make_driver
 
-        make_driver(policy, scenario=scenario, sensor=sensor, memory_s=memory_s, **given)
         for key, val in given.items():
             extra[key] = {"path": str(val), "sha256": sha256_file(val)} if key.endswith("_weights") else val
+    files = driver_files(policy, scenario, sensor, memory_s, given)    # builds one driver: options checked
+    if files:
+        extra["weights"] = files
     options = tuple((k, v) for k, v in given.items() if k not in ("planner_weights", "controller_weights"))
     specs = [EpisodeSpec(scenario, policy, seed_start + i, vehicles, sensor, memory_s, time_limit_s,
                          planner_weights, controller_weights, extra.get("fov_deg"), intent,

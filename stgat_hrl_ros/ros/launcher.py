@@ -104,7 +104,7 @@ def node_overrides(scenario: str, policy: str = DEFAULT_POLICY, episodes: int = 
     parameters (policy_params) and the run's (episodes, seeds, record path, sensor, ...). record:
     a bag recorder runs beside (ros/bag.py): the bridge waits for it to report ready before frame 0."""
     node_params: Dict[str, Dict[str, object]] = {n: {} for n in NODES}
-    for node, kv in policy_params(policy, scenario).items():
+    for node, kv in policy_params(policy, scenario, sensor).items():
         node_params[node].update(kv)
     node_params[BRIDGE_NODE].update(scenario=scenario, episodes=int(episodes), seed_start=int(seed_start),
                                     results_json=json_path, policy=policy, sensor=sensor)

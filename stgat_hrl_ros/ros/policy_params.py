@@ -59,10 +59,11 @@ def stage_params(driver, scenario: str) -> NodeParams:
     out["risk_node"].update(T_f=risk.T_f, motion_check=bool(risk.motion_check))
 
     if isinstance(ctrl, WCSACController) and files is not None and ctrl.context == driver.controller_context \
-            and dataclasses.replace(ctrl.p, aeb_time=0.0, stall_s=0.0) == WCSACControllerParams():
+            and dataclasses.replace(ctrl.p, aeb_time=0.0, stall_s=0.0, breaker_reads_map=True) == WCSACControllerParams():
         out["controller_node"].update(kind="wcsac", wcsac={"weights": str(files.controller_weights),
                                                            "context": ctrl.context, "aeb_time": ctrl.p.aeb_time,
-                                                           "stall_s": ctrl.p.stall_s})
+                                                           "stall_s": ctrl.p.stall_s,
+                                                           "breaker_reads_map": ctrl.p.breaker_reads_map})
     elif isinstance(ctrl, ControllerStage) and (ctrl.p, ctrl.stanley, ctrl.speed.p) == (
             TrackerParams(), StanleyParams(), SpeedParams()):
         out["controller_node"].update(kind=ctrl.kind)
@@ -72,11 +73,12 @@ def stage_params(driver, scenario: str) -> NodeParams:
     return out
 
 
-def policy_params(policy: str, scenario: str) -> NodeParams:
+def policy_params(policy: str, scenario: str, sensor: str = "front") -> NodeParams:
     """The stage nodes' parameters that make the graph run the in-process policy `policy`
-    (config.GRAPH_POLICIES) in `scenario`: stage_params of the driver make_driver builds."""
+    (config.GRAPH_POLICIES) in `scenario` with `sensor` (whose own weights a learned policy runs):
+    stage_params of the driver make_driver builds."""
     if policy not in GRAPH_POLICIES:
         raise ValueError(f"policy {policy!r} has no node graph; available: {', '.join(GRAPH_POLICIES)}")
     from ..drivers.registry import make_driver
 
-    return stage_params(make_driver(policy, scenario=scenario), scenario)
+    return stage_params(make_driver(policy, scenario=scenario, sensor=sensor), scenario)

@@ -1,5 +1,6 @@
-"""launch/graph.launch.py starts the same node table as stgat-hrl-launch (ros/launcher.node_table,
-defined once). Loads the launch file as a module; needs neither `launch` nor `launch_ros`."""
+"""launch/graph.launch.py and launch/node.launch.py start the same node table as stgat-hrl-launch
+(ros/launcher.node_table, defined once). Loads the launch files as modules; needs neither `launch`
+nor `launch_ros`."""
 import importlib.util
 from pathlib import Path
 
@@ -11,10 +12,10 @@ REPO = Path(__file__).resolve().parents[2]
 LAUNCH_FILE = REPO / "launch" / "graph.launch.py"
 
 
-def _load():
-    spec = importlib.util.spec_from_file_location("graph_launch", LAUNCH_FILE)
+def _load(path=LAUNCH_FILE):
+    spec = importlib.util.spec_from_file_location(path.stem.replace(".", "_"), path)
     mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)   # module level imports only os / tempfile: launch is imported lazily
+    spec.loader.exec_module(mod)   # launch / launch_ros are imported only when the description is built
     return mod
 
 
@@ -52,9 +53,30 @@ def test_launch_file_defaults_are_the_launchers_defaults():
     assert mod.table(**defaults) == lau.table()
 
 
-def test_launch_description_builds_when_launch_is_installed():
+
+
+@pytest.mark.parametrize("node", NODES)
+def test_node_launch_file_starts_that_entry_of_the_graphs_table(tmp_path, node):
+    from stgat_hrl_ros.ros.launcher import graph_table
+
+    one = _load(REPO / "launch" / "node.launch.py")
+    got = one.table(node=node, scenario="fiveway", policy="gat-hrl-mapless", sensor="surround", namespace="/car1")
+    want = [s for s in graph_table("fiveway", namespace="/car1", policy="gat-hrl-mapless", sensor="surround")
+            if s.name == node]
+    assert got == want and len(got) == 1 and got[0].executable == node
+
+
+def test_node_launch_file_refuses_an_unknown_node():
+    one = _load(REPO / "launch" / "node.launch.py")
+    with pytest.raises(ValueError, match="planner_nod.*not one of the graph's"):
+        one.table(node="planner_nod")
+
+
+@pytest.mark.parametrize("name", ["graph.launch.py", "node.launch.py"])
+def test_launch_descriptions_build_when_launch_is_installed(name):
     pytest.importorskip("launch")
     pytest.importorskip("launch_ros")
-    ld = _load().generate_launch_description()
+    mod = _load(REPO / "launch" / name)
+    ld = mod.generate_launch_description()
     names = {a.name for a in ld.entities if type(a).__name__ == "DeclareLaunchArgument"}
-    assert set(_load().ARGUMENTS) <= names
+    assert set(mod.ARGUMENTS) <= names

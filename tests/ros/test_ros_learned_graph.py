@@ -20,8 +20,8 @@ pytestmark = [pytest.mark.slow,
                                  reason="trained gat-hrl weights not present")]
 
 
-def _in_process(scenario, seed, time_limit, sensor, fov_deg=None, controller_weights=None):
-    """(digest, outcome, sim time, steps, StallBreaker releases) of the in-process gat-hrl episode."""
+def _in_process(scenario, seed, time_limit, sensor, fov_deg=None, controller_weights=None, policy="gat-hrl"):
+    """(digest, outcome, sim time, steps, StallBreaker releases) of the in-process episode of a learned policy."""
     from stgat_hrl_ros.drivers.registry import make_driver
     from stgat_hrl_ros.sim import make_env
 
@@ -29,29 +29,33 @@ def _in_process(scenario, seed, time_limit, sensor, fov_deg=None, controller_wei
     kw = {} if fov_deg is None else {"fov_deg": fov_deg}
     if controller_weights is not None:
         kw["controller_weights"] = str(controller_weights)
-    drv = make_driver("gat-hrl", scenario=scenario, sensor=sensor, **kw)
+    drv = make_driver(policy, scenario=scenario, sensor=sensor, **kw)
     return command_digest(env, drv, seed) + (drv.controller.breaker.releases,)
 
 
-def _check_graph_record(rec, seed, fov_deg, ref):
+def _check_graph_record(rec, seed, fov_deg, ref, policy="gat-hrl"):
     digest, outcome, _, steps, _ = ref
-    assert rec["policy"] == "gat-hrl" and rec.get("fov_deg") == fov_deg
+    assert rec["policy"] == policy and rec.get("fov_deg") == fov_deg
     assert rec["graph"]["sync_timeouts"] == 0 and rec["graph"]["nodes"]["controller_node"]["stale_brakes"] == 0
     d = rec["episodes_detail"][0]
     assert (d["outcome"], d["steps"]) == (outcome, steps)
     assert rec["graph"]["command_sha256"][str(seed)] == digest
 
 
-# (scenario, seed, time limit [s], sensor, front camera FOV [deg]): a plain episode, and the same
+# (scenario, seed, time limit [s], sensor, front camera FOV [deg], policy): a plain episode, the same
 # with a 240 deg camera (checked below to change the in-process commands within these 6 s, so the
-# equal digest shows that the graph applied the FOV)
-@pytest.mark.parametrize("scenario,seed,time_limit,sensor,fov_deg", [
-    ("fiveway", 21, 6.0, "front", None),
-    ("fiveway", 21, 6.0, "front", 240.0)])
-def test_gat_hrl_graph_reproduces_the_in_process_episode(tmp_path, scenario, seed, time_limit, sensor, fov_deg):
+# equal digest shows that the graph applied the FOV), the surround rig's own weights and the
+# mapless stack (its planner file and a StallBreaker that reads no map, through controller_node)
+@pytest.mark.parametrize("scenario,seed,time_limit,sensor,fov_deg,policy", [
+    ("fiveway", 21, 6.0, "front", None, "gat-hrl"),
+    ("fiveway", 21, 6.0, "front", 240.0, "gat-hrl"),
+    ("roundabout", 22, 6.0, "surround", None, "gat-hrl"),
+    ("fiveway", 21, 6.0, "front", None, "gat-hrl-mapless")])
+def test_gat_hrl_graph_reproduces_the_in_process_episode(tmp_path, scenario, seed, time_limit, sensor, fov_deg,
+                                                        policy):
     over = tmp_path / "over.yaml"
     over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {time_limit}\n")
-    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", scenario, "--policy", "gat-hrl",
+    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", scenario, "--policy", policy,
            "--episodes", "1", "--seed-start", str(seed), "--json", str(tmp_path / "g.json"), "--sensor", sensor,
            "--params-file", str(over), "--no-camera", "--log-dir", str(tmp_path / "logs")]
     if fov_deg is not None:
@@ -64,10 +68,10 @@ def test_gat_hrl_graph_reproduces_the_in_process_episode(tmp_path, scenario, see
     logs = {f.name: f.read_text()[-2000:] for f in (tmp_path / "logs").glob("*.log")}
     assert p.returncode == 0, (out[-3000:], logs)
     rec = json.loads((tmp_path / "g.json").read_text())
-    ref = _in_process(scenario, seed, time_limit, sensor, fov_deg)
-    _check_graph_record(rec, seed, fov_deg, ref)
+    ref = _in_process(scenario, seed, time_limit, sensor, fov_deg, policy=policy)
+    _check_graph_record(rec, seed, fov_deg, ref, policy)
     if fov_deg is not None:
-        assert ref[0] != _in_process(scenario, seed, time_limit, sensor)[0], \
+        assert ref[0] != _in_process(scenario, seed, time_limit, sensor, policy=policy)[0], \
             "the wider camera changed nothing in this episode: the digest cannot show that the graph applied it"
 
 

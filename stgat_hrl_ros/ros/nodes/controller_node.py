@@ -56,11 +56,15 @@ class ControllerNode(RoutedPipelineNode):
         aeb = declare(self, "wcsac.aeb_time", 0.0, "[s] AEB shield of the WCSAC controller (0 = off)", lo=0.0, hi=10.0)
         stall = declare(self, "wcsac.stall_s", 0.0, "[s] standoff release after this long at rest "
                         "(core.control.shield.StallBreaker; 0 = off; needs wcsac.aeb_time > 0)", lo=0.0, hi=60.0)
+        reads_map = declare(self, "wcsac.breaker_reads_map", True,
+                            "the StallBreaker keeps still before a zone where the ego must yield (reads the "
+                            "route's map); false: the mapless stack (gat-hrl-mapless)")
         if kind == "wcsac":
             from ...core.control.wcsac_controller import WCSACControllerParams
             from ...drivers.learned import load_wcsac_controller
 
-            params = build_stage("wcsac.stall_s", lambda: WCSACControllerParams(aeb_time=aeb, stall_s=stall))
+            params = build_stage("wcsac.stall_s", lambda: WCSACControllerParams(
+                aeb_time=aeb, stall_s=stall, breaker_reads_map=bool(reads_map)))
             self.stage = build_stage("wcsac.weights", lambda: load_wcsac_controller(
                 learned["context"], learned["weights"] or None, learned["scenario"], params))
         else:
