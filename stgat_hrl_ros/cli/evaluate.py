@@ -117,11 +117,19 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_table(args: argparse.Namespace) -> int:
-    from ..evaluation.records import committed_records, format_markdown, format_table, load_record, plot_fov
+    from ..evaluation.records import (
+        committed_records,
+        committed_validations,
+        format_markdown,
+        format_table,
+        load_record,
+        plot_fov,
+    )
 
     try:
         paths = args.record or committed_records()
         recs = [load_record(p) for p in paths]
+        validations = [] if args.record else committed_validations()
     except (OSError, ValueError) as e:
         raise SystemExit(f"stgat-hrl table: {e}")
     print(format_table(recs))
@@ -130,7 +138,8 @@ def run_table(args: argparse.Namespace) -> int:
 
         from ..core.files import atomic_write_bytes
 
-        atomic_write_bytes(args.markdown, format_markdown([(Path(p).name, r) for p, r in zip(paths, recs)]).encode())
+        atomic_write_bytes(args.markdown, format_markdown([(Path(p).name, r) for p, r in zip(paths, recs)],
+                                                          validations).encode())
         print(f"wrote {args.markdown}")
     if args.png:
         plot_fov(recs, args.png)

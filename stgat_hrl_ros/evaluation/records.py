@@ -2,7 +2,7 @@
 the committed records of results/ and the field-of-view plot."""
 from __future__ import annotations
 
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -109,9 +109,31 @@ def is_evaluation_record(rec) -> bool:
     return isinstance(rec, dict) and all(k in rec for k in ("scenario", "policy", "episodes_detail", "success_rate"))
 
 
-def format_markdown(named: List[Tuple[str, Dict]]) -> str:
+def record_weights(rec: Dict) -> str:
+    """Which weight files a record's learned policy drove: the folder of weights/ its planner (or
+    flat policy) came from (`weights/`, `weights/surround/`, `weights/mapless/`), `retrained` for
+    files given on the command line, `-` for a rule-based policy. Records without a `weights` field
+    predate the per-rig lookup: every learned policy then drove the front camera's files."""
+    from pathlib import PurePosixPath
+
+    from ..config import HIERARCHICAL
+
+    if any(rec.get(k) for k in ("planner_weights", "flat_weights")):
+        return "retrained"
+    if rec["policy"] not in HIERARCHICAL + ("flat-sac",):
+        return "-"
+    w = rec.get("weights") or {}
+    part = w.get("planner") or w.get("flat")
+    if not part:
+        return "weights/"
+    parent = str(PurePosixPath(part["path"]).parent)
+    return "weights/" if parent == "." else ("weights/" + parent + "/" if not parent.startswith("/") else "retrained")
+
+
+def format_markdown(named: List[Tuple[str, Dict]], validations: Sequence[Tuple[str, Dict]] = ()) -> str:
     """docs/RESULTS.md: every evaluation record, a table per scenario, generated (never edited by
-    hand) from the records' episodes. named: (file name, record) pairs."""
+    hand) from the records' episodes, then the validation records (model selection) if given.
+    named / validations: (file name, record) pairs."""
     out = ["# Results", "",
            "Generated from the committed records by `stgat-hrl table --markdown docs/RESULTS.md` (a test checks",
            "that this file is current). Rates are recomputed from each record's episodes. **success**: the route",
@@ -120,7 +142,7 @@ def format_markdown(named: List[Tuple[str, Dict]]) -> str:
            "Test seeds start at 100000; `graph` = run through the ROS 2 node graph, else in-process. intent: what",
            "the other vehicles' turn field carried (`signal`: their indicators, the default; `oracle`: their true",
            "route turn), followed by any stress.", ""]
-    cols = ("record", "policy", "sensor", "intent", "memory", "limit", "vehicles", "episodes", "seeds", "success",
+    cols = ("record", "policy", "sensor", "weights", "intent", "memory", "limit", "vehicles", "episodes", "seeds", "success",
             "collision", "timeout", "offroad", "collision-free", "t50", "p95", "run")
     for scen in sorted({r["scenario"] for _, r in named}, key=lambda x: (x != "roundabout", x)):
         rows = [(n, r) for n, r in named if r["scenario"] == scen]
@@ -134,14 +156,36 @@ def format_markdown(named: List[Tuple[str, Dict]]) -> str:
             pol = r["policy"] + (" (retrained files)" if files else "") + (f" ({', '.join(opts)})" if opts else "")
             mem, lim, veh = r.get("memory_s"), r.get("time_limit_s"), r.get("vehicles")
             intent = r.get("intent", "signal") + "".join(f", {k}={v:g}" for k, v in sorted((r.get("stress") or {}).items()))
-            cells = (f"`{name}`", pol, sensor, intent, "-" if mem is None else f"{mem:g} s", "-" if lim is None else f"{lim:g} s",
+            cells = (f"`{name}`", pol, sensor, record_weights(r), intent, "-" if mem is None else f"{mem:g} s", "-" if lim is None else f"{lim:g} s",
                      "default" if veh is None else str(veh), str(r["episodes"]), f"{min(seeds)}–{max(seeds)}",
                      f"{100 * r['success_rate']:.2f} %", f"{100 * r['collision_rate']:.2f} %",
                      f"{100 * r['timeout_rate']:.2f} %", f"{100 * r['offroad_rate']:.2f} %",
                      f"{100 * collision_free_rate(r):.2f} %", _t50(r), _p95(r), "graph" if r.get("graph") else "in-process")
             out.append("| " + " | ".join(cells) + " |")
         out.append("")
+    if validations:
+        from .validation import format_rows
+
+        out += ["## Validation (model selection)", "",
+                "Candidates of one policy on the same validation seeds (50000 and up, never test seeds), rates",
+                "with binomial standard errors; the selected one is the shipped one (`stgat-hrl validate`).", ""]
+        for name, v in validations:
+            out += [f"### `{name}`: {v['policy']}, {v['episodes_per_scenario']} episodes per scenario from seed "
+                    f"{v['seed_start']}", "", format_rows(v), ""]
     return "\n".join(out)
+
+
+def committed_validations(results_dir: str = "results") -> List[Tuple[str, Dict]]:
+    """(file name, record) of every validation record under results_dir/validation, sorted."""
+    import json
+    from pathlib import Path
+
+    out = []
+    for p in sorted(Path(results_dir, "validation").glob("*.json")):
+        rec = json.loads(p.read_text())
+        if rec.get("protocol") == "validation":
+            out.append((p.name, rec))
+    return out
 
 
 def committed_records(results_dir: str = "results") -> list:

@@ -5,14 +5,20 @@ import subprocess
 import sys
 from pathlib import Path
 
-from stgat_hrl_ros.evaluation.records import committed_records, format_markdown, load_record
+from stgat_hrl_ros.evaluation.records import (
+    committed_records,
+    committed_validations,
+    format_markdown,
+    load_record,
+    record_weights,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_results_md_is_generated_from_the_committed_records():
     paths = committed_records(str(ROOT / "results"))
-    want = format_markdown([(Path(p).name, load_record(p)) for p in paths])
+    want = format_markdown([(Path(p).name, load_record(p)) for p in paths], committed_validations(str(ROOT / "results")))
     have = (ROOT / "docs" / "RESULTS.md").read_text()
     assert have == want, "docs/RESULTS.md is stale: run `stgat-hrl table --markdown docs/RESULTS.md`"
     for p in paths:   # every evaluation record has its row
@@ -35,8 +41,9 @@ def test_markdown_rows_carry_the_recomputed_rates(tmp_path):
     row = [ln for ln in md.read_text().splitlines() if ln.startswith("| `eval-x.json`")]
     assert len(row) == 1
     cells = [c.strip() for c in row[0].strip("|").split("|")]
-    # success, collision, timeout, offroad, collision-free, t50, p95
-    assert cells[9:16] == ["50.00 %", "25.00 %", "25.00 %", "0.00 %", "75.00 %", "15.0 s", "19.5 s"]
+    # weights (a rule-based policy: none), success, collision, timeout, offroad, collision-free, t50, p95
+    assert cells[3] == "-"
+    assert cells[10:17] == ["50.00 %", "25.00 %", "25.00 %", "0.00 %", "75.00 %", "15.0 s", "19.5 s"]
     # a record whose rates disagree with its episodes is refused, nothing written
     rec["success_rate"] = 0.75
     p.write_text(json.dumps(rec))
@@ -44,3 +51,14 @@ def test_markdown_rows_carry_the_recomputed_rates(tmp_path):
     r = subprocess.run([sys.executable, "-m", "stgat_hrl_ros", "table", "--record", str(p), "--markdown", str(md)],
                        capture_output=True, text=True, env=env, cwd=tmp_path)
     assert r.returncode != 0 and "success_rate" in r.stderr and not md.exists()
+
+
+def test_record_weights_names_the_files_a_learned_policy_drove():
+    rec = {"policy": "gat-hrl"}
+    assert record_weights(rec) == "weights/"                                  # before the per-rig lookup
+    rec["weights"] = {"planner": {"path": "surround/hrl_planner_stgat_both.pt", "sha256": "x"}}
+    assert record_weights(rec) == "weights/surround/"
+    rec["weights"] = {"planner": {"path": "hrl_planner_stgat_both.pt", "sha256": "x"}}
+    assert record_weights(rec) == "weights/"
+    assert record_weights({"policy": "gat-hrl", "planner_weights": {"path": "runs/x.pt"}}) == "retrained"
+    assert record_weights({"policy": "classical"}) == "-"
