@@ -114,6 +114,10 @@ def ray_loop(run, n_workers: int, address: Optional[str] = None) -> None:
         raise ValueError(f"the checkpoint was written by {len(pos)} rollout workers; resume it with --workers {len(pos)} "
                          "(the seed schedule of each worker depends on the worker count)")
     ray = init_ray(address, num_cpus=None if address else n_workers)
+    cpus = ray.cluster_resources().get("CPU", 0)
+    if cpus < n_workers:     # the actors would wait for CPUs forever
+        raise ValueError(f"the Ray cluster has {cpus:g} CPUs for {n_workers} rollout workers (one each): "
+                         "fewer workers, or a cluster with more CPUs")
     remote = ray.remote(num_cpus=1)(RolloutWorker)
     workers = [remote.remote(run.stage, cfg, run.scen, run.controller_weights, i, n_workers, pos[i], run.obs_dim,
                              run.act_dim) for i in range(n_workers)]
@@ -222,6 +226,10 @@ def bench_train(workers: List[int], steps: int = 2000, config: str = "controller
             man = train("controller", "both", steps, str(Path(out_dir or tmp) / f"workers{w}"), config=config,
                         overrides=over, progress=False, workers=w, ray_address=ray_address)
             rows.append(dict(man["rollouts"], workers=w))
+            if w and not ray_address:       # the next count gets its own local cluster of that many CPUs
+                import ray
+
+                ray.shutdown()
     base = next((r for r in rows if r["workers"] == 0), None)
     for r in rows:
         r["frames_ratio_to_local"] = (r["frames_per_s"] / base["frames_per_s"]

@@ -50,6 +50,10 @@ def test_ray_workers_train_resume_and_stay_on_the_machine(tmp_path, tx_packets):
         with pytest.raises(ValueError, match="--workers 2"):
             train("controller", "both", 400, str(out), resume=True, config="smoke", progress=False, workers=1,
                   overrides=over)
+        # more workers than the running cluster has CPUs: refused, not left waiting for them
+        with pytest.raises(ValueError, match="2 CPUs for 3 rollout workers"):
+            train("controller", "both", 50, str(tmp_path / "c3"), config="smoke", progress=False, workers=3,
+                  overrides=over)
     finally:
         ray.shutdown()
     after = tx_packets()
