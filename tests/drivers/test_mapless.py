@@ -66,8 +66,13 @@ def test_mapless_stack_files_and_fields():
     assert tuple(drv.planner.fields) == MAPLESS_PLANNER_FIELDS
     assert drv.controller.p.breaker_reads_map is False
     assert drv.files.planner_weights == MAPLESS_PLANNER
-    # the controller is the one the planner was trained against
-    assert drv.files.controller_weights.parent == WEIGHTS_DIR
+    # the controller is the one the planner was trained against (its manifest records the sha256)
+    import json
+
+    from stgat_hrl_ros.core.files import sha256_file
+
+    man = json.loads(MAPLESS_PLANNER.with_suffix(".json").read_text())
+    assert sha256_file(drv.files.controller_weights) == man["controller_weights_sha256"]
 
 
 def test_mapless_stack_refuses_a_map_planner():

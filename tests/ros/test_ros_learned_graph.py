@@ -79,16 +79,16 @@ def _braking_controller(tmp_path, scenario):
     """The shipped WCSAC controller with its throttle/brake output pinned to full brake (its
     steering kept): a controller that keeps braking, as the learned one does when it brakes for a
     conflict its plan predicts. A file, so controller_node and the in-process stack load it alike."""
-    import torch
-
+    from stgat_hrl_ros.core.weights import read_weights, save_policy
     from stgat_hrl_ros.drivers.learned import resolve_hrl
 
     src = resolve_hrl(scenario, "stgat").controller_weights
-    blob = torch.load(src, map_location="cpu", weights_only=True)
-    blob["actor"]["head.weight"][1].zero_()      # mean of action 1 (throttle + / brake -): tanh(-20) = -1
-    blob["actor"]["head.bias"][1] = -20.0
+    wf = read_weights(src, "policy", check_manifest=False)          # any format the loader reads
+    actor = {k: v.clone() for k, v in wf.state["actor"].items()}
+    actor["head.weight"][1].zero_()      # mean of action 1 (throttle + / brake -): tanh(-20) = -1
+    actor["head.bias"][1] = -20.0
     path = tmp_path / "braking_controller.pt"
-    torch.save(blob, path)
+    save_policy(path, actor, wf.config["obs_dim"], wf.config["act_dim"], wf.config["hidden"], wf.meta)
     return path
 
 
