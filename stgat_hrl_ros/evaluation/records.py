@@ -67,7 +67,7 @@ def format_table(records: List[Dict]) -> str:
     limit: a time limit given to the evaluation ('-': the scenario's); `no-coll.` is
     collision_free_rate, the paper's definition of success; t50 / p95: median / 95th percentile
     of the successes' sim times."""
-    head = (f"{'scenario':<11}{'policy':<15}{'sensor':<9}{'memory':>7}{'limit':>7}{'episodes':>9}"
+    head = (f"{'scenario':<11}{'policy':<18}{'sensor':<9}{'memory':>7}{'limit':>7}{'episodes':>9}"
             f"{'success':>9}{'collision':>10}{'timeout':>9}{'offroad':>9}{'no-coll.':>10}{'t50':>8}{'p95':>8}")
     rows = [head, "-" * len(head)]
     for r in records:
@@ -75,7 +75,7 @@ def format_table(records: List[Dict]) -> str:
         limit = r.get("time_limit_s")
         pol = r["policy"] + ("*" if any(policy_variant(r)) else "")
         sensor = r.get("sensor", "front") + (f"{r['fov_deg']:g}" if r.get("fov_deg") is not None else "")
-        rows.append(f"{r['scenario']:<11}{pol:<15}{sensor:<9}"
+        rows.append(f"{r['scenario']:<11}{pol:<18}{sensor:<9}"
                     f"{'-' if mem is None else f'{mem:g} s':>7}{'-' if limit is None else f'{limit:g} s':>7}"
                     f"{r['episodes']:>9}"
                     f"{100 * r['success_rate']:>8.2f}%{100 * r['collision_rate']:>9.2f}%{100 * r['timeout_rate']:>8.2f}%"
