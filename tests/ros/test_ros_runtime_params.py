@@ -3,7 +3,7 @@ like start values and refused naming the parameter; the others read-only, the de
 why (params.READ_ONLY_WHY)."""
 import pytest
 
-from ros_helpers import node_cmd, spin_until
+from ros_helpers import node_cmd
 
 pytestmark = pytest.mark.slow      # a bridge process
 
