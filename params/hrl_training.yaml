@@ -148,3 +148,11 @@ configs:
     bc_weight_final: 0.0
     eval_every: 6000
     eval_episodes: 6
+  controller_v2_bc0_long:      # controller_v2_bc0 at a budget that can learn (500k+ RL frames, rollouts on Ray):
+    demo_steps: 8000           # evaluation every 50k frames on 10 validation episodes per scenario
+    bc_updates: 4000
+    critic_warmup_updates: 1000
+    bc_weight: 1.0
+    bc_weight_final: 0.0
+    eval_every: 50000
+    eval_episodes: 10
