@@ -93,9 +93,10 @@ def _run_critic_check(args: argparse.Namespace) -> int:
 
 
 def register_critic(sub) -> None:
+    from stgat_hrl_ros.training import safety_critic
+
     p = sub.add_parser("safety-critic", help="a WCSAC controller's safety critic: predicted vs realised cost, "
-                       "hinge activity", description=__import__("stgat_hrl_ros.training.safety_critic",
-                                                                 fromlist=["x"]).__doc__)
+                       "hinge activity", description=safety_critic.__doc__)
     p.add_argument("--weights", required=True, help="controller .pt written with its critics (stgat-hrl train)")
     p.add_argument("--episodes", type=int, default=20, help="validation episodes per scenario")
     p.add_argument("--seed-start", type=int, default=50000)

@@ -20,6 +20,7 @@ weights/hrl_<stage>_<context>_<scenario>.pt + .json manifest (sha256, config, se
 from __future__ import annotations
 
 import csv
+import io
 import json
 import time
 from pathlib import Path
@@ -370,7 +371,7 @@ class _Run:
         self.agent.save(self.ck / "agent.pt")
         self.buf.save(self.ck / "replay.npz")
         self.demo.save(self.ck / "demo.npz")
-        b = __import__("io").BytesIO()
+        b = io.BytesIO()
         torch.save(torch.get_rng_state(), b)
         atomic_write_bytes(self.ck / "torch_rng.pt", b.getvalue())
         atomic_write_json(self.ck / "state.json", st)

@@ -28,7 +28,7 @@ from typing import Dict, List, Optional
 import numpy as np
 
 ROUND_STEPS = 50      # [frames] per worker and round (default of cfg["round_steps"])
-_ROWS = ("obs", "act", "reward", "cost", "next_obs", "done", "expert")
+_ROWS = ("obs", "act", "reward", "cost", "next_obs", "done", "expert")   # the replay buffer's fields + the BC label
 
 
 class RolloutWorker:
@@ -47,6 +47,7 @@ class RolloutWorker:
         self.torch = torch
         self.env = make_stage_env(stage, cfg, scenarios, controller_weights)
         self.scenarios = tuple(scenarios)
+        self.obs_dim, self.act_dim = int(obs_dim), int(act_dim)
         self.actor = Actor(obs_dim, act_dim, tuple(int(h) for h in cfg["sac"]["hidden"]))
         self.index, self.n, self.k = int(index), int(n), int(position)
         self.seed_base = int(cfg["seed_base"])
@@ -62,25 +63,28 @@ class RolloutWorker:
     def rollout(self, actor_state, n_steps: int, expert_only: bool) -> Dict:
         """Step n_steps frames (the expert's actions, or the actor's samples); the transitions and
         the episodes finished."""
+        from ..core.rl.replay import ReplayBuffer
+        from .loop import store_step
+
         torch = self.torch
         t0 = time.perf_counter()
         if actor_state is not None:
             self.actor.load_state_dict(actor_state)
         if self.obs is None:
             self._reset()
-        rows: Dict[str, List] = {k: [] for k in _ROWS}
+        n_steps = int(n_steps)
+        buf = ReplayBuffer(self.obs_dim, self.act_dim, max(1, n_steps))
+        experts: List[np.ndarray] = []
         episodes = []
-        for _ in range(int(n_steps)):
+        for _ in range(n_steps):
             expert = np.asarray(self.info["expert_action"], np.float32)
             if expert_only:
                 a = expert
             else:
                 with torch.no_grad():
                     a = self.actor.sample(torch.from_numpy(np.asarray(self.obs, np.float32))[None])[0][0].numpy()
-            o2, r, te, tr, info = self.env.step(a)
-            c = float(info.get("cost", 0.0))
-            for k, v in zip(_ROWS, (self.obs, a, r, c, o2, float(te), expert)):
-                rows[k].append(v)
+            o2, r, c, te, tr, info = store_step(self.env, buf, self.obs, a)     # the loops' one transition step
+            experts.append(expert)
             self.ret, self.cost, self.length = self.ret + r, self.cost + c, self.length + 1
             self.obs, self.info = o2, info
             if te or tr:
@@ -89,8 +93,9 @@ class RolloutWorker:
                                  "length": self.length})
                 self.k += 1
                 self._reset()
-        return {"arrays": {k: np.asarray(v, np.float32) for k, v in rows.items()}, "episodes": episodes,
-                "position": self.k, "busy_s": time.perf_counter() - t0}
+        arrays = {k: getattr(buf, k)[:len(buf)] for k in _ROWS[:-1]}
+        arrays["expert"] = np.asarray(experts, np.float32).reshape(len(buf), self.act_dim)
+        return {"arrays": arrays, "episodes": episodes, "position": self.k, "busy_s": time.perf_counter() - t0}
 
     def close(self) -> None:
         self.env.close()
