@@ -22,7 +22,14 @@ for that case and the tests run the graph on both.
   of the data path runs in one thread, in arrival order, with no locks;
 - when several messages are ready at once, runs the callbacks of `late` subscriptions (the
   /clock of every LoopNode) after the others, so a frame's data is not kept waiting;
-- answers the nodes' parameter services every 0.1 s from their own small wait set (`serve`).
+- answers the nodes' services (their parameter services, and a user's) every 0.1 s from their
+  own small wait set (`serve`);
+- serves what a user adds to a node (`node.create_timer`, `node.create_subscription` on a
+  LoopNode of this process): found at that 0.1 s poll, the subscriptions are taken like the
+  frame's (callback with the message, or with message and MessageInfo), the timers join the main
+  wait set, so rcl wakes the loop when one is due (on the node's clock: sim time follows /clock)
+  and its callback runs in this thread between messages. Service clients and actions need an
+  executor's futures: run such a node with executor "rclpy".
 """
 from __future__ import annotations
 
@@ -67,6 +74,8 @@ class DataLoop(EventLoop):
         self._gc: Optional[SignalHandlerGuardCondition] = None
         self._served: List[Node] = []         # nodes whose services this loop answers
         self._service_hook: Optional[_Hook] = None
+        self._timers: List = []               # user timers of the served nodes (in the main wait set)
+        self._with_info = set()               # subscriptions whose callback takes (msg, MessageInfo)
 
     # ---------------------------------------------------------------- registration
     def subscribe(self, node: "LoopNode", msg_class, topic: str, callback: Callable, qos, raw: bool = False):
@@ -81,6 +90,8 @@ class DataLoop(EventLoop):
         several messages are ready at once, this one's callback runs after the others' (the bridge
         publishes /clock right after a frame's data; the frame should not wait for it)."""
         node.loop_subs.add(sub)
+        if getattr(sub, "_callback_type", None) is not None and sub._callback_type.name != "MessageOnly":
+            self._with_info.add(sub)
         entry = (sub, sub.callback, node)
         if late:
             self._late.add(sub)
@@ -96,7 +107,13 @@ class DataLoop(EventLoop):
         if len(keep) != len(self._subs):
             self._subs, self._ws = keep, None
             self._late &= {s for s, _, _ in keep}
+            self._with_info &= {s for s, _, _ in keep}
+        if sub is not None and any(t is sub for t in self._timers):   # a timer (LoopNode.destroy_timer)
+            self._timers, self._ws = [t for t in self._timers if t is not sub], None
         if node is not None:
+            mine = {id(t) for t in getattr(node, "timers", ())}
+            if any(id(t) in mine for t in self._timers):
+                self._timers, self._ws = [t for t in self._timers if id(t) not in mine], None
             self._served = [n for n in self._served if n is not node]
 
     def serve(self, node: Node, period_s: float = SERVICE_PERIOD_S) -> None:
@@ -107,7 +124,22 @@ class DataLoop(EventLoop):
         if node not in self._served:
             self._served.append(node)
         if self._service_hook is None or not self._service_hook.active:
-            self._service_hook = self.every(period_s, self._serve_services)
+            self._service_hook = self.every(period_s, self._serve_nodes)
+
+    def _serve_nodes(self) -> None:
+        self._adopt_user_entities()
+        self._serve_services()
+
+    def _adopt_user_entities(self) -> None:
+        """A user's own subscriptions and timers on the served nodes join this loop (module doc)."""
+        for n in self._served:
+            if isinstance(n, LoopNode):
+                clock_sub = getattr(getattr(n, "_time_source", None), "_clock_sub", None)
+                for sub in n.subscriptions:          # a LoopNode lists only those no loop has taken
+                    self.adopt(n, sub, late=sub is clock_sub)
+        timers = [t for n in self._served for t in n.timers]
+        if len(timers) != len(self._timers) or any(a is not b for a, b in zip(timers, self._timers)):
+            self._timers, self._ws = timers, None
 
     def _serve_services(self) -> None:
         srvs = [srv for n in self._served for srv in n.services]
@@ -136,21 +168,42 @@ class DataLoop(EventLoop):
             got = s.handle.take_message(s.msg_type, s.raw)
         if got is None:
             return 0
-        cb(got[0])
+        if s in self._with_info:
+            cb(*got)
+        else:
+            cb(got[0])
         return 1
+
+    def _fire_timers(self, ws) -> None:
+        ready = ws.get_ready_entities("timer")
+        if not ready:
+            return
+        for t in list(self._timers):
+            if t.handle.pointer in ready:
+                try:
+                    with t.handle:
+                        t.handle.call_timer()
+                except Exception:     # cancelled or destroyed since the wait: nothing to run
+                    continue
+                t.callback()
 
     def _wait_and_take(self, wait: float) -> int:
         if self._ws is None:
             if self._gc is None:
                 self._gc = _SignalGuard(self.context)
-            self._ws = _rclpy.WaitSet(len(self._subs), 1, 0, 0, 0, 0, self.context.handle)
+            self._ws = _rclpy.WaitSet(len(self._subs), 1, len(self._timers), 0, 0, 0, self.context.handle)
         ws = self._ws
         ws.clear_entities()
         subs = self._subs
         for s, _, _ in subs:
             ws.add_subscription(s.handle)
         ws.add_guard_condition(self._gc.handle)
+        timers = self._timers
+        for t in timers:
+            ws.add_timer(t.handle)
         ws.wait(int(wait * 1e9))
+        if timers:
+            self._fire_timers(ws)
         n = 0
         ready = ws.get_ready_entities("subscription")
         if ready:

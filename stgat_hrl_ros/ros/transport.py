@@ -9,8 +9,9 @@ The event loop (`event_loop()`, one per process) is chosen by every node's `exec
   standard way; the same callbacks, in the same thread, in arrival order).
 Both run steady-clock hooks between waits (`every`: Diagnostics' reports and readiness checks, the
 controller's stale-input watchdog), so a node is the same code on either, and both can poll before
-they block (`busy_poll`). A user timer made with `node.create_timer` fires only with "rclpy"; use
-`event_loop().every(period_s, fn, owner=node)`.
+they block (`busy_poll`). A user's own `node.create_timer` / `node.create_subscription` on a node
+run on either loop (the DataLoop serves them, ros/dataloop.py); steady-clock work of the project
+uses `event_loop().every(period_s, fn, owner=node)`.
 
 The local bus (ros/localbus.py) exists only in a container (ros/nodes/container.py calls
 `enable_local_bus()` before it builds the nodes): `publisher` and `subscribe` below then hand a
@@ -247,6 +248,11 @@ class LoopNode(Node):
         sub = getattr(ts, "_clock_sub", None)
         if sub is not None and sub not in self.loop_subs:
             event_loop().adopt(self, sub, late=True)
+
+    def destroy_timer(self, timer) -> bool:
+        if _LOOP is not None:
+            _LOOP.forget(sub=timer)
+        return super().destroy_timer(timer)
 
     def destroy_subscription(self, subscription) -> bool:
         self.loop_subs.discard(subscription)
