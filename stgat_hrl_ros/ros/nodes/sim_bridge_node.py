@@ -48,7 +48,8 @@ from ...config import SCENARIOS, STAGE_NODES
 from ...core.perception.sensor import TRACK_MEMORY_S
 from ...core.types import CMD, EGO
 from ..codecs.control import decode_command
-from ..codecs.frames import encode_ego_transform, encode_sensor_transform
+from ..codecs.frames import (TF_MODES, TF_TOPICS, encode_ego_transform, encode_sensor_transform,
+                             encode_tf_message, resolve_tf_mode, tf_qos)
 from ..codecs.primitives import NS_PER_S, header_ns, seconds_to_ns
 from ..codecs.schema import CodecError, schema, takes_raw
 from ..codecs.sim import (
@@ -172,6 +173,10 @@ class SimBridgeNode(LoopNode):
         self.camera_view = p("camera_view", "ego", "ego: heading-up view around the ego with the sensor's field of "
                              "view and the vehicles it sees (ros/egoview.py); map: env.render()'s top-down map",
                              choices=("ego", "map"), on_set=lambda v: setattr(self, "camera_view", v))
+        self.publish_tf = p("publish_tf", "auto", "also publish the transforms on the standard tf / tf_static "
+                            "(tf2_msgs/TFMessage): auto = where tf2_msgs is installed (a ROS installation; it has no "
+                            "PyPI wheel), always = required (exit 2 without it), never; /sim/tf and /sim/tf_static are always published",
+                            choices=TF_MODES)
         self.results_json = p("results_json", "", "path of the evaluation record ('' = do not write)")
         # the stage nodes' own defaults are the classical stages; params/*.yaml and the launcher set the policy
         self.policy = p("policy", "classical", "policy name recorded in the evaluation record (and the "
@@ -227,7 +232,21 @@ class SimBridgeNode(LoopNode):
         self.pub_camera_info = pub("/sim/camera/info")
         self.pub_tf = pub("/sim/tf")
         self.pub_tf_static = pub("/sim/tf_static")
-        self.pub_tf_static.publish(encode_sensor_transform(NS_PER_S, self._rig().mount_x_m))   # latched
+        sensor_tf = encode_sensor_transform(NS_PER_S, self._rig().mount_x_m)
+        self.pub_tf_static.publish(sensor_tf)   # latched
+        try:
+            self.tf_class = resolve_tf_mode(self.publish_tf)
+        except ValueError as e:
+            raise ParameterError("publish_tf", str(e)) from None
+        self.pub_tf2 = self.pub_tf2_static = None
+        if self.tf_class is not None:     # the standard TF topics, relative (namespaced like the rest)
+            tf, tf_static = TF_TOPICS["/sim/tf"], TF_TOPICS["/sim/tf_static"]
+            self.pub_tf2 = create_publisher(self, tf, self.tf_class, tf_qos(tf))
+            self.pub_tf2_static = create_publisher(self, tf_static, self.tf_class, tf_qos(tf_static))
+            self.pub_tf2_static.publish(encode_tf_message(self.tf_class, sensor_tf))
+        self.get_logger().info("tf: " + ("/tf and /tf_static (tf2_msgs) and " if self.tf_class else "") +
+                               "/sim/tf, /sim/tf_static" + ("" if self.tf_class or self.publish_tf == "never"
+                                                            else " (tf2_msgs not installed)"))
         self._route_xy = None                       # the episode's centreline, for the ego view
         sch = schema("/control/command")
         self.sub_cmd = event_loop().subscribe(self, sch.msg_class(), sch.topic, self._on_command, sch.qos_profile(),
@@ -325,7 +344,10 @@ class SimBridgeNode(LoopNode):
         # within the same frame.
         self.pub_clock.publish(encode_clock(stamp_ns))
         self.pub_odom.publish(encode_odometry(stamp_ns, obs.ego))
-        self.pub_tf.publish(encode_ego_transform(stamp_ns, obs.ego))
+        ego_tf = encode_ego_transform(stamp_ns, obs.ego)
+        self.pub_tf.publish(ego_tf)
+        if self.pub_tf2 is not None:
+            self.pub_tf2.publish(encode_tf_message(self.tf_class, ego_tf))
         self.pub_status.publish(encode_status(stamp_ns, episode, seed, obs.frame, obs.t, None, done,
                                               self.episodes, self.diag.counters["sync_timeouts"]))
         if self.camera_enabled and obs.frame % self.camera_period == 0:
