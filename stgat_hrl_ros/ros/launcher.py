@@ -307,6 +307,7 @@ class GraphLauncher:
                     self.say(f"{n} died (exit {c}); restart {self.restarts[n]}/{self.max_restarts}")
                     self.restart_log.append((n, time.time()))
                     self._start(n, override)
+                    self.say(f"restarted {n} (pid {self.procs[n].pid})")
                 if failed:
                     rc = 1
                     break
