@@ -6,20 +6,34 @@ import time
 from typing import Any, Callable, Dict, Optional, Sequence
 
 from .codecs.primitives import NS_PER_S, header_ns
+from .codecs.schema import CodecError
 from .codecs.sim import RouteMsg, decode_route
 
 
 class FrameSync:
     """Collects the inputs of one frame (keyed by header stamp, integer ns) and fires `on_frame`
     once, when all `names` for that stamp have arrived and `extra_ready(slot)` agrees.
-    Older incomplete frames are dropped (counted) when a newer one fires."""
+    Older incomplete frames are dropped (counted) when a newer one fires.
+
+    Stamps are checked against the node's sim clock (`clock_ns`, None where the node does not run on
+    /clock): an input stamped more than FUTURE_NS ahead of the clock, or more than REWIND_NS behind
+    the last frame while the clock has not gone back with it, raises CodecError ("stamp"; the
+    subscription counts it as a reject). Such a stamp would otherwise hold a pending slot that never
+    completes (and, 64 of them, push every real frame out) or reset the stage mid-episode. A
+    restarted bridge moves /clock back too (it publishes the run clock's start before its first
+    frame), so its frames do rewind the stage."""
 
     REWIND_NS = NS_PER_S  # a stamp this far before the last frame = the clock restarted
+    # a stamp this far ahead of the node's sim clock is refused: an episode's first frame is 1 s
+    # after the last one's /clock (the bridge's base_ns), and a frame's data precedes its /clock
+    FUTURE_NS = 2 * NS_PER_S
 
     def __init__(self, names: Sequence[str], on_frame: Callable[[int, Dict[str, Any]], None],
                  extra_ready: Optional[Callable[[Dict[str, Any]], bool]] = None, max_pending: int = 64,
-                 on_rewind: Optional[Callable[[], None]] = None):
+                 on_rewind: Optional[Callable[[], None]] = None,
+                 clock_ns: Optional[Callable[[], Optional[int]]] = None):
         self.names = tuple(names)
+        self.clock_ns = clock_ns
         self.on_rewind = on_rewind
         self.rewinds = 0
         self.on_frame = on_frame
@@ -33,9 +47,17 @@ class FrameSync:
         self.busy_s = 0.0   # wall time spent in on_frame (decode of the last input not included)
 
     def put(self, name: str, stamp_ns: int, value: Any) -> None:
+        now = self.clock_ns() if self.clock_ns is not None else None
+        if now is not None and stamp_ns > now + self.FUTURE_NS:
+            raise CodecError(name, "stamp", f"stamp {stamp_ns / NS_PER_S:.3f} s is from the future: the clock is "
+                                            f"at {now / NS_PER_S:.3f} s")
         if self.last_fired is not None and stamp_ns <= self.last_fired:
             if stamp_ns >= self.last_fired - self.REWIND_NS:
                 return  # late duplicate of a frame already processed
+            if now is not None and now > self.last_fired - self.REWIND_NS:
+                raise CodecError(name, "stamp", f"stamp {stamp_ns / NS_PER_S:.3f} s is from the past: frame "
+                                                f"{self.last_fired / NS_PER_S:.3f} s was processed and the clock "
+                                                f"({now / NS_PER_S:.3f} s) did not go back")
             # the bridge was restarted (its run clock starts again at 1 s): start over
             self.pending.clear()
             self.arrived_wall.clear()
@@ -88,36 +110,58 @@ class FrameSync:
 
 
 class RouteBook:
-    """The latched route of the current episode (both halves of it: /sim/ego/route + route_info)."""
+    """The latched routes of the episodes (both halves of each: /sim/ego/route + route_info, paired
+    by header stamp). Halves and complete routes are kept by stamp, the latest `keep` arrivals of each, and a
+    frame gets the route of its own episode published at or before it -- so a stray half (an old
+    episode's, a replay, a malformed one with a stale stamp) never displaces the current episode's
+    route, and a restarted bridge's routes (stamps from 1 s again) are found for its frames.
+    `clock_ns` (the node's sim clock, None off /clock): a half stamped more than
+    FrameSync.FUTURE_NS ahead of it is refused (CodecError)."""
 
-    def __init__(self):
-        self.path = None
-        self.info = None
-        self.current: Optional[RouteMsg] = None
+    def __init__(self, keep: int = 8, clock_ns: Optional[Callable[[], Optional[int]]] = None):
+        self.keep = int(keep)
+        self.clock_ns = clock_ns
+        self.paths: Dict[int, Any] = {}
+        self.infos: Dict[int, Any] = {}
+        self.routes: Dict[int, RouteMsg] = {}
 
     def put_path(self, msg) -> Optional[RouteMsg]:
-        self.path = msg
-        return self._combine()
+        return self._put(self.paths, msg, "route")
 
     def put_info(self, msg) -> Optional[RouteMsg]:
-        self.info = msg
-        return self._combine()
+        return self._put(self.infos, msg, "route_info")
 
-    def _combine(self) -> Optional[RouteMsg]:
-        if self.path is None or self.info is None:
-            return None
-        if header_ns(self.path) != header_ns(self.info):
+    def _put(self, halves: Dict[int, Any], msg, name: str) -> Optional[RouteMsg]:
+        s = header_ns(msg)
+        now = self.clock_ns() if self.clock_ns is not None else None
+        if now is not None and s > now + FrameSync.FUTURE_NS:
+            raise CodecError(name, "stamp", f"stamp {s / NS_PER_S:.3f} s is from the future: the clock is at "
+                                            f"{now / NS_PER_S:.3f} s")
+        halves.pop(s, None)
+        halves[s] = msg               # (re)inserted last: the latest arrival
+        _trim(halves, self.keep)
+        if s not in self.paths or s not in self.infos:
             return None  # the other half of this episode's route is on its way
-        rm = decode_route(self.path, self.info)  # may raise CodecError
-        self.current = rm
+        rm = decode_route(self.paths.pop(s), self.infos.pop(s))  # may raise CodecError
+        self.routes.pop(s, None)
+        self.routes[s] = rm
+        _trim(self.routes, self.keep)
         return rm
 
     def for_episode(self, episode: int, stamp_ns: Optional[int] = None) -> Optional[RouteMsg]:
-        """The route of `episode`, published at or before the frame stamp (not a previous run's)."""
-        c = self.current
-        if c is None or c.episode != episode or (stamp_ns is not None and c.stamp_ns > stamp_ns):
-            return None
-        return c
+        """The route of `episode` published at or before the frame stamp (the newest such)."""
+        best = None
+        for s, rm in self.routes.items():
+            if rm.episode == episode and (stamp_ns is None or s <= stamp_ns) and (best is None or s > best[0]):
+                best = (s, rm)
+        return None if best is None else best[1]
+
+
+def _trim(d: Dict[int, Any], keep: int) -> None:
+    """Keep the `keep` latest arrivals (first in, first out: what just arrived is never the one
+    dropped, whatever its stamp -- a restarted bridge's routes have the smallest stamps)."""
+    while len(d) > keep:
+        del d[next(iter(d))]
 
 
 def stale_frame(sync: FrameSync, sim_s: float, wall_s: float, now: Optional[float] = None):

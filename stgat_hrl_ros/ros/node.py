@@ -15,7 +15,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from . import transport
-from .codecs.sim import decode_route_info
+from .codecs.sim import decode_route_info, decode_route_path
 from .diagnostics import Diagnostics, all_matched
 from .framesync import RouteBook, stale_frame
 from .params import ParameterError, declare
@@ -79,6 +79,14 @@ class PipelineNode(LoopNode):
     def warn_keys(self) -> Sequence[str]:
         return ()
 
+    def sim_clock_ns(self) -> Optional[int]:
+        """The node's clock [ns] while it follows /clock (use_sim_time) and has received one, else
+        None: what FrameSync checks input stamps against."""
+        c = self.get_clock()
+        if not getattr(c, "ros_time_is_active", False):
+            return None
+        return c.now().nanoseconds or None
+
     # ---- helpers ---------------------------------------------------------------------------
     def publisher(self, topic: str, data: bool = True):
         pub = transport.publisher(self, topic, data)
@@ -86,10 +94,11 @@ class PipelineNode(LoopNode):
             self._data_pubs.append(pub)
         return pub
 
-    def subscribe(self, topic: str, decode: Callable[[Any], Any], on_value: Callable[[int, Any], None]):
-        """Subscribe with the schema's type and QoS; decode; on_value(stamp_ns, value); count
-        rejects; never raise (transport.subscribe)."""
-        sub = transport.subscribe(self, topic, decode, on_value, self.diag.reject)
+    def subscribe(self, topic: str, decode: Callable[[Any], Any], on_value: Callable[[int, Any], None],
+                  depth: Optional[int] = None):
+        """Subscribe with the schema's type and QoS (a deeper reader history: depth); decode;
+        on_value(stamp_ns, value); count rejects; never raise (transport.subscribe)."""
+        sub = transport.subscribe(self, topic, decode, on_value, self.diag.reject, depth=depth)
         self._data_subs.append(sub)
         return sub
 
@@ -110,15 +119,23 @@ def checked(decode: Callable[[Any], Any]) -> Callable[[Any], Any]:
     return run
 
 
+ROUTE_READER_DEPTH = 16
+
+
 class RoutedPipelineNode(PipelineNode):
     """A stage node that also needs the episode's route (planner, controller): the latched
     /sim/ego/route + /sim/ego/route_info pair, kept per episode in a RouteBook."""
 
     def subscribe_routes(self) -> None:
-        self.routes = RouteBook()
-        self.subscribe("/sim/ego/route", lambda m: m, lambda s, m: self._route(self.routes.put_path(m)))
+        self.routes = RouteBook(clock_ns=self.sim_clock_ns)
+        # the route is latched with depth 1 (a late joiner gets the current one); this reader keeps
+        # ROUTE_READER_DEPTH, so another writer's burst on the topic cannot overwrite the
+        # bridge's route before this node takes it (the bridge also sends it again when a node
+        # reports missing inputs)
+        self.subscribe("/sim/ego/route", checked(decode_route_path), lambda s, m: self._route(self.routes.put_path(m)),
+                       depth=ROUTE_READER_DEPTH)
         self.subscribe("/sim/ego/route_info", checked(decode_route_info),
-                       lambda s, m: self._route(self.routes.put_info(m)))
+                       lambda s, m: self._route(self.routes.put_info(m)), depth=ROUTE_READER_DEPTH)
 
     def _route_for(self, ego):
         return self.routes.for_episode(ego.episode, ego.stamp_ns)

@@ -334,8 +334,9 @@ def publisher(node: Node, topic: str, data: bool = True):
 
 
 def subscribe(node: LoopNode, topic: str, decode: Callable[[Any], Any], on_value: Callable[[int, Any], None],
-              on_reject: Callable[[str, Exception], None]):
-    """Subscribe with the schema's type and QoS on the process's event loop; decode;
+              on_reject: Callable[[str, Exception], None], depth: Optional[int] = None):
+    """Subscribe with the schema's type and QoS (depth: a deeper reader history than the schema's,
+    which is the writer's too) on the process's event loop; decode;
     on_value(stamp_ns, value); a CodecError goes to on_reject(topic, error), never raised. A
     records topic is taken as serialized bytes (codecs.cdr). In a container a topic published in
     the process arrives as the publishing stage's value (no decode), and a topic from outside (the
@@ -343,6 +344,9 @@ def subscribe(node: LoopNode, topic: str, decode: Callable[[Any], Any], on_value
     sch = schema(topic)
     raw = takes_raw(sch)
     bus = _BUS
+    qos = sch.qos_profile()
+    if depth is not None:
+        qos.depth = max(qos.depth, int(depth))
 
     def cb(msg):
         try:
@@ -362,13 +366,13 @@ def subscribe(node: LoopNode, topic: str, decode: Callable[[Any], Any], on_value
             on_reject(topic, e)
 
     if bus is None:
-        return event_loop().subscribe(node, sch.msg_class(), topic, cb, sch.qos_profile(), raw=raw)
+        return event_loop().subscribe(node, sch.msg_class(), topic, cb, qos, raw=raw)
     from .localbus import BusSubscription
 
     if not bus.published.get(topic) and topic not in bus.external:
         # one DDS subscription per topic and process, fanned out to the local callbacks
         bus.external[topic] = event_loop().subscribe(
-            node, sch.msg_class(), topic, lambda m, _t=topic: bus.deliver(_t, m), sch.qos_profile(), raw=raw)
+            node, sch.msg_class(), topic, lambda m, _t=topic: bus.deliver(_t, m), qos, raw=raw)
     bus.subs.setdefault(topic, []).append(cb)
     bus.vsubs.setdefault(topic, []).append(vcb)
     return BusSubscription(bus, topic)

@@ -75,7 +75,7 @@ class ControllerNode(RoutedPipelineNode):
         self.pub = self.publisher("/control/command")
         self.sync = FrameSync(("ego", "plan", "latent", "risk"), self.on_frame,
                               extra_ready=lambda slot: self._route_for(slot["ego"]) is not None,
-                              on_rewind=self._rewind)
+                              on_rewind=self._rewind, clock_ns=self.sim_clock_ns)
         self.subscribe_routes()
         self.subscribe("/sim/ego/state", decode_ego_state, self._on_ego)
         self.subscribe("/planning/trajectory/points", PlanCache().decode,

@@ -38,7 +38,7 @@ class PerceptionNode(PipelineNode):
                                                                          memory_s=memory_s))
         self.episode = None
         self.pub = self.publisher("/perception/graph")
-        self.sync = FrameSync(("ego", "objects"), self.on_frame, on_rewind=self._rewind)
+        self.sync = FrameSync(("ego", "objects"), self.on_frame, on_rewind=self._rewind, clock_ns=self.sim_clock_ns)
         self.subscribe("/sim/ego/state", decode_ego_state,
                        lambda s, v: self.sync.put("ego", v.stamp_ns, v))
         self.subscribe("/sim/objects", decode_objects,

@@ -43,7 +43,7 @@ class PlannerNode(RoutedPipelineNode):
         self.pub_path = self.publisher("/planning/trajectory", data=False)
         self.sync = FrameSync(("ego", "latent"), self.on_frame,
                               extra_ready=lambda slot: self._route_for(slot["ego"]) is not None,
-                              on_rewind=self._rewind)
+                              on_rewind=self._rewind, clock_ns=self.sim_clock_ns)
         self.subscribe_routes()
         self.subscribe("/sim/ego/state", decode_ego_state, lambda s, v: self.sync.put("ego", v.stamp_ns, v))
         self.subscribe("/prediction/latent", decode_latent,

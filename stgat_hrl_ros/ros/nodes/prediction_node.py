@@ -9,6 +9,7 @@ import sys
 
 from ..codecs.perception import decode_graph
 from ..codecs.prediction import encode_markers, encode_prediction
+from ..framesync import FrameSync
 from ..node import PipelineNode, run_node
 from ..params import build_stage, declare, weights_file
 
@@ -33,7 +34,17 @@ class PredictionNode(PipelineNode):
         self.pub_traj = self.publisher("/prediction/trajectories")
         self.pub_latent = self.publisher("/prediction/latent")
         self.pub_markers = self.publisher("/prediction/markers", data=False)
-        self.subscribe("/perception/graph", decode_graph, self.on_graph)
+        # one input, so a frame fires as it arrives; the FrameSync is there for its stamp checks (a
+        # graph from the future or the past would reset the stage or publish for a frame that never
+        # comes) and its late-duplicate rule
+        self.sync = FrameSync(("graph",), lambda s, slot: self.on_graph(s, slot["graph"]),
+                              on_rewind=self._rewind, clock_ns=self.sim_clock_ns)
+        self.subscribe("/perception/graph", decode_graph, lambda s, g: self.sync.put("graph", s, g))
+
+    def _rewind(self) -> None:
+        self.last_t = None
+        self.stage.reset()
+        self.get_logger().warning("frame stamps went back (the bridge restarted): stage reset at the next frame")
 
     def on_graph(self, stamp_ns: int, graph) -> None:
         if self.last_t is not None and graph.t <= self.last_t:  # episode-local time restarted: new episode

@@ -37,7 +37,7 @@ class RiskNode(PipelineNode):
         self.pub = self.publisher("/risk/assessment")
         # the graph (its constant-velocity boxes) is only the AEB's: without it, not waited for
         self.sync = FrameSync(("ego", "plan", "pred") + (("graph",) if motion else ()), self.on_frame,
-                              on_rewind=self._rewind)
+                              on_rewind=self._rewind, clock_ns=self.sim_clock_ns)
         self.subscribe("/sim/ego/state", decode_ego_state, lambda s, v: self.sync.put("ego", v.stamp_ns, v))
         self.subscribe("/planning/trajectory/points", PlanCache().decode,
                        lambda s, v: self.sync.put("plan", s, v))

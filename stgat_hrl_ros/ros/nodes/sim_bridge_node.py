@@ -121,6 +121,11 @@ class GraphFault(Exception):
     """The graph did not answer a frame within sync_fault_s: the episode ends with outcome `fault`."""
 
 
+# [s] the route again while no command came for this long (real-time mode, sim time), or when a
+# stage node reports missing inputs on /diagnostics (at most once per this much wall time)
+ROUTE_RESEND_S = 1.0
+
+
 class SimBridgeNode(LoopNode):
     NODE_NAME = "sim_bridge_node"
 
@@ -261,6 +266,7 @@ class SimBridgeNode(LoopNode):
         self.cmd_arrival: Dict[int, float] = {}
         self.latest_cmd: Optional[tuple] = None     # (stamp_ns, cmd, wall time)
         self.published_at: Dict[int, float] = {}
+        self.newest_frame_ns: Optional[int] = None  # stamp of the newest frame published (commands must match)
         self.latencies_ms: List[float] = []
         self.base_ns = NS_PER_S                     # run-clock stamp of the current episode's t = 0
         self.episode, self.seed, self.done = 0, self.seed_start, 0   # the current episode, episodes finished
@@ -279,8 +285,21 @@ class SimBridgeNode(LoopNode):
             self.diag.reject(sch.topic, e)
             return
         s = header_ns(msg)
-        self.commands[s] = cmd
-        self.cmd_arrival[s] = now
+        # only a command for a frame this bridge published in this episode: a stamp from the future
+        # would be applied when that frame comes, one from the past would replace a newer command
+        # (and both would pile up in self.commands)
+        newest = self.newest_frame_ns
+        if newest is None or s > newest:
+            self.diag.reject(sch.topic, CodecError(sch.topic, "stamp", f"stamp {s / NS_PER_S:.3f} s is from the "
+                                                   f"future: the newest frame is {(newest or 0) / NS_PER_S:.3f} s"))
+            return
+        if s < self.base_ns or (self.latest_cmd is not None and s < self.latest_cmd[0]):
+            self.diag.reject(sch.topic, CodecError(sch.topic, "stamp", f"stamp {s / NS_PER_S:.3f} s is from the "
+                                                   f"past: older than this episode or the last command"))
+            return
+        if s == newest:
+            self.commands[s] = cmd
+            self.cmd_arrival[s] = now
         self.latest_cmd = (s, cmd, time.monotonic())
         t_pub = self.published_at.pop(s, None)
         if t_pub is not None:
@@ -292,6 +311,13 @@ class SimBridgeNode(LoopNode):
                 vals = {kv.key: kv.value for kv in st.values}
                 self.peer_ready[st.name] = vals.get("ready") == "1"
                 self.peer_values[st.name] = vals
+                # a stage node waiting for inputs may have lost the latched route: send it again
+                # (at most once per ROUTE_RESEND_S of wall time)
+                if not vals.get("watchdog/inputs", "OK").startswith("OK"):
+                    now = time.monotonic()
+                    if now - getattr(self, "_route_resent_wall", -1e9) >= ROUTE_RESEND_S:
+                        self._route_resent_wall = now
+                        self.republish_route()
 
     # ---------------------------------------------------------------- helpers
     def _spin_for(self, seconds: float) -> None:
@@ -327,15 +353,27 @@ class SimBridgeNode(LoopNode):
         """The episode's latched route pair, stamped with its first frame (self.obs: the reset's)."""
         path, rinfo = encode_route(self.stamp(self.obs), route, episode=self.episode, seed=seed)
         self._route_xy = getattr(route, "centerline", None)
+        self._route_msgs = (path, rinfo)
         self.pub_route.publish(path)
         self.pub_route_info.publish(rinfo)
         self.diag.values.update(episode=str(self.episode), seed=str(seed))
+
+    def republish_route(self) -> None:
+        """The episode's route pair again: a stage node whose reader lost it (its depth-1 history
+        overwritten by another writer's burst; transient local only serves late joiners) would
+        otherwise wait for it to the end of the episode. Nodes that have it pair it again (same
+        stamp, same route)."""
+        msgs = getattr(self, "_route_msgs", None)
+        if msgs is not None:
+            self.pub_route.publish(msgs[0])
+            self.pub_route_info.publish(msgs[1])
 
     def publish_frame(self, stamp_ns: int, obs) -> None:
         episode, seed, done = self.episode, self.seed, self.done
         m_obj = encode_objects(stamp_ns, obs.objects, cdr=True)
         m_state = encode_ego_state(stamp_ns, obs.t, obs.frame, episode, obs.ego, cdr=True)
         self.published_at[stamp_ns] = time.perf_counter()
+        self.newest_frame_ns = stamp_ns
         self.pub_objects.publish(m_obj)
         self.pub_state.publish(m_state)
         # /clock after the two topics the pipeline starts from: every node's loop would otherwise
@@ -396,6 +434,7 @@ class SimBridgeNode(LoopNode):
                 self.get_logger().warning(f"no command for frame stamp {stamp_ns} within "
                                           f"{self.sync_timeout_s} s: frame published again",
                                           throttle_duration_sec=1.0)
+                self.republish_route()
                 self.publish_frame(stamp_ns, obs)
                 deadline = now + self.sync_timeout_s
             event_loop().spin_once(timeout_sec=min(max(deadline - time.monotonic(), 0.0), 0.05))
@@ -414,6 +453,11 @@ class SimBridgeNode(LoopNode):
             if self.base_ns <= s <= stamp_ns:        # a command of this episode, not from the future
                 newest = ((s - self.base_ns) / NS_PER_S, self.latest_cmd[1])
         self.commands.pop(stamp_ns, None)
+        if newest is None or float(obs.t) - newest[0] > ROUTE_RESEND_S:
+            # no command of this episode for a while: a stage node may have lost the route (republish_route)
+            if float(obs.t) - getattr(self, "_route_resent_t", -1e9) >= ROUTE_RESEND_S:
+                self._route_resent_t = float(obs.t)
+                self.republish_route()
         wd = self.watchdog
         before = wd.takeovers
         cmd = wd.filter(float(obs.t), self.dt, newest, obs.ego, obs.objects)
@@ -453,6 +497,11 @@ class SimBridgeNode(LoopNode):
         log = self.get_logger()
         if not self._wait_ready():
             return 1
+        # the run clock's start before the first frame: stage nodes still running from an earlier
+        # bridge see their clock go back first, so they take this run's frames as a restart
+        # (FrameSync refuses an older stamp while the clock has not gone back)
+        self.pub_clock.publish(encode_clock(NS_PER_S))
+        self._spin_for(0.1)
         log.info(f"{self.scenario}: {self.episodes} episode(s) from seed {self.seed_start}, mode {self.mode}")
         driver = self.driver = GraphDriver(self)
         details: List[dict] = []
