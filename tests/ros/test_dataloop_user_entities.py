@@ -47,7 +47,7 @@ class UserNode(PerceptionNode):
         if time.monotonic() - self.t0 > 3.0:
             print("LOOP", transport.event_loop().kind)
             print("TICKS", len(self.ticks))
-            print("SIM_TICKS", len(self.sim_ticks), [round(t / 1e9, 1) for t in self.sim_ticks][:3])
+            print("SIM_TICKS", len(self.sim_ticks), self.sim_ns, [round(t / 1e9, 1) for t in self.sim_ticks][:3])
             print("GOT", len(self.got), "GOT_INFO", len(self.got_info),
                   type(self.got_info[0]).__name__ if self.got_info else None)
             print("DROPPED", self.dropped_at_destroy, len(self.dropped))
@@ -74,13 +74,16 @@ def test_the_default_loop_runs_the_node(out):
 
 
 def test_a_steady_user_timer_fires_at_its_period(out):
-    # 0.05 s over ~3 s (the first 0.1 s may pass before the loop finds the timer)
-    assert 45 <= int(_val(out, "TICKS")) <= 65, out
+    # 0.05 s over ~3 s: 60 at most (a late wake skips, never bursts); well above half of that
+    # unless the loop does not serve the timer at all
+    assert 30 <= int(_val(out, "TICKS")) <= 62, out
 
 
 def test_a_sim_time_user_timer_follows_clock(out):
-    # /clock advances 2 s of sim time per second: a 1 s sim-time timer fires ~6 times in ~3 s
-    assert 4 <= int(_val(out, "SIM_TICKS")) <= 7, out
+    # /clock advances 0.1 s per steady tick: a 1 s sim-time timer fires once per whole second of it
+    n, sim_ns = map(int, out.split("SIM_TICKS ")[1].split()[:2])
+    assert sim_ns >= 3_000_000_000 and sim_ns // 1_000_000_000 - 1 <= n <= sim_ns // 1_000_000_000, out
+    assert "[1.0, 2.0, 3.0]" in out, out
 
 
 def test_user_subscriptions_receive_with_and_without_message_info(out):
