@@ -22,10 +22,7 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
-import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 from typing import Dict, List, Optional
@@ -33,6 +30,7 @@ from typing import Dict, List, Optional
 import numpy as np
 
 from ..config import NODES
+from .launcher import node_pids, start_launcher, use_graph_env
 
 KINDS = ("kill", "freeze")
 BRAKE_DV = 0.2           # [m/s] speed drop over one frame counted as braking (2 m/s^2 at dt 0.1)
@@ -56,22 +54,9 @@ def _launch(scenario: str, policy: str, seed: int, tmp: Path, time_limit_s: floa
     over = tmp / "over.yaml"
     over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {time_limit_s}\n"
                     f"    real_time_factor: {rtf}\n    diagnostics_period_s: 0.5\n")
-    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", scenario, "--policy", policy,
-           "--episodes", "1", "--seed-start", str(seed), "--json", str(tmp / "out.json"), "--params-file", str(over),
-           "--no-camera", "--mode", "real_time", "--log-dir", str(tmp / "logs")]
-    p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    lines: List[str] = []
-    threading.Thread(target=lambda: lines.extend(iter(p.stdout.readline, "")), daemon=True).start()
-    return p, lines
-
-
-def _pids(lines) -> Dict[str, int]:
-    import re
-
-    for ln in list(lines):
-        if "started " in ln:
-            return {n: int(pid) for n, pid in re.findall(r"(\w+_node) \(pid (\d+)\)", ln)}
-    return {}
+    return start_launcher(["--scenario", scenario, "--policy", policy, "--episodes", "1", "--seed-start", str(seed),
+                           "--json", str(tmp / "out.json"), "--params-file", str(over), "--no-camera",
+                           "--mode", "real_time", "--log-dir", str(tmp / "logs")])
 
 
 class _Observer:
@@ -117,7 +102,7 @@ def run_one(node, scenario: str, policy: str, seed: int, fault: Optional[Dict], 
             while p.poll() is None and time.monotonic() < t_end:
                 obs.spin(0.02)
                 if fault and injected is None and obs.states and obs.states[-1][1] >= fault["t_fault"]:
-                    pid = _pids(lines).get(fault["node"])
+                    pid = node_pids(lines).get(fault["node"])
                     if pid is None:
                         continue
                     injected = {"wall": time.time(), "t": obs.states[-1][1], "speed": obs.states[-1][2],
@@ -215,10 +200,7 @@ def bench_faults(scenario: str, policy: str, episodes: int, seed_start: int, tim
                  t_min: float = 3.0, t_max: float = 10.0, rtf: float = 1.0, log=print) -> Dict:
     import rclpy
 
-    from .launcher import graph_env
-
-    os.environ.update({k: v for k, v in graph_env().items() if k in ("ROS_DOMAIN_ID",
-                                                                    "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    use_graph_env()
     faults = plan(episodes, seed_start, t_min, t_max)
     rclpy.init()
     node = rclpy.create_node(f"bench_faults_{os.getpid()}")

@@ -10,6 +10,16 @@ from .codecs.schema import CodecError
 from .codecs.sim import RouteMsg, decode_route
 
 
+def check_not_future(name: str, stamp_ns: int, clock_ns: Optional[Callable[[], Optional[int]]]) -> Optional[int]:
+    """The node's sim clock now [ns] (None off /clock); CodecError if `stamp_ns` is more than
+    FrameSync.FUTURE_NS ahead of it."""
+    now = clock_ns() if clock_ns is not None else None
+    if now is not None and stamp_ns > now + FrameSync.FUTURE_NS:
+        raise CodecError(name, "stamp", f"stamp {stamp_ns / NS_PER_S:.3f} s is from the future: the clock is "
+                                        f"at {now / NS_PER_S:.3f} s")
+    return now
+
+
 class FrameSync:
     """Collects the inputs of one frame (keyed by header stamp, integer ns) and fires `on_frame`
     once, when all `names` for that stamp have arrived and `extra_ready(slot)` agrees.
@@ -47,10 +57,7 @@ class FrameSync:
         self.busy_s = 0.0   # wall time spent in on_frame (decode of the last input not included)
 
     def put(self, name: str, stamp_ns: int, value: Any) -> None:
-        now = self.clock_ns() if self.clock_ns is not None else None
-        if now is not None and stamp_ns > now + self.FUTURE_NS:
-            raise CodecError(name, "stamp", f"stamp {stamp_ns / NS_PER_S:.3f} s is from the future: the clock is "
-                                            f"at {now / NS_PER_S:.3f} s")
+        now = check_not_future(name, stamp_ns, self.clock_ns)
         if self.last_fired is not None and stamp_ns <= self.last_fired:
             if stamp_ns >= self.last_fired - self.REWIND_NS:
                 return  # late duplicate of a frame already processed
@@ -133,10 +140,7 @@ class RouteBook:
 
     def _put(self, halves: Dict[int, Any], msg, name: str) -> Optional[RouteMsg]:
         s = header_ns(msg)
-        now = self.clock_ns() if self.clock_ns is not None else None
-        if now is not None and s > now + FrameSync.FUTURE_NS:
-            raise CodecError(name, "stamp", f"stamp {s / NS_PER_S:.3f} s is from the future: the clock is at "
-                                            f"{now / NS_PER_S:.3f} s")
+        check_not_future(name, s, self.clock_ns)
         halves.pop(s, None)
         halves[s] = msg               # (re)inserted last: the latest arrival
         _trim(halves, self.keep)
@@ -150,11 +154,8 @@ class RouteBook:
 
     def for_episode(self, episode: int, stamp_ns: Optional[int] = None) -> Optional[RouteMsg]:
         """The route of `episode` published at or before the frame stamp (the newest such)."""
-        best = None
-        for s, rm in self.routes.items():
-            if rm.episode == episode and (stamp_ns is None or s <= stamp_ns) and (best is None or s > best[0]):
-                best = (s, rm)
-        return None if best is None else best[1]
+        mine = [s for s, rm in self.routes.items() if rm.episode == episode and (stamp_ns is None or s <= stamp_ns)]
+        return self.routes[max(mine)] if mine else None
 
 
 def _trim(d: Dict[int, Any], keep: int) -> None:

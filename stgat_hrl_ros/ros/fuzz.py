@@ -36,17 +36,15 @@ import copy
 import json
 import math
 import os
-import subprocess
-import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 from typing import Dict, List, Optional
 
 import numpy as np
 
-from .soak import cpu_s, node_pids, rss_mb
+from .launcher import node_pids, start_launcher, stop_process, use_graph_env
+from .soak import cpu_s, rss_mb
 
 KINDS = ("nan", "size", "empty", "frame", "layout", "future", "past")
 VARIANTS = 8     # broken copies made per kind and topic (which float is NaN, which field renamed)
@@ -138,11 +136,9 @@ class _Watcher:
         self.frames = 0
         self.diag: Dict[str, Dict[str, str]] = {}
         self._header_ns = header_ns
-        self.subs = []
         for t in FUZZ_TOPICS:
             s = codec.schema(t)
-            self.subs.append(node.create_subscription(s.msg_class(), t, lambda m, _t=t: self._on(_t, m),
-                                                      s.qos_profile()))
+            node.create_subscription(s.msg_class(), t, lambda m, _t=t: self._on(_t, m), s.qos_profile())
         d = codec.schema("/diagnostics")
         node.create_subscription(d.msg_class(), d.topic, self._on_diag, d.qos_profile())
 
@@ -209,10 +205,8 @@ def bench_fuzz(scenario: str, policy: str, per_topic: int, episodes: int, seed_s
     import rclpy
 
     from . import codecs as codec
-    from .launcher import graph_env, stop_process
 
-    os.environ.update({k: v for k, v in graph_env().items() if k in ("ROS_DOMAIN_ID",
-                                                                    "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    use_graph_env()
     rclpy.init()
     node = rclpy.create_node(f"bench_fuzz_{os.getpid()}")
     watcher = _Watcher(node)
@@ -229,12 +223,9 @@ def bench_fuzz(scenario: str, policy: str, per_topic: int, episodes: int, seed_s
         if time_limit_s:
             lines_yaml += f"    time_limit_s: {time_limit_s}\n"
         over.write_text(lines_yaml)
-        cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", scenario, "--policy", policy,
-               "--episodes", str(episodes), "--seed-start", str(seed_start), "--json", str(tmp / "out.json"),
-               "--params-file", str(over), "--no-camera", "--log-dir", log_dir or str(tmp / "logs")]
-        p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        lines: List[str] = []
-        threading.Thread(target=lambda: lines.extend(iter(p.stdout.readline, "")), daemon=True).start()
+        p, lines = start_launcher(["--scenario", scenario, "--policy", policy, "--episodes", str(episodes),
+                                   "--seed-start", str(seed_start), "--json", str(tmp / "out.json"),
+                                   "--params-file", str(over), "--no-camera", "--log-dir", log_dir or str(tmp / "logs")])
         try:
             end = time.monotonic() + 240
             while p.poll() is None and time.monotonic() < end and (len(watcher.base) < len(topics)

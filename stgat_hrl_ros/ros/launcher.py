@@ -56,6 +56,36 @@ def graph_env(base: Optional[Dict[str, str]] = None) -> Dict[str, str]:
     return env
 
 
+def use_graph_env() -> None:
+    """This process's ROS_DOMAIN_ID and discovery range as graph_env() gives them, so an observer
+    node made here (a benchmark's) sees the graph that start_launcher() starts."""
+    os.environ.update({k: v for k, v in graph_env().items() if k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+
+
+def start_launcher(args: Sequence[str]) -> Tuple[subprocess.Popen, List[str]]:
+    """`stgat-hrl-launch ARGS` as a child in its own session (stop it with stop_process), its output
+    collected line by line by a reader thread: (process, the list of lines so far)."""
+    import threading
+
+    p = subprocess.Popen([sys.executable, "-m", "stgat_hrl_ros.ros.launcher", *args], start_new_session=True,
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: List[str] = []
+    threading.Thread(target=lambda: lines.extend(iter(p.stdout.readline, "")), daemon=True).start()
+    return p, lines
+
+
+def node_pids(lines: Sequence[str]) -> Dict[str, int]:
+    """{node: pid} from a launcher's output: its "started ..." line, then any restart's
+    "restarted <node> (pid N)" line."""
+    import re
+
+    pids: Dict[str, int] = {}
+    for ln in list(lines):
+        if "started " in ln or "restarted " in ln:
+            pids.update({n: int(p) for n, p in re.findall(r"(\w+_node|\w+_container) \(pid (\d+)\)", ln)})
+    return pids
+
+
 def stop_process(proc: subprocess.Popen, timeout: float = 5.0) -> Optional[int]:
     """SIGINT to the process group, SIGKILL after `timeout`. Returns the exit code."""
     if proc.poll() is not None:

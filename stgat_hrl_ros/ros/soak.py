@@ -22,12 +22,9 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import signal
 import subprocess
-import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 from typing import Dict, List, Optional
@@ -57,16 +54,6 @@ def cpu_s(pid: int) -> Optional[float]:
         return (int(parts[11]) + int(parts[12])) / os.sysconf("SC_CLK_TCK")
     except (FileNotFoundError, ProcessLookupError, PermissionError, IndexError):
         return None
-
-
-def node_pids(lines: List[str]) -> Dict[str, int]:
-    """{node: pid} from the launcher's output: its "started ..." line, then any restart's
-    "restarted <node> (pid N)" lines."""
-    pids: Dict[str, int] = {}
-    for ln in list(lines):
-        if "started " in ln or "restarted " in ln:
-            pids.update({n: int(p) for n, p in re.findall(r"(\w+_node|\w+_container) \(pid (\d+)\)", ln)})
-    return pids
 
 
 class _Observer:
@@ -150,10 +137,9 @@ def bench_soak(scenario: str, policy: str, minutes: float, seed_start: int = 900
                rtf: float = 1.0, growth_from: int = 5, log=print, extra_args: Optional[List[str]] = None) -> Dict:
     import rclpy
 
-    from .launcher import graph_env, stop_process
+    from .launcher import node_pids, start_launcher, stop_process, use_graph_env
 
-    os.environ.update({k: v for k, v in graph_env().items() if k in ("ROS_DOMAIN_ID",
-                                                                    "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    use_graph_env()
     frame_ms = 100.0 / rtf
     rclpy.init()
     node = rclpy.create_node(f"bench_soak_{os.getpid()}")
@@ -164,12 +150,10 @@ def bench_soak(scenario: str, policy: str, minutes: float, seed_start: int = 900
         tmp = Path(tmpd)
         over = tmp / "over.yaml"
         over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    real_time_factor: {rtf}\n")
-        cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", scenario, "--policy", policy,
-               "--episodes", "100000", "--seed-start", str(seed_start), "--json", str(tmp / "out.json"),
-               "--params-file", str(over), "--mode", "real_time", "--log-dir", str(tmp / "logs"), *(extra_args or [])]
-        p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        lines: List[str] = []
-        threading.Thread(target=lambda: lines.extend(iter(p.stdout.readline, "")), daemon=True).start()
+        p, lines = start_launcher(["--scenario", scenario, "--policy", policy, "--episodes", "100000",
+                                   "--seed-start", str(seed_start), "--json", str(tmp / "out.json"),
+                                   "--params-file", str(over), "--mode", "real_time", "--log-dir", str(tmp / "logs"),
+                                   *(extra_args or [])])
         try:
             while p.poll() is None and not obs.state_at:       # start-up: until the first frame
                 rclpy.spin_once(node, timeout_sec=0.05)

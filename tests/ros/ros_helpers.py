@@ -58,25 +58,18 @@ def launch_lines(tmp_path, over_yaml: str, *args: str):
     """`stgat-hrl-launch --scenario fiveway --policy classical --no-camera` (own session, node logs
     in tmp_path/logs) with `over_yaml` as an extra parameter file and the extra `args`; returns
     (process, the list its output lines are collected in, by a reader thread)."""
-    import subprocess
-    import threading
+    from stgat_hrl_ros.ros.launcher import start_launcher
 
     over = tmp_path / "over.yaml"
     over.write_text(over_yaml)
-    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", "fiveway", "--policy", "classical",
-           "--json", str(tmp_path / "out.json"), "--params-file", str(over), "--no-camera",
-           "--log-dir", str(tmp_path / "logs"), *args]
-    p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    lines = []
-    threading.Thread(target=lambda: lines.extend(iter(p.stdout.readline, "")), daemon=True).start()
-    return p, lines
+    return start_launcher(["--scenario", "fiveway", "--policy", "classical", "--json", str(tmp_path / "out.json"),
+                           "--params-file", str(over), "--no-camera", "--log-dir", str(tmp_path / "logs"), *args])
 
 
 def started_pids(lines):
-    """{node: pid} from the launcher's 'started ...' line ({} before it)."""
-    import re
+    """{node: pid} from the launcher's output ({} before its 'started' line)."""
+    from stgat_hrl_ros.ros.launcher import node_pids
 
-    for ln in lines:
-        if "started " in ln:
-            return {n: int(pid) for n, pid in re.findall(r"(\w+_node) \(pid (\d+)\)", ln)}
-    return {}
+    return node_pids(lines)
+
+

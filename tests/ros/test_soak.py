@@ -1,4 +1,4 @@
-"""ros/soak.py: /proc readings, the launcher's pid lines, per-minute rows (a missing command is a
+"""ros/soak.py: /proc readings, the launcher's pid lines (launcher.node_pids, which the benchmarks read), per-minute rows (a missing command is a
 deadline miss), the summary's RSS growth; and a short real soak of the graph."""
 import os
 
@@ -13,11 +13,13 @@ def test_proc_readings_of_this_process_and_of_a_gone_one():
     assert soak.rss_mb(2 ** 22 + 12345) is None and soak.cpu_s(2 ** 22 + 12345) is None
 
 
-def test_node_pids_follow_restarts():
+def test_launcher_node_pids_follow_restarts():
+    from stgat_hrl_ros.ros.launcher import node_pids
+
     lines = ["[stgat-hrl-launch] started perception_node (pid 10), sim_bridge_node (pid 11)\n",
              "[stgat-hrl-launch] perception_node died (exit -9); restart 1/3\n",
              "[stgat-hrl-launch] restarted perception_node (pid 12)\n"]
-    assert soak.node_pids(lines) == {"perception_node": 12, "sim_bridge_node": 11}
+    assert node_pids(lines) == {"perception_node": 12, "sim_bridge_node": 11}
 
 
 def test_minute_row_counts_late_and_missing_commands():

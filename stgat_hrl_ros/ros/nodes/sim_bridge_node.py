@@ -38,6 +38,7 @@ record as `stgat-hrl evaluate` (evaluation.records.summarise, run_conditions) at
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 from typing import Dict, List, Optional
@@ -121,8 +122,9 @@ class GraphFault(Exception):
     """The graph did not answer a frame within sync_fault_s: the episode ends with outcome `fault`."""
 
 
-# [s] the route again while no command came for this long (real-time mode, sim time), or when a
-# stage node reports missing inputs on /diagnostics (at most once per this much wall time)
+# [s] the route again while no command came for this long (real-time mode, sim time), after a
+# synchronous frame timeout, or when a stage node reports missing inputs; at most once per this
+# much wall time
 ROUTE_RESEND_S = 1.0
 
 
@@ -253,6 +255,8 @@ class SimBridgeNode(LoopNode):
                                "/sim/tf, /sim/tf_static" + ("" if self.tf_class or self.publish_tf == "never"
                                                             else " (tf2_msgs not installed)"))
         self._route_xy = None                       # the episode's centreline, for the ego view
+        self._route_msgs = None                     # the episode's route pair (republish_route)
+        self._route_resent = -math.inf              # [s monotonic] when republish_route last sent it
         sch = schema("/control/command")
         self.sub_cmd = event_loop().subscribe(self, sch.msg_class(), sch.topic, self._on_command, sch.qos_profile(),
                                               raw=takes_raw(sch))
@@ -263,7 +267,6 @@ class SimBridgeNode(LoopNode):
         self.diag.set_ready_fn(lambda: all_matched([self.sub_cmd], [self.pub_state, self.pub_objects]))
 
         self.commands: Dict[int, np.ndarray] = {}
-        self.cmd_arrival: Dict[int, float] = {}
         self.latest_cmd: Optional[tuple] = None     # (stamp_ns, cmd, wall time)
         self.published_at: Dict[int, float] = {}
         self.newest_frame_ns: Optional[int] = None  # stamp of the newest frame published (commands must match)
@@ -299,7 +302,6 @@ class SimBridgeNode(LoopNode):
             return
         if s == newest:
             self.commands[s] = cmd
-            self.cmd_arrival[s] = now
         self.latest_cmd = (s, cmd, time.monotonic())
         t_pub = self.published_at.pop(s, None)
         if t_pub is not None:
@@ -311,13 +313,9 @@ class SimBridgeNode(LoopNode):
                 vals = {kv.key: kv.value for kv in st.values}
                 self.peer_ready[st.name] = vals.get("ready") == "1"
                 self.peer_values[st.name] = vals
-                # a stage node waiting for inputs may have lost the latched route: send it again
-                # (at most once per ROUTE_RESEND_S of wall time)
+                # a stage node waiting for inputs may have lost the latched route
                 if not vals.get("watchdog/inputs", "OK").startswith("OK"):
-                    now = time.monotonic()
-                    if now - getattr(self, "_route_resent_wall", -1e9) >= ROUTE_RESEND_S:
-                        self._route_resent_wall = now
-                        self.republish_route()
+                    self.republish_route()
 
     # ---------------------------------------------------------------- helpers
     def _spin_for(self, seconds: float) -> None:
@@ -359,14 +357,16 @@ class SimBridgeNode(LoopNode):
         self.diag.values.update(episode=str(self.episode), seed=str(seed))
 
     def republish_route(self) -> None:
-        """The episode's route pair again: a stage node whose reader lost it (its depth-1 history
-        overwritten by another writer's burst; transient local only serves late joiners) would
-        otherwise wait for it to the end of the episode. Nodes that have it pair it again (same
-        stamp, same route)."""
-        msgs = getattr(self, "_route_msgs", None)
-        if msgs is not None:
-            self.pub_route.publish(msgs[0])
-            self.pub_route_info.publish(msgs[1])
+        """The episode's route pair again, at most once per ROUTE_RESEND_S of wall time: a stage
+        node whose reader lost it (its history overwritten by another writer's burst; transient
+        local only serves late joiners) would otherwise wait for it to the end of the episode.
+        Nodes that have it pair it again (same stamp, same route)."""
+        now = time.monotonic()
+        if self._route_msgs is None or now - self._route_resent < ROUTE_RESEND_S:
+            return
+        self._route_resent = now
+        self.pub_route.publish(self._route_msgs[0])
+        self.pub_route_info.publish(self._route_msgs[1])
 
     def publish_frame(self, stamp_ns: int, obs) -> None:
         episode, seed, done = self.episode, self.seed, self.done
@@ -453,11 +453,8 @@ class SimBridgeNode(LoopNode):
             if self.base_ns <= s <= stamp_ns:        # a command of this episode, not from the future
                 newest = ((s - self.base_ns) / NS_PER_S, self.latest_cmd[1])
         self.commands.pop(stamp_ns, None)
-        if newest is None or float(obs.t) - newest[0] > ROUTE_RESEND_S:
-            # no command of this episode for a while: a stage node may have lost the route (republish_route)
-            if float(obs.t) - getattr(self, "_route_resent_t", -1e9) >= ROUTE_RESEND_S:
-                self._route_resent_t = float(obs.t)
-                self.republish_route()
+        if float(obs.t) - (newest[0] if newest is not None else 0.0) > ROUTE_RESEND_S:
+            self.republish_route()     # no command since the episode start or for a while: route lost?
         wd = self.watchdog
         before = wd.takeovers
         cmd = wd.filter(float(obs.t), self.dt, newest, obs.ego, obs.objects)
