@@ -22,6 +22,7 @@ def register(sub) -> None:
     p.add_argument("--seed-start", type=int, default=VALIDATION_SEED_START)
     p.add_argument("--scenario", action="append", choices=SCENARIOS, help="default: both")
     p.add_argument("--sensor", choices=("front", "surround"), default="front")
+    p.add_argument("--vehicles", type=int, help="concurrent background vehicles (default: the scenario's density)")
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--json", required=True, help="output path (written atomically)")
     p.add_argument("--resume", action="store_true",
@@ -41,7 +42,8 @@ def run(args: argparse.Namespace) -> int:
         previous = json.loads(Path(args.json).read_text()) if args.resume and Path(args.json).is_file() else None
         rec = validate(args.policy, args.candidate, episodes=args.episodes, seed_start=args.seed_start,
                        scenarios=args.scenario or SCENARIOS, workers=args.workers, progress=not args.no_progress,
-                       previous=previous, on_candidate=lambda r: atomic_write_json(args.json, r), sensor=args.sensor)
+                       previous=previous, on_candidate=lambda r: atomic_write_json(args.json, r), sensor=args.sensor,
+                       **({} if args.vehicles is None else {"vehicles": args.vehicles}))
     except (ValueError, OSError, RuntimeError) as exc:
         raise SystemExit(f"stgat-hrl validate: {exc}")
     atomic_write_json(args.json, rec)

@@ -170,8 +170,10 @@ def format_markdown(named: List[Tuple[str, Dict]], validations: Sequence[Tuple[s
                 "Candidates of one policy on the same validation seeds (50000 and up, never test seeds), rates",
                 "with binomial standard errors; the selected one is the shipped one (`stgat-hrl validate`).", ""]
         for name, v in validations:
+            opts = {k: x for k, x in (v.get("options") or {}).items() if k != "sensor" or x != "front"}
+            cond = "".join(f", {k} {x}" for k, x in sorted(opts.items()))
             out += [f"### `{name}`: {v['policy']}, {v['episodes_per_scenario']} episodes per scenario from seed "
-                    f"{v['seed_start']}", "", format_rows(v), ""]
+                    f"{v['seed_start']}{cond}", "", format_rows(v), ""]
     return "\n".join(out)
 
 

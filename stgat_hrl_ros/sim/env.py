@@ -10,7 +10,7 @@ the screen frame of highway-env (y down) is converted here, once.
 from __future__ import annotations
 
 import math
-from typing import Optional
+from typing import Optional, Sequence, Tuple, Union
 
 import gymnasium as gym
 import numpy as np
@@ -47,12 +47,30 @@ OBJECT_RANGE = 100.0               # [m] objects reported around the ego
 SUCCESS_TOLERANCE = 1.0            # [m] route end reached within this
 
 
+Vehicles = Union[int, Sequence[int], None]   # a count, a [lo, hi] range, None = DEFAULT_VEHICLES
+VEHICLES_STREAM = 0xDE75            # entropy tag of the per-episode density draw (a range of vehicles)
+
+
+def vehicles_range(vehicles) -> Optional[Tuple[int, int]]:
+    """`vehicles` as a density range: (lo, hi) for a pair (each episode draws its count uniformly
+    from lo..hi from its seed, never from the simulator's generator), None for one count or None."""
+    if vehicles is None or isinstance(vehicles, (int, np.integer)):
+        return None
+    try:
+        lo, hi = (int(v) for v in vehicles)
+    except (TypeError, ValueError):
+        raise ValueError(f"vehicles must be a count or a [lo, hi] range, got {vehicles!r}") from None
+    if not 0 <= lo <= hi:
+        raise ValueError(f"vehicles range must have 0 <= lo <= hi, got {vehicles!r}")
+    return lo, hi
+
+
 class ScenarioEnv(AbstractEnv):
     """Roundabout / five-way junction with gap-accepting traffic and a low-level-command ego."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
-    def __init__(self, scenario: str, vehicles: Optional[int] = None, time_limit_s: Optional[float] = None,
+    def __init__(self, scenario: str, vehicles: Vehicles = None, time_limit_s: Optional[float] = None,
                  render_mode: Optional[str] = None, config: Optional[dict] = None, intent: str = DEFAULT_INTENT,
                  signal_distance_m: float = SIGNAL_DISTANCE_M, never_signal_share: float = NEVER_SIGNAL_SHARE,
                  wrong_signal_share: float = WRONG_SIGNAL_SHARE, stress: Optional[dict] = None) -> None:
@@ -66,7 +84,9 @@ class ScenarioEnv(AbstractEnv):
         self.signals = TurnSignals(self.smap, SignalParams.from_kwargs(signal_distance_m, never_signal_share,
                                                                        wrong_signal_share))
         self.stress = check_traffic_levels(stress or {})   # sim/stress.py: {name: level}, {} = none
-        self.vehicles_target = DEFAULT_VEHICLES[scenario] if vehicles is None else int(vehicles)
+        self.vehicles_range = vehicles_range(vehicles)     # (lo, hi): drawn per episode; None: fixed
+        self.vehicles_target = (DEFAULT_VEHICLES[scenario] if vehicles is None else
+                                self.vehicles_range[0] if self.vehicles_range else int(vehicles))
         if self.vehicles_target < 0:
             raise ValueError("vehicles must be >= 0")
         self.time_limit_s = DEFAULT_TIME_LIMIT_S[scenario] if time_limit_s is None else float(time_limit_s)
@@ -121,6 +141,10 @@ class ScenarioEnv(AbstractEnv):
         self._ego_route_idx = ri
         self._s0 = spec.junction_s[0] - EGO_START_BEFORE_JUNCTION
         self._s_end = spec.junction_s[1] + EGO_END_AFTER_JUNCTION
+        if self.vehicles_range is not None:
+            lo, hi = self.vehicles_range
+            self.vehicles_target = int(np.random.default_rng([VEHICLES_STREAM, episode_entropy(seed, rng)])
+                                       .integers(lo, hi + 1))
         road = TrafficRoad(smap, rng, self.vehicles_target, record_history=False,
                            stress=make_traffic_stress(self.stress, episode_entropy(seed, rng)) if self.stress else None)
         xy, h, _, _ = smap.rail_pose(np.array([ri]), np.array([self._s0]))
@@ -291,12 +315,13 @@ class ScenarioEnv(AbstractEnv):
         return self.outcome == "timeout"
 
 
-def make_env(scenario: str, vehicles: Optional[int] = None, time_limit_s: Optional[float] = None,
+def make_env(scenario: str, vehicles: Vehicles = None, time_limit_s: Optional[float] = None,
              render_mode: Optional[str] = None, intent: str = DEFAULT_INTENT,
              signal_distance_m: float = SIGNAL_DISTANCE_M, never_signal_share: float = NEVER_SIGNAL_SHARE,
              wrong_signal_share: float = WRONG_SIGNAL_SHARE, stress: Optional[dict] = None,
              **config) -> ScenarioEnv:
-    """Build a scenario env. `vehicles`: concurrent background vehicles (DEFAULT_VEHICLES).
+    """Build a scenario env. `vehicles`: concurrent background vehicles (DEFAULT_VEHICLES), or a
+    [lo, hi] range drawn per episode from its seed (training over densities).
     `stress`: traffic stresses {name: level} (sim/stress.py; None = none, the default traffic).
 
     What the objects' turn_signal field carries (sim/signals.py): intent="signal" (default) the
