@@ -20,6 +20,7 @@ _MODULES = (
     "stgat_hrl_ros.cli.failure_tools",
     "stgat_hrl_ros.cli.stress_tools",
     "stgat_hrl_ros.cli.fault_tools",
+    "stgat_hrl_ros.cli.parity_tools",
     "stgat_hrl_ros.cli.soak_tools",
     "stgat_hrl_ros.cli.fuzz_tools",
     "stgat_hrl_ros.cli.bag_tools",
