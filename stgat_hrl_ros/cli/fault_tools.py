@@ -1,6 +1,7 @@
 """`stgat-hrl bench faults`: fault injection into the node graph (the library: ros/faults.py).
 
-    stgat-hrl bench faults --scenario fiveway --episodes 12 --policy classical --json results/faults/x.json
+    stgat-hrl bench faults --scenario fiveway --policy classical --faults-per-node 60 --jobs 6 \
+        --json results/faults/fiveway-classical.json
 """
 from __future__ import annotations
 
@@ -10,16 +11,21 @@ from ..config import DEFAULT_POLICY, GRAPH_POLICIES, SCENARIOS
 
 
 def register_bench(bench_sub: argparse._SubParsersAction) -> None:
-    p = bench_sub.add_parser("faults", help="kill / freeze each node of the real-time graph in turn; braking time, "
-                                            "speed rise, outcomes with and without the fault")
+    p = bench_sub.add_parser("faults", help="kill / freeze each node of the real-time graph in turn while it drives; "
+                                            "braking time, speed rise, outcomes with and without the faults")
     p.add_argument("--scenario", default="fiveway", choices=SCENARIOS)
     p.add_argument("--policy", default=DEFAULT_POLICY, choices=GRAPH_POLICIES)
-    p.add_argument("--episodes", type=int, default=12, help="faults (episode i: node i mod 6; kill, then freeze, "
-                                                            "in blocks of 6)")
-    p.add_argument("--seed-start", type=int, default=760_000)
-    p.add_argument("--time-limit-s", type=float, default=20.0, help="[s sim] episode time limit")
-    p.add_argument("--fault-window", type=float, nargs=2, default=(3.0, 10.0), metavar=("T_MIN", "T_MAX"),
-                   help="[s sim] the fault's moment, uniform in this window (seeded per episode)")
+    p.add_argument("--faults-per-node", type=int, default=2, help="faults per node (at least; whole rounds of the "
+                                                                  "12-fault rotation)")
+    p.add_argument("--jobs", type=int, default=1, help="graphs run in parallel, each in its own ROS domain "
+                                                       "(a real-time graph takes about a fifth of a core)")
+    p.add_argument("--seed-start", type=int, default=760_000, help="shard j drives seeds from seed-start + 10000 j")
+    p.add_argument("--time-limit-s", type=float, default=120.0, help="[s sim] episode time limit")
+    p.add_argument("--first-fault", type=float, nargs=2, default=(3.0, 8.0), metavar=("T_MIN", "T_MAX"),
+                   help="[s sim] an episode's first fault, uniform in this window (seeded per episode)")
+    p.add_argument("--fault-gap", type=float, nargs=2, default=(4.0, 8.0), metavar=("G_MIN", "G_MAX"),
+                   help="[s sim] each further fault this long after the graph recovered from the previous one")
+    p.add_argument("--bridge-kills", type=int, default=1, help="single-episode runs whose bridge is killed")
     p.add_argument("--real-time-factor", type=float, default=1.0)
     p.add_argument("--json", required=True, help="write the record here (atomically)")
     p.set_defaults(func=run)
@@ -29,12 +35,20 @@ def run(args) -> int:
     from ..core.files import atomic_write_json
     from ..ros.faults import bench_faults
 
-    rec = bench_faults(args.scenario, args.policy, args.episodes, args.seed_start, args.time_limit_s,
-                       t_min=args.fault_window[0], t_max=args.fault_window[1], rtf=args.real_time_factor)
+    rec = bench_faults(args.scenario, args.policy, args.faults_per_node, args.seed_start, args.time_limit_s,
+                       first=args.first_fault, gap=args.fault_gap, rtf=args.real_time_factor, jobs=args.jobs,
+                       bridge_kills=args.bridge_kills)
     atomic_write_json(args.json, rec)
-    for key, g in sorted(rec["summary"].items()):
-        print(f"{key:28s} faults {g['faults']:3d}  braking max {g['brake_sim_s_max']} s sim / "
-              f"{g['brake_wall_s_max']} s wall  speed rise max {g['speed_rise_max']}  outcomes {g['outcomes']} "
-              f"(without: {g['baseline_outcomes']})  restarts {g['restarts']}  take-overs {g['takeovers']}")
+    s = rec["summary"]
+    for key, g in sorted(s["per_kind"].items()):
+        b, r, gap = g["brake_sim_s"], g["speed_rise"], g["takeover_gap_sim_s"]
+        print(f"{key:28s} faults {g['faults']:3d}  braking max {b['max']} s sim (median {b['median']})  "
+              f"no braking seen {g['no_brake_seen']}  speed rise max {r['max']}  take-over gap max {gap['max']}")
+    print(f"faults per node {s['faults_per_node']}; outcomes without -> with {s['outcome_without_to_with']}")
+    print(f"collisions with the faults where the seed succeeds without: {len(s['collision_with_faults_success_without'])}"
+          f" {s['collision_with_faults_success_without']}")
+    print(f"stage faults: braking max {s['stage_faults_brake_sim_s_max']} s sim, no braking seen "
+          f"{s['stage_faults_no_brake_seen']}; take-over gap max {s['takeover_gap_sim_s_max']} s; speed rise max "
+          f"{s['speed_rise_max']} m/s; bridge kills {[(b['launcher_rc'], b['nodes_left_running']) for b in rec['bridge_kills']]}")
     print(f"wrote {args.json}")
     return 0

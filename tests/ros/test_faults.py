@@ -1,24 +1,110 @@
-"""The fault benchmark's plan and measurement (ros/faults.py) without processes: every node and
-both kinds in turn, seeded moments, braking read off the ego's speed, the summary per node/kind."""
-from stgat_hrl_ros.config import NODES
-from stgat_hrl_ros.ros.faults import _measure, plan, summarise_faults
+"""The fault benchmark's rotation, fault moments, recovery test, measurement and summary
+(ros/faults.py) without processes; tests/ros/test_ros_watchdogs.py kills real nodes."""
+import time
+
+from stgat_hrl_ros.config import BRIDGE_NODE, NODES, STAGE_NODES
+from stgat_hrl_ros.ros import faults
+from stgat_hrl_ros.ros.faults import ROTATION, _measure, fault_times, rotation, summarise_faults
 
 
-def test_plan_covers_every_node_and_kind_seeded():
-    p = plan(12, 100, 3.0, 10.0)
-    assert [(f["node"], f["kind"]) for f in p] == [(n, "kill") for n in NODES] + [(n, "freeze") for n in NODES]
-    assert all(3.0 <= f["t_fault"] <= 10.0 and 1.0 <= f["freeze_s"] <= 3.0 for f in p)
-    assert plan(12, 100, 3.0, 10.0) == p and plan(12, 101, 3.0, 10.0)[0]["t_fault"] != p[0]["t_fault"]
+def test_rotation_gives_every_node_the_same_share_and_kills_no_bridge():
+    counts = {n: 0 for n in NODES}
+    for k in range(5 * len(ROTATION)):
+        n, kind = rotation(k)
+        counts[n] += 1
+        assert kind in faults.KINDS and not (n == BRIDGE_NODE and kind == "kill")
+    assert set(counts.values()) == {10}
+    assert {(n, "kill") for n in STAGE_NODES} | {(n, "freeze") for n in NODES} == set(ROTATION)
 
 
-def test_braking_time_and_peak_speed_from_the_ego():
-    # (wall, t, speed, stamp): 5 m/s, fault at t = 1.0, coasting two frames, then 3 m/s^2
+def test_fault_moments_are_seeded_first_then_gaps():
+    a, b, c = fault_times(7, (3.0, 8.0), (4.0, 6.0)), fault_times(7, (3.0, 8.0), (4.0, 6.0)), fault_times(8, (3.0, 8.0), (4.0, 6.0))
+    va, vb, vc = [a() for _ in range(4)], [b() for _ in range(4)], [c() for _ in range(4)]
+    assert va == vb and va != vc
+    assert 3.0 <= va[0] <= 8.0 and all(4.0 <= g <= 6.0 for g in va[1:])
+
+
+class _Obs(faults.Observer):
+    def __init__(self):           # no ROS: only the bookkeeping
+        self.states, self.episode, self.diag = [], -1, {}
+
+
+def test_recovered_needs_a_fresh_report_from_every_node_with_all_watchdogs_ok():
+    o = _Obs()
+    t0 = time.time()
+    ok = {"ready": "1", "watchdog/inputs": "OK: inputs fresh"}
+    for n in NODES:
+        o.diag[n] = (t0 + 1.0, dict(ok))
+    assert o.recovered(t0)
+    o.diag["planner_node"] = (t0 + 0.1, dict(ok))          # reported too soon after the fault's end
+    assert not o.recovered(t0)
+    o.diag["planner_node"] = (t0 + 1.0, {"watchdog/inputs": "WARN: missing /prediction/context"})
+    assert not o.recovered(t0)
+    del o.diag["planner_node"]
+    assert not o.recovered(t0)
+
+
+def test_episodes_are_told_apart_by_the_clock_going_back():
+    import numpy as np
+    from types import SimpleNamespace
+
+    from stgat_hrl_ros.core.types import EGO
+
+    o = _Obs()
+    o._decode = lambda m: m
+    ego = np.zeros(len(EGO))
+    for t in (0.0, 0.1, 0.2, 0.2, 0.0, 0.1):
+        o._on_state(SimpleNamespace(t=t, ego=ego))
+    assert [s[3] for s in o.states] == [0, 0, 0, 0, 1, 1] and o.episode == 1
+
+
+def test_braking_time_and_peak_speed_from_the_ego_within_its_episode():
+    # (wall, t, speed, episode): 5 m/s, fault at t = 1.0, coasting two frames, then 3 m/s^2
     sp = [5.0] * 11 + [5.0, 5.0, 4.7, 4.4]
-    states = [(100.0 + 0.1 * i, round(0.1 * i, 3), v, i) for i, v in enumerate(sp)]
+    states = [(100.0 + 0.1 * i, round(0.1 * i, 3), v, 0) for i, v in enumerate(sp)]
     m = _measure(states, {"wall": 101.0, "t": 1.0, "speed": 5.0, "index": 11}, 0.1)
     assert m["brake_sim_s"] == 0.2 and m["peak_speed_after"] == 5.0 and m["speed_at_fault"] == 5.0
     assert abs(m["brake_wall_s"] - 0.3) < 1e-9
-    rows = [dict(seed=1, node="controller_node", kind="kill", outcome="collision", restarts=1, takeovers=1, **m)]
-    s = summarise_faults(rows, {1: {"outcome": "success"}})["controller_node/kill"]
-    assert s["faults"] == 1 and s["brake_sim_s_max"] == 0.2 and s["collision_with_fault_success_without"] == 1
-    assert s["speed_rise_max"] == 0.0 and s["restarts"] == 1
+    # the episode ends before any braking: the next episode's frames are not this fault's
+    states2 = states[:13] + [(102.0, 0.0, 9.0, 1), (102.1, 0.1, 0.0, 1)]
+    m2 = _measure(states2, {"wall": 101.0, "t": 1.0, "speed": 5.0, "index": 11}, 0.1)
+    assert m2["brake_sim_s"] is None and m2["peak_speed_after"] == 5.0
+
+
+def test_summary_per_kind_and_the_outcome_pairs():
+    m = {"brake_sim_s": 0.2, "brake_wall_s": 0.3, "peak_speed_after": 5.4, "speed_at_fault": 5.0,
+         "takeover_gap_sim_s": 0.2}
+    rows = [dict(node="controller_node", kind="kill", episode=0, seed=1, **m),
+            dict(node="planner_node", kind="freeze", episode=1, seed=2, **dict(m, brake_sim_s=None, brake_wall_s=None)),
+            dict(node=BRIDGE_NODE, kind="freeze", episode=2, seed=3, **dict(m, brake_sim_s=None, brake_wall_s=None))]
+    eps = [{"seed": 1, "outcome": "collision", "sim_time_s": 9.0, "faults": 1, "last_fault_t": 4.0,
+            "end_since_last_recovery_s": 2.0},
+           {"seed": 2, "outcome": "success", "sim_time_s": 20.0, "faults": 1},
+           {"seed": 3, "outcome": "collision", "sim_time_s": 20.0, "faults": 1, "started_during_recovery": True},
+           {"seed": 4, "outcome": "success", "sim_time_s": 20.0, "faults": 0}]
+    base = {1: {"outcome": "success"}, 2: {"outcome": "timeout"}, 3: {"outcome": "success"}, 4: {"outcome": "success"}}
+    s = summarise_faults(rows, eps, base)
+    g = s["per_kind"]["controller_node/kill"]
+    assert g["faults"] == 1 and g["brake_sim_s"]["max"] == 0.2 and g["speed_rise"]["max"] == 0.4
+    assert s["per_kind"]["planner_node/freeze"]["no_brake_seen"] == 1
+    assert s["stage_faults_no_brake_seen"] == 1           # the frozen bridge is not a stage fault
+    assert s["outcome_without_to_with"] == {"success -> collision": 1, "timeout -> success": 1}
+    assert s["collision_with_faults_success_without"] == [
+        {"seed": 1, "collision_t": 9.0, "last_fault_t": 4.0, "since_last_recovery_s": 2.0}]
+    assert s["episodes_started_during_recovery"] == 1 and s["faults_per_node"]["controller_node"] == 1
+
+
+def test_the_peak_speed_window_ends_with_the_fault():
+    # accelerating before and after a fault at t = 1.0 handed back at 1.5: the resumed driving is not the fault's
+    sp = [5.0 + 0.2 * i for i in range(11)] + [7.0, 6.7, 6.4, 6.1, 5.8, 6.5, 7.5, 8.5, 9.5]
+    states = [(100.0 + 0.1 * i, round(0.1 * i, 3), v, 0) for i, v in enumerate(sp)]
+    f = {"wall": 101.0, "t": 1.0, "speed": 7.0, "index": 11}
+    bounded = _measure(states, dict(f, until_t=1.5), 0.1)
+    assert bounded["peak_speed_after"] == 7.0 and bounded["peak_window_end_s"] == 0.5
+    assert _measure(states, f, 0.1)["peak_speed_after"] == 9.5          # without the bound: 5 s of driving
+    # an episode that ends before braking was due is counted apart, not as braking never seen
+    ended = _measure(states[:12] + [(102.0, 0.0, 9.0, 1)], f, 0.1)
+    assert ended["brake_sim_s"] is None and ended["episode_ended_s"] <= faults.BRAKE_DUE_S
+    s = summarise_faults([dict(node="risk_node", kind="kill", episode=0, seed=1, **ended)],
+                         [{"seed": 1, "outcome": "success", "sim_time_s": 1.0, "faults": 1}], {})
+    assert s["per_kind"]["risk_node/kill"]["ended_before_braking_due"] == 1 and s["stage_faults_no_brake_seen"] == 0

@@ -21,9 +21,9 @@ DT = 0.1
 RTF = 0.5   # real time at half speed: the 2-core test machines keep up with the graph
 
 
-def _launch(tmp_path, *bridge_params):
+def _launch(tmp_path, *bridge_params, time_limit_s: float = 30.0):
     extra = "".join(f"    {kv}\n" for kv in bridge_params)
-    return launch_lines(tmp_path, "sim_bridge_node:\n  ros__parameters:\n    time_limit_s: 30.0\n"
+    return launch_lines(tmp_path, f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {time_limit_s}\n"
                         f"    real_time_factor: {RTF}\n    diagnostics_period_s: 0.3\n{extra}",
                         "--episodes", "1", "--seed-start", "760000", "--mode", "real_time")
 
@@ -77,3 +77,34 @@ def test_bridge_brakes_within_0_3_s_sim_after_the_controller_dies(tmp_path, rclp
     if (tmp_path / "out.json").is_file():      # interrupted: the record is the incomplete one
         rec = json.loads((tmp_path / "out.json").read_text())
         assert rec["graph"]["takeovers"] >= 1
+
+
+def test_a_frozen_bridge_resumes_at_its_pace_without_a_burst_or_a_take_over(tmp_path, rclpy_node):
+    """SIGSTOP the bridge (the simulator) for 1.5 s wall: the world stood still, so after SIGCONT the
+    frames come at the real-time pace again (no burst of the missed ones, which would step the car
+    ahead of its commands and make the watchdog take over), counted as tick_overruns. Mutation
+    check: without the re-anchoring in GraphDriver.act the frames burst and the watchdog takes over."""
+    import time
+
+    node = rclpy_node
+    got = []       # (wall, t)
+    ss = codec.schema("/sim/ego/state")
+    node.create_subscription(ss.msg_class(), ss.topic, lambda m: got.append((time.monotonic(),
+                                                                             codec.decode_ego_state(m).t)),
+                             ss.qos_profile())
+    p, lines = _launch(tmp_path, time_limit_s=8.0)
+    try:
+        assert spin_until(node, lambda: _pids(lines) and got and got[-1][1] > 2.0, 240), "".join(lines)[-3000:]
+        pid = _pids(lines)["sim_bridge_node"]
+        os.kill(pid, signal.SIGSTOP)
+        spin_until(node, lambda: False, 1.5)
+        n = len(got)
+        os.kill(pid, signal.SIGCONT)
+        assert spin_until(node, lambda: len(got) > n + 6, 30)
+        assert spin_until(node, lambda: p.poll() is not None, 120), "the run did not end"
+    finally:
+        stop_process(p, timeout=20)
+    gaps = [b[0] - a[0] for a, b in zip(got[n:n + 7], got[n + 1:n + 7])]
+    assert min(gaps) > 0.5 * DT / RTF, gaps          # the real-time pace (period 0.2 s wall), not a burst
+    rec = json.loads((tmp_path / "out.json").read_text())
+    assert rec["graph"]["tick_overruns"] >= 1 and rec["graph"]["takeovers"] == 0, rec["graph"]

@@ -11,7 +11,10 @@ node the launcher restarted picks it up; counted as sync_timeouts), and after `s
 (wall) the graph is taken as unable to recover: the episode ends with outcome `fault`
 (core.types.OUTCOMES), counted in the record like any other outcome.
 mode = real_time: step every env.dt / real_time_factor of wall time with the newest command,
-under the command watchdog (CommandWatchdog):
+under the command watchdog (CommandWatchdog). A frame whose deadline has already passed when it
+goes out (the bridge itself was stalled: frozen, overloaded) gets a full period from now instead
+of a burst of frames to catch up, which would step the car ahead of its commands (counted:
+graph.tick_overruns); a take-over event records the sim time control was handed back.
 
 Command watchdog (the vehicle interface's minimal-risk manoeuvre, MRM). The age of the newest
 valid command is the sim time of the current frame minus the sim time of the frame it answers.
@@ -110,7 +113,12 @@ class GraphDriver:
         if b.mode == "synchronous":
             cmd = b.command_sync(stamp, obs)
         else:
-            self.tick += b.dt / b.real_time_factor
+            period = b.dt / b.real_time_factor
+            self.tick += period
+            now = time.monotonic()
+            if self.tick < now:   # this frame's deadline passed before it went out (the bridge was stalled:
+                b.diag.count("tick_overruns")    # frozen, overloaded): no burst of frames to catch up, which
+                self.tick = now + period        # would run the car ahead of its commands
             cmd = b.command_real_time(stamp, self.tick, obs)
         if shadow_cmd is not None and not np.array_equal(shadow_cmd, cmd):
             self.shadow_mismatches += 1
@@ -456,8 +464,10 @@ class SimBridgeNode(LoopNode):
         if float(obs.t) - (newest[0] if newest is not None else 0.0) > ROUTE_RESEND_S:
             self.republish_route()     # no command since the episode start or for a while: route lost?
         wd = self.watchdog
-        before = wd.takeovers
+        before, was_active = wd.takeovers, wd.active
         cmd = wd.filter(float(obs.t), self.dt, newest, obs.ego, obs.objects)
+        if was_active and not wd.active and self.takeover_events:
+            self.takeover_events[-1]["handback_t"] = round(float(obs.t), 3)
         if wd.takeovers > before:
             self.diag.count("takeovers")
             gap = float(obs.t) - newest[0] if newest is not None else float("nan")
@@ -570,6 +580,8 @@ class SimBridgeNode(LoopNode):
                                    # the command watchdog (real_time) and graphs that did not recover (synchronous)
                                    "takeovers": c["takeovers"], "takeover_frames": c["takeover_frames"],
                                    "faults": c["faults"],
+                                   # real_time frames whose deadline had passed (re-anchored, no catch-up burst)
+                                   "tick_overruns": c.get("tick_overruns", 0),
                                    "episodes": getattr(self, "graph_episodes", []),
                                    # per stage node, from its last /diagnostics report (1 Hz)
                                    "nodes": peers,
