@@ -82,3 +82,28 @@ def test_validate_resumes_an_earlier_record(monkeypatch):
         validate("gat-hrl", ["a=c.pt"], progress=False, previous=first)
     with pytest.raises(ValueError, match="episodes_per_scenario"):
         validate("gat-hrl", ["b=b.pt"], episodes=50, progress=False, previous=first)
+
+
+def test_the_cli_passes_a_density_to_every_evaluation_and_records_it(monkeypatch, tmp_path):
+    """`stgat-hrl validate --vehicles 16`: each candidate's episodes run at that density, and a
+    record made at another density is not resumed."""
+    import json
+
+    import stgat_hrl_ros.evaluation.runner as runner
+    from stgat_hrl_ros.cli.main import main
+
+    seen = []
+
+    def fake_evaluate(scen, policy, episodes, seed_start, **kw):
+        seen.append(kw.get("vehicles"))
+        return {**_rec(95, 2), "episodes": 100}
+
+    monkeypatch.setattr(runner, "evaluate", fake_evaluate)
+    out = tmp_path / "v.json"
+    assert main(["validate", "--policy", "gat-hrl", "--candidate", "a=a.pt", "--vehicles", "16", "--no-progress",
+                 "--json", str(out)]) == 0
+    rec = json.loads(out.read_text())
+    assert seen == [16, 16] and rec["options"]["vehicles"] == 16
+    with pytest.raises(SystemExit, match="options"):
+        main(["validate", "--policy", "gat-hrl", "--candidate", "b=b.pt", "--vehicles", "40", "--resume",
+              "--no-progress", "--json", str(out)])
