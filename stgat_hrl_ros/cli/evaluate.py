@@ -118,6 +118,7 @@ def run(args: argparse.Namespace) -> int:
 
 def run_table(args: argparse.Namespace) -> int:
     from ..evaluation.records import (
+        committed_faults,
         committed_records,
         committed_validations,
         format_markdown,
@@ -130,16 +131,17 @@ def run_table(args: argparse.Namespace) -> int:
         paths = args.record or committed_records()
         recs = [load_record(p) for p in paths]
         validations = [] if args.record else committed_validations()
+        faults = [] if args.record else committed_faults()
+        from pathlib import Path
+
+        md = format_markdown([(Path(p).name, r) for p, r in zip(paths, recs)], validations, faults)
     except (OSError, ValueError) as e:
         raise SystemExit(f"stgat-hrl table: {e}")
     print(format_table(recs))
     if args.markdown:
-        from pathlib import Path
-
         from ..core.files import atomic_write_bytes
 
-        atomic_write_bytes(args.markdown, format_markdown([(Path(p).name, r) for p, r in zip(paths, recs)],
-                                                          validations).encode())
+        atomic_write_bytes(args.markdown, md.encode())
         print(f"wrote {args.markdown}")
     if args.png:
         plot_fov(recs, args.png)

@@ -130,10 +130,41 @@ def record_weights(rec: Dict) -> str:
     return "weights/" if parent == "." else ("weights/" + parent + "/" if not parent.startswith("/") else "retrained")
 
 
-def format_markdown(named: List[Tuple[str, Dict]], validations: Sequence[Tuple[str, Dict]] = ()) -> str:
+def format_faults(named: Sequence[Tuple[str, Dict]]) -> List[str]:
+    """The fault-injection table (`stgat-hrl bench faults` records, ros/faults.py): one row per record,
+    read from its summary and per-fault rows. named: (file name, record) pairs."""
+    cols = ("record", "scenario", "policy", "faults (per node)", "episodes", "braking at the vehicle, stage faults "
+            "(sim, max)", "take-over gap (sim, max)", "speed rise (max)", "no braking seen", "success → collision",
+            "collision → success", "records complete", "bridge killed: launcher exit, nodes left")
+    out = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for name, r in named:
+        s = r.get("summary") or {}
+        need = ("faults_per_node", "stage_faults_brake_sim_s_max", "outcome_without_to_with", "takeover_gap_sim_s_max")
+        missing = [k for k in need if k not in s]
+        if missing:
+            raise ValueError(f"{name}: not a fault-campaign record of this bench (summary lacks {', '.join(missing)})")
+        per_node = sorted(set(s["faults_per_node"].values()))
+        pairs = s["outcome_without_to_with"]
+        ok_without = sum(n for k, n in pairs.items() if k.startswith("success ->"))
+        complete = all(sh.get("record_has_every_ended_episode") for sh in r.get("shards", []))
+        kills = r.get("bridge_kills") or []
+        kill = ", ".join(f"{k['launcher_rc']} after {k['launcher_ended_after_s']:g} s, {len(k['nodes_left_running'])}"
+                         for k in kills) or "-"
+        cells = (f"`{name}`", r["scenario"], r["policy"], f"{s['faults']} ({'/'.join(map(str, per_node))})",
+                 str(s["episodes_with_faults"]), f"{s['stage_faults_brake_sim_s_max']:g} s",
+                 f"{s['takeover_gap_sim_s_max']:g} s", f"{s['speed_rise_max']:g} m/s",
+                 f"{s['stage_faults_no_brake_seen']} ({s['stage_faults_ended_before_braking_due']} ended first)",
+                 f"{pairs.get('success -> collision', 0)} of {ok_without}", str(pairs.get("collision -> success", 0)),
+                 "yes" if complete else "no", kill)
+        out.append("| " + " | ".join(cells) + " |")
+    return out
+
+
+def format_markdown(named: List[Tuple[str, Dict]], validations: Sequence[Tuple[str, Dict]] = (),
+                    faults: Sequence[Tuple[str, Dict]] = ()) -> str:
     """docs/RESULTS.md: every evaluation record, a table per scenario, generated (never edited by
-    hand) from the records' episodes, then the validation records (model selection) if given.
-    named / validations: (file name, record) pairs."""
+    hand) from the records' episodes, then the validation records (model selection) and the fault
+    campaigns if given. named / validations / faults: (file name, record) pairs."""
     out = ["# Results", "",
            "Generated from the committed records by `stgat-hrl table --markdown docs/RESULTS.md` (a test checks",
            "that this file is current). Rates are recomputed from each record's episodes. **success**: the route",
@@ -174,6 +205,14 @@ def format_markdown(named: List[Tuple[str, Dict]], validations: Sequence[Tuple[s
             cond = "".join(f", {k} {x}" for k, x in sorted(opts.items()))
             out += [f"### `{name}`: {v['policy']}, {v['episodes_per_scenario']} episodes per scenario from seed "
                     f"{v['seed_start']}{cond}", "", format_rows(v), ""]
+    if faults:
+        out += ["## Fault injection (`stgat-hrl bench faults`, results/faults/)", "",
+                "Nodes killed or frozen one at a time in real-time graphs (ros/README.md, Fault injection). Braking:",
+                "sim time from the fault to the first braking frame at the vehicle, stage nodes' faults (a frozen bridge",
+                "stops time itself); speed rise: peak ego speed while the fault lasts minus the speed at the fault; the",
+                "outcome pairs compare each seed's episode with faults against the same seed in-process without, episodes",
+                "started while the graph was still recovering left out.", ""]
+        out += format_faults(faults) + [""]
     return "\n".join(out)
 
 
@@ -186,6 +225,19 @@ def committed_validations(results_dir: str = "results") -> List[Tuple[str, Dict]
     for p in sorted(Path(results_dir, "validation").glob("*.json")):
         rec = json.loads(p.read_text())
         if rec.get("protocol") == "validation":
+            out.append((p.name, rec))
+    return out
+
+
+def committed_faults(results_dir: str = "results") -> List[Tuple[str, Dict]]:
+    """(file name, record) of every fault-campaign record under results_dir/faults, sorted."""
+    import json
+    from pathlib import Path
+
+    out = []
+    for p in sorted(Path(results_dir, "faults").glob("*.json")):
+        rec = json.loads(p.read_text())
+        if rec.get("benchmark") == "faults":
             out.append((p.name, rec))
     return out
 

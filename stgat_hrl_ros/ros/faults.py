@@ -265,7 +265,7 @@ def run_shard(node, scenario: str, policy: str, seed_start: int, n_faults: int, 
         if f.get("recovered_t") is not None:
             r["recovered_after_sim_s"] = round(f["recovered_t"] - f["t"], 3)
         ge = g_eps[f["episode"]] if f["episode"] < len(g_eps) else {}
-        ev = [x for x in ge.get("takeover_events", []) if x["t"] >= f["t"] - 1e-6]
+        ev = own_takeovers(ge.get("takeover_events", []), f)
         # the fault's response (the window of its peak speed) lasts until the bridge hands control
         # back; without a take-over, until the controller's inputs can be fresh again after the
         # fault ended; a frozen bridge froze the world with it
@@ -302,6 +302,14 @@ def run_shard(node, scenario: str, policy: str, seed_start: int, n_faults: int, 
     return {"faults": rows, "episodes": episodes, "launcher_rc": rc, "timed_out": timed_out,
             "episodes_seen_ending": ended, "record_has_every_ended_episode": len(details) == ended,
             "record_incomplete": bool(rec.get("incomplete")), "launcher_tail": log_tail if rc not in (0, 130) else []}
+
+
+def own_takeovers(events: Sequence[Dict], fault: Dict) -> List[Dict]:
+    """The bridge's take-overs (its record's takeover_events of the fault's episode) that belong to
+    this fault: begun at or after it and before the graph had recovered from it (the next fault of
+    the episode comes only after that; a fault whose episode ended first owns the rest of it)."""
+    end = fault.get("recovered_t")
+    return [x for x in events if x["t"] >= fault["t"] - 1e-6 and (end is None or x["t"] <= end + 1e-6)]
 
 
 def bridge_kill(node, scenario: str, policy: str, seed: int, t_kill: float, time_limit_s: float, rtf: float) -> Dict:

@@ -95,3 +95,32 @@ def test_table_plots_rates_against_the_field_of_view(tmp_path):
     png = tmp_path / "fov.png"
     plot_fov([front, wide, sur], str(png))
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000
+
+
+def test_fault_table_reads_the_campaign_summary_and_refuses_another_record():
+    from stgat_hrl_ros.evaluation.records import format_faults
+    from stgat_hrl_ros.ros.faults import summarise_faults
+
+    rows = [{"node": "controller_node", "kind": "kill", "brake_sim_s": 0.2, "brake_wall_s": 0.3, "speed_at_fault": 5.0,
+             "peak_speed_after": 5.4, "takeover_gap_sim_s": 0.2},
+            {"node": "planner_node", "kind": "freeze", "brake_sim_s": 0.1, "brake_wall_s": 0.2, "speed_at_fault": 3.0,
+             "peak_speed_after": 3.0, "takeover_gap_sim_s": 0.1}]
+    episodes = [{"seed": 1, "faults": 1, "outcome": "collision", "sim_time_s": 9.0},
+                {"seed": 2, "faults": 1, "outcome": "success", "sim_time_s": 20.0}]
+    base = {1: {"outcome": "success"}, 2: {"outcome": "collision"}}
+    rec = {"benchmark": "faults", "scenario": "fiveway", "policy": "classical", "summary": summarise_faults(rows, episodes, base),
+           "shards": [{"record_has_every_ended_episode": True}],
+           "bridge_kills": [{"launcher_rc": 247, "launcher_ended_after_s": 1.5, "nodes_left_running": []}]}
+    head, rule, row = format_faults([("f.json", rec)])
+    cells = dict(zip([c.strip() for c in head.strip("|").split("|")], [c.strip() for c in row.strip("|").split("|")]))
+    assert cells["faults (per node)"] == "2 (1)"
+    assert cells["braking at the vehicle, stage faults (sim, max)"] == "0.2 s"
+    assert cells["speed rise (max)"] == "0.4 m/s"
+    assert cells["success → collision"] == "1 of 1" and cells["collision → success"] == "1"
+    assert cells["records complete"] == "yes"
+    assert cells["bridge killed: launcher exit, nodes left"] == "247 after 1.5 s, 0"
+    rec["shards"][0]["record_has_every_ended_episode"] = False
+    assert "| no |" in format_faults([("f.json", rec)])[2]
+    del rec["summary"]["stage_faults_brake_sim_s_max"]
+    with pytest.raises(ValueError, match="f.json.*stage_faults_brake_sim_s_max"):
+        format_faults([("f.json", rec)])

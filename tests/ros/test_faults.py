@@ -108,3 +108,14 @@ def test_the_peak_speed_window_ends_with_the_fault():
     s = summarise_faults([dict(node="risk_node", kind="kill", episode=0, seed=1, **ended)],
                          [{"seed": 1, "outcome": "success", "sim_time_s": 1.0, "faults": 1}], {})
     assert s["per_kind"]["risk_node/kill"]["ended_before_braking_due"] == 1 and s["stage_faults_no_brake_seen"] == 0
+
+
+def test_a_take_over_belongs_to_the_fault_it_began_under():
+    from stgat_hrl_ros.ros.faults import own_takeovers
+
+    events = [{"t": 2.0}, {"t": 7.3}, {"t": 19.2}]
+    # a planner freeze at 7.4 s that the controller's stale brake handled (no take-over of its own),
+    # recovered at 11.4 s; the take-over at 19.2 s is a later fault's
+    assert own_takeovers(events, {"t": 7.4, "recovered_t": 11.4}) == []
+    assert own_takeovers(events, {"t": 7.2, "recovered_t": 11.4}) == [{"t": 7.3}]
+    assert own_takeovers(events, {"t": 7.2}) == [{"t": 7.3}, {"t": 19.2}]   # the episode ended before recovery
