@@ -216,30 +216,23 @@ def format_markdown(named: List[Tuple[str, Dict]], validations: Sequence[Tuple[s
     return "\n".join(out)
 
 
-def committed_validations(results_dir: str = "results") -> List[Tuple[str, Dict]]:
-    """(file name, record) of every validation record under results_dir/validation, sorted."""
+def _committed(results_dir: str, folder: str, keep) -> List[Tuple[str, Dict]]:
+    """(file name, record) of every JSON record under results_dir/folder that keep(record) accepts, sorted."""
     import json
     from pathlib import Path
 
-    out = []
-    for p in sorted(Path(results_dir, "validation").glob("*.json")):
-        rec = json.loads(p.read_text())
-        if rec.get("protocol") == "validation":
-            out.append((p.name, rec))
-    return out
+    recs = [(p.name, json.loads(p.read_text())) for p in sorted(Path(results_dir, folder).glob("*.json"))]
+    return [(n, r) for n, r in recs if keep(r)]
+
+
+def committed_validations(results_dir: str = "results") -> List[Tuple[str, Dict]]:
+    """(file name, record) of every validation record under results_dir/validation, sorted."""
+    return _committed(results_dir, "validation", lambda r: r.get("protocol") == "validation")
 
 
 def committed_faults(results_dir: str = "results") -> List[Tuple[str, Dict]]:
     """(file name, record) of every fault-campaign record under results_dir/faults, sorted."""
-    import json
-    from pathlib import Path
-
-    out = []
-    for p in sorted(Path(results_dir, "faults").glob("*.json")):
-        rec = json.loads(p.read_text())
-        if rec.get("benchmark") == "faults":
-            out.append((p.name, rec))
-    return out
+    return _committed(results_dir, "faults", lambda r: r.get("benchmark") == "faults")
 
 
 def committed_records(results_dir: str = "results") -> list:
