@@ -33,8 +33,10 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
 
 def run(args) -> int:
     from ..core.files import atomic_write_json
+    from ..ros.launcher import interrupt_on_sigterm
     from ..ros.faults import bench_faults
 
+    interrupt_on_sigterm()      # SIGTERM stops the graphs this bench started, as Ctrl-C does
     rec = bench_faults(args.scenario, args.policy, args.faults_per_node, args.seed_start, args.time_limit_s,
                        first=args.first_fault, gap=args.fault_gap, rtf=args.real_time_factor, jobs=args.jobs,
                        bridge_kills=args.bridge_kills)

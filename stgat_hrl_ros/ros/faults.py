@@ -46,7 +46,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from ..config import BRIDGE_NODE, NODES, STAGE_NODES
-from .launcher import node_pids, start_launcher, stop_process, use_graph_env
+from .launcher import interrupt_on_sigterm, node_pids, start_launcher, stop_process, use_graph_env
 
 KINDS = ("kill", "freeze")
 # one round of the rotation: every stage node killed, then every node frozen (the bridge twice,
@@ -242,8 +242,10 @@ def run_shard(node, scenario: str, policy: str, seed_start: int, n_faults: int, 
                 else:
                     f["freeze_s"] = round(float(np.random.default_rng((seed_start, k)).uniform(*FREEZE_S)), 2)
                     os.kill(pid, signal.SIGSTOP)
-                    obs.spin(f["freeze_s"])
-                    os.kill(pid, signal.SIGCONT)
+                    try:
+                        obs.spin(f["freeze_s"])
+                    finally:                     # interrupted or not, no node is left frozen
+                        os.kill(pid, signal.SIGCONT)
                     f["end_wall"] = time.time()
                 faults.append(f)
                 pending = f
@@ -439,6 +441,7 @@ def _shard_main(argv: Sequence[str]) -> int:
     from ..core.files import atomic_write_json
 
     spec = json.loads(Path(argv[0]).read_text())
+    interrupt_on_sigterm()                       # the bench stopped: stop this shard's launcher too
     rclpy.init()
     node = rclpy.create_node(f"bench_faults_{os.getpid()}")
     try:

@@ -86,6 +86,14 @@ def node_pids(lines: Sequence[str]) -> Dict[str, int]:
     return pids
 
 
+def interrupt_on_sigterm() -> None:
+    """SIGTERM raises KeyboardInterrupt in the main thread, as Ctrl-C does, so that the `finally`
+    blocks of a tool stop what it started in process groups of their own (launchers, shards)."""
+    def _raise(*_):
+        raise KeyboardInterrupt()
+    signal.signal(signal.SIGTERM, _raise)
+
+
 def stop_process(proc: subprocess.Popen, timeout: float = 5.0) -> Optional[int]:
     """SIGINT to the process group, SIGKILL after `timeout`. Returns the exit code."""
     if proc.poll() is not None:
@@ -459,7 +467,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         ov[BRIDGE_NODE]["mode"] = args.mode
     if args.no_camera:
         ov[BRIDGE_NODE]["camera_enabled"] = False
-    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    interrupt_on_sigterm()
     try:
         lau = GraphLauncher(args.scenario, args.episodes, args.seed_start, args.json or None, policy=args.policy,
                             params_files=args.params_file, vehicles=args.vehicles, sensor=args.sensor, overrides=ov,

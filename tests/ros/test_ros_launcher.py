@@ -190,3 +190,36 @@ def test_fov_option_reaches_perception_and_the_record(tmp_path):
         params(fov_deg=150.0, sensor="surround")
     with pytest.raises(ValueError, match="fov_deg must be in"):
         params(fov_deg=0.0)
+
+
+def test_sigterm_to_a_tool_stops_the_process_groups_it_started(tmp_path):
+    """A bench killed with SIGTERM runs its `finally` blocks: the child in a session of its own
+    (a shard, a launcher) is stopped, not left driving."""
+    pidfile = tmp_path / "child.pid"
+    script = (
+        "import subprocess, sys, time\n"
+        "from stgat_hrl_ros.ros.launcher import interrupt_on_sigterm, stop_process\n"
+        "interrupt_on_sigterm()\n"
+        "c = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(120)'], start_new_session=True)\n"
+        f"open({str(pidfile)!r}, 'w').write(str(c.pid))\n"
+        "try:\n"
+        "    c.wait()\n"
+        "finally:\n"
+        "    stop_process(c, timeout=5)\n")
+    tool = subprocess.Popen([sys.executable, "-c", script])
+    deadline = time.monotonic() + 30
+    while not (pidfile.is_file() and pidfile.read_text()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    child = int(pidfile.read_text())
+    tool.send_signal(signal.SIGTERM)
+    assert tool.wait(timeout=20) != 0
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
+    else:
+        os.killpg(child, signal.SIGKILL)
+        raise AssertionError("the tool's child outlived the SIGTERM")
