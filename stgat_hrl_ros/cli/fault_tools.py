@@ -2,6 +2,7 @@
 
     stgat-hrl bench faults --scenario fiveway --policy classical --faults-per-node 60 --jobs 6 \
         --json results/faults/fiveway-classical.json
+    stgat-hrl bench faults-control --record results/faults/fiveway-classical.json   # the same seeds, no faults
 """
 from __future__ import annotations
 
@@ -29,6 +30,34 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--real-time-factor", type=float, default=1.0)
     p.add_argument("--json", required=True, help="write the record here (atomically)")
     p.set_defaults(func=run)
+    c = bench_sub.add_parser("faults-control", help="drive a fault campaign's seeds again through the same real-time "
+                                                    "graph without faults and add those outcomes to its record")
+    c.add_argument("--record", required=True, help="a `bench faults` record")
+    c.add_argument("--json", default="", help="write the record with the control here (default: over --record, "
+                                              "atomically)")
+    c.set_defaults(func=run_control)
+
+
+def run_control(args) -> int:
+    import json
+
+    from ..core.files import atomic_write_json
+    from ..ros.faults import control_faults
+    from ..ros.launcher import interrupt_on_sigterm
+
+    try:
+        with open(args.record) as fh:
+            rec = json.load(fh)
+        interrupt_on_sigterm()
+        out = control_faults(rec)
+    except (OSError, ValueError) as e:
+        raise SystemExit(f"stgat-hrl bench faults-control: {args.record}: {e}")
+    atomic_write_json(args.json or args.record, out)
+    c = out["control"]["summary"]
+    print(f"{c['episodes_compared']} episodes compared; fault-free graph -> with faults {c['graph_without_to_with']}; "
+          f"in-process -> fault-free graph {c['inprocess_to_graph_without']}")
+    print(f"wrote {args.json or args.record}")
+    return 0
 
 
 def run(args) -> int:

@@ -130,12 +130,27 @@ def record_weights(rec: Dict) -> str:
     return "weights/" if parent == "." else ("weights/" + parent + "/" if not parent.startswith("/") else "retrained")
 
 
+def _control_cells(control) -> Tuple[str, str]:
+    """The two control cells of a fault campaign's row (`stgat-hrl bench faults-control`), "-" without."""
+    if not control:
+        return "-", "-"
+    c = control["summary"]
+
+    def flips(pairs: Dict[str, int]) -> str:
+        ok = sum(n for k, n in pairs.items() if k.startswith("success ->"))
+        return f"{pairs.get('success -> collision', 0)} of {ok}, {pairs.get('collision -> success', 0)}"
+
+    return flips(c["graph_without_to_with"]), flips(c["inprocess_to_graph_without"])
+
+
 def format_faults(named: Sequence[Tuple[str, Dict]]) -> List[str]:
     """The fault-injection table (`stgat-hrl bench faults` records, ros/faults.py): one row per record,
     read from its summary and per-fault rows. named: (file name, record) pairs."""
     cols = ("record", "scenario", "policy", "faults (per node)", "episodes", "braking at the vehicle, stage faults "
             "(sim, max)", "take-over gap (sim, max)", "speed rise (max)", "no braking seen", "success → collision",
-            "collision → success", "records complete", "bridge killed: launcher exit, nodes left")
+            "collision → success", "against the fault-free graph: success → collision, collision → success",
+            "fault-free graph against in-process: success → collision, collision → success", "records complete",
+            "bridge killed: launcher exit, nodes left")
     out = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for name, r in named:
         s = r.get("summary") or {}
@@ -155,7 +170,7 @@ def format_faults(named: Sequence[Tuple[str, Dict]]) -> List[str]:
                  f"{s['takeover_gap_sim_s_max']:g} s", f"{s['speed_rise_max']:g} m/s",
                  f"{s['stage_faults_no_brake_seen']} ({s['stage_faults_ended_before_braking_due']} ended first)",
                  f"{pairs.get('success -> collision', 0)} of {ok_without}", str(pairs.get("collision -> success", 0)),
-                 "yes" if complete else "no", kill)
+                 *_control_cells(r.get("control")), "yes" if complete else "no", kill)
         out.append("| " + " | ".join(cells) + " |")
     return out
 
@@ -211,7 +226,9 @@ def format_markdown(named: List[Tuple[str, Dict]], validations: Sequence[Tuple[s
                 "sim time from the fault to the first braking frame at the vehicle, stage nodes' faults (a frozen bridge",
                 "stops time itself); speed rise: peak ego speed while the fault lasts minus the speed at the fault; the",
                 "outcome pairs compare each seed's episode with faults against the same seed in-process without, episodes",
-                "started while the graph was still recovering left out.", ""]
+                "started while the graph was still recovering left out; the real-time graph is not deterministic, so",
+                "where a control was run (`stgat-hrl bench faults-control`) the same seeds driven again through it without",
+                "faults give the pairs the faults account for, beside the fault-free graph's own against in-process.", ""]
         out += format_faults(faults) + [""]
     return "\n".join(out)
 

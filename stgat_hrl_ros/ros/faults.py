@@ -29,6 +29,12 @@ apart. Since the bridge re-anchors its real-time clock after a stall, a frozen b
 its pace instead of bursting the missed frames. Per episode: its
 outcome against the same seed driven in-process without faults (which the synchronous graph
 reproduces seed for seed), and for a collision the sim time since the last fault's recovery.
+
+The real-time graph is not deterministic (its frames wait on the scheduler), so an outcome that
+differs from the in-process run is not by itself the fault's. `control_faults` (`stgat-hrl bench
+faults-control`) drives a record's seeds again through the same real-time graph without faults
+and adds that outcome to every episode: the flips with the faults against the fault-free graph,
+beside the fault-free graph's own flips against the in-process run.
 """
 from __future__ import annotations
 
@@ -405,9 +411,7 @@ def summarise_faults(rows: List[Dict], episodes: List[Dict], base: Dict[int, Dic
         per_node[r["node"]] = per_node.get(r["node"], 0) + 1
     pairs: Dict[str, int] = {}
     bad = []
-    for ep in episodes:
-        if not ep["faults"] or ep.get("started_during_recovery"):
-            continue
+    for ep in _counted(episodes):
         b = base.get(ep["seed"], {}).get("outcome")
         key = f"{b} -> {ep['outcome']}"
         pairs[key] = pairs.get(key, 0) + 1
@@ -433,15 +437,64 @@ def summarise_faults(rows: List[Dict], episodes: List[Dict], base: Dict[int, Dic
     }
 
 
+def run_control(scenario: str, policy: str, seed_start: int, episodes: int, time_limit_s: float,
+                rtf: float = 1.0) -> Dict:
+    """`episodes` seeds from `seed_start` through the real-time graph of a fault shard, without
+    faults: {launcher_rc, timed_out, episodes: [{seed, outcome, sim_time_s}]}."""
+    with tempfile.TemporaryDirectory(prefix="bench_faults_control_") as tmpd:
+        tmp = Path(tmpd)
+        p, lines = _launch(scenario, policy, seed_start, episodes, tmp, time_limit_s, rtf, max_restarts=3)
+        timed_out = False
+        try:
+            p.wait(timeout=240 + episodes * (time_limit_s / rtf + 10))
+        except subprocess.TimeoutExpired:
+            timed_out = True
+        finally:
+            rc = stop_process(p, timeout=30)
+        rec = json.loads((tmp / "out.json").read_text()) if (tmp / "out.json").is_file() else {}
+    return {"launcher_rc": rc, "timed_out": timed_out, "launcher_tail": lines[-30:] if rc != 0 else [],
+            "episodes": [{k: d[k] for k in ("seed", "outcome", "sim_time_s")} for d in rec.get("episodes_detail", [])]}
+
+
+def _counted(episodes: Sequence[Dict]) -> List[Dict]:
+    """The episodes an outcome comparison counts: with faults, not begun while the graph recovered."""
+    return [e for e in episodes if e["faults"] and not e.get("started_during_recovery")]
+
+
+def _pairs(episodes: Sequence[Dict], before: str, after: str) -> Dict[str, int]:
+    out: Dict[str, int] = {}
+    for e in episodes:
+        if e.get(before) is not None and e.get(after) is not None:
+            key = f"{e[before]} -> {e[after]}"
+            out[key] = out.get(key, 0) + 1
+    return out
+
+
+def summarise_control(episodes: Sequence[Dict]) -> Dict:
+    """Outcome pairs of the counted episodes: fault-free graph -> with faults (what the faults
+    changed), in-process -> fault-free graph (what real-time scheduling alone changes)."""
+    eps = _counted(episodes)
+    return {"graph_without_to_with": _pairs(eps, "outcome_graph_without", "outcome"),
+            "inprocess_to_graph_without": _pairs(eps, "outcome_without", "outcome_graph_without"),
+            "collision_with_faults_success_in_graph_without": [
+                {"seed": e["seed"], "collision_t": e["sim_time_s"], "since_last_recovery_s": e.get("end_since_last_recovery_s")}
+                for e in eps if e.get("outcome_graph_without") == "success" and e["outcome"] == "collision"],
+            "episodes_compared": sum(1 for e in eps if e.get("outcome_graph_without") is not None)}
+
+
 def _shard_main(argv: Sequence[str]) -> int:
     """`python -m stgat_hrl_ros.ros.faults SPEC.json OUT.json`: one shard in this process's
-    ROS_DOMAIN_ID (bench_faults starts these)."""
-    import rclpy
-
+    ROS_DOMAIN_ID (bench_faults and control_faults start these)."""
     from ..core.files import atomic_write_json
 
     spec = json.loads(Path(argv[0]).read_text())
     interrupt_on_sigterm()                       # the bench stopped: stop this shard's launcher too
+    if spec.get("control"):
+        atomic_write_json(argv[1], run_control(spec["scenario"], spec["policy"], spec["seed_start"], spec["episodes"],
+                                               spec["time_limit_s"], spec["rtf"]))
+        return 0
+    import rclpy
+
     rclpy.init()
     node = rclpy.create_node(f"bench_faults_{os.getpid()}")
     try:
@@ -458,6 +511,72 @@ def _shard_main(argv: Sequence[str]) -> int:
     return 0
 
 
+SEED_BLOCK = 10_000          # shard j of a campaign drives seeds from seed_start + SEED_BLOCK * j
+
+
+def control_faults(rec: Dict, log=print) -> Dict:
+    """A fault-campaign record with every episode's seed driven again through the same real-time
+    graph without faults (`outcome_graph_without`), one shard per campaign shard, all at once, and
+    its summary under "control". Raises ValueError for a record that is not this bench's."""
+    if rec.get("benchmark") != "faults" or not isinstance(rec.get("episodes"), list) or "seed_block" not in rec:
+        raise ValueError("not a fault-campaign record of `stgat-hrl bench faults` (no benchmark/episodes/seed_block)")
+    blocks: Dict[int, List[int]] = {}
+    for e in rec["episodes"]:
+        blocks.setdefault((e["seed"] - rec["seed_start"]) // rec["seed_block"], []).append(e["seed"])
+    specs = []
+    for j, seeds in sorted(blocks.items()):
+        first = rec["seed_start"] + j * rec["seed_block"]
+        if sorted(seeds) != list(range(first, first + len(seeds))):
+            raise ValueError(f"shard {j}'s episodes are not the consecutive seeds from {first}")
+        specs.append({"control": True, "scenario": rec["scenario"], "policy": rec["policy"], "seed_start": first,
+                      "episodes": len(seeds), "time_limit_s": rec["time_limit_s"], "rtf": rec["real_time_factor"]})
+        log(f"control shard {len(specs) - 1}: {len(seeds)} episodes from seed {first}")
+    t0 = time.time()
+    shards = _run_shards(specs, log)
+    got = {e["seed"]: e for sh in shards for e in sh["episodes"]}
+    out = dict(rec, episodes=[dict(e, outcome_graph_without=got.get(e["seed"], {}).get("outcome"),
+                                   sim_time_s_graph_without=got.get(e["seed"], {}).get("sim_time_s"))
+                              for e in rec["episodes"]])
+    out["control"] = {"baseline": "the real-time graph, same seeds, same time limit, no faults",
+                      "wall_s": round(time.time() - t0, 1),
+                      "shards": [{k: sh.get(k) for k in ("launcher_rc", "timed_out", "launcher_tail")} for sh in shards],
+                      "episodes_driven": len(got), "summary": summarise_control(out["episodes"])}
+    return out
+
+
+def _run_shards(specs: Sequence[Dict], log=print) -> List[Dict]:
+    """Each spec a `python -m stgat_hrl_ros.ros.faults` shard in its own session and ROS domain, all
+    at once; their results in order. Interrupted (Ctrl-C, SIGTERM): every shard is stopped."""
+    use_graph_env()
+    base_domain = int(os.environ["ROS_DOMAIN_ID"])
+    t0 = time.time()
+    procs = []
+    with tempfile.TemporaryDirectory(prefix="bench_faults_run_") as tmpd:
+        tmp = Path(tmpd)
+        try:
+            for j, spec in enumerate(specs):
+                (tmp / f"spec{j}.json").write_text(json.dumps(spec))
+                env = dict(os.environ, ROS_DOMAIN_ID=str((base_domain + j) % 200 + 1))
+                with open(tmp / f"shard{j}.log", "w") as fh:
+                    procs.append(subprocess.Popen([sys.executable, "-m", "stgat_hrl_ros.ros.faults",
+                                                   str(tmp / f"spec{j}.json"), str(tmp / f"out{j}.json")], env=env,
+                                                  stdout=fh, stderr=subprocess.STDOUT, start_new_session=True))
+                log(f"shard {j} started, ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}")
+            for j, pr in enumerate(procs):
+                pr.wait()
+                log(f"shard {j} done (exit {pr.returncode}) after {time.time() - t0:.0f} s")
+        finally:
+            for pr in procs:
+                stop_process(pr, timeout=40)
+        out = []
+        for j in range(len(specs)):
+            f = tmp / f"out{j}.json"
+            if not f.is_file():
+                raise RuntimeError(f"fault shard {j} wrote no result; its log:\n" + (tmp / f"shard{j}.log").read_text()[-3000:])
+            out.append(json.loads(f.read_text()))
+    return out
+
+
 def bench_faults(scenario: str, policy: str, faults_per_node: int, seed_start: int, time_limit_s: float,
                  first: Sequence[float] = (3.0, 8.0), gap: Sequence[float] = (4.0, 8.0), rtf: float = 1.0,
                  jobs: int = 1, bridge_kills: int = 1, log=print) -> Dict:
@@ -466,37 +585,16 @@ def bench_faults(scenario: str, policy: str, faults_per_node: int, seed_start: i
     use_graph_env()
     rounds = math.ceil(faults_per_node * len(NODES) / len(ROTATION))     # rounds of the rotation in all
     per_shard = [len(ROTATION) * (rounds // jobs + (1 if j < rounds % jobs else 0)) for j in range(jobs)]
-    base_domain = int(os.environ["ROS_DOMAIN_ID"])
-    seed_block = 10_000
+    seed_block = SEED_BLOCK
     t0 = time.time()
-    procs = []
-    with tempfile.TemporaryDirectory(prefix="bench_faults_run_") as tmpd:
-        tmp = Path(tmpd)
-        for j, n in enumerate(per_shard):
-            spec = {"scenario": scenario, "policy": policy, "seed_start": seed_start + j * seed_block, "n_faults": n,
-                    "k0": 0, "time_limit_s": time_limit_s, "first": list(first), "gap": list(gap), "rtf": rtf,
-                    "bridge_kills": ([[seed_start + j * seed_block + seed_block - 1 - i, float(first[0])]
-                                      for i in range(bridge_kills)] if j == 0 else [])}
-            (tmp / f"spec{j}.json").write_text(json.dumps(spec))
-            env = dict(os.environ, ROS_DOMAIN_ID=str((base_domain + j) % 200 + 1))
-            with open(tmp / f"shard{j}.log", "w") as fh:
-                procs.append(subprocess.Popen([sys.executable, "-m", "stgat_hrl_ros.ros.faults", str(tmp / f"spec{j}.json"),
-                                               str(tmp / f"out{j}.json")], env=env, stdout=fh, stderr=subprocess.STDOUT,
-                                              start_new_session=True))
-            log(f"shard {j}: {n} faults from seed {spec['seed_start']}, ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}")
-        try:
-            for j, pr in enumerate(procs):
-                pr.wait()
-                log(f"shard {j} done (exit {pr.returncode}) after {time.time() - t0:.0f} s")
-        finally:
-            for pr in procs:
-                stop_process(pr, timeout=40)
-        shards = []
-        for j in range(jobs):
-            f = tmp / f"out{j}.json"
-            if not f.is_file():
-                raise RuntimeError(f"fault shard {j} wrote no result; its log:\n" + (tmp / f"shard{j}.log").read_text()[-3000:])
-            shards.append(json.loads(f.read_text()))
+    specs = []
+    for j, n in enumerate(per_shard):
+        specs.append({"scenario": scenario, "policy": policy, "seed_start": seed_start + j * seed_block, "n_faults": n,
+                      "k0": 0, "time_limit_s": time_limit_s, "first": list(first), "gap": list(gap), "rtf": rtf,
+                      "bridge_kills": ([[seed_start + j * seed_block + seed_block - 1 - i, float(first[0])]
+                                        for i in range(bridge_kills)] if j == 0 else [])})
+        log(f"shard {j}: {n} faults from seed {specs[-1]['seed_start']}")
+    shards = _run_shards(specs, log)
     wall_s = round(time.time() - t0, 1)
     rows = [r for s in shards for r in s["faults"]]
     episodes = [e for s in shards for e in s["episodes"]]

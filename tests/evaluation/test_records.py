@@ -119,6 +119,12 @@ def test_fault_table_reads_the_campaign_summary_and_refuses_another_record():
     assert cells["success → collision"] == "1 of 1" and cells["collision → success"] == "1"
     assert cells["records complete"] == "yes"
     assert cells["bridge killed: launcher exit, nodes left"] == "247 after 1.5 s, 0"
+    assert cells["against the fault-free graph: success → collision, collision → success"] == "-"
+    rec["control"] = {"summary": {"graph_without_to_with": {"collision -> collision": 1, "collision -> success": 1},
+                                  "inprocess_to_graph_without": {"success -> collision": 1, "collision -> collision": 1}}}
+    cells = dict(zip(cells, [c.strip() for c in format_faults([("f.json", rec)])[2].strip("|").split("|")]))
+    assert cells["against the fault-free graph: success → collision, collision → success"] == "0 of 0, 1"
+    assert cells["fault-free graph against in-process: success → collision, collision → success"] == "1 of 1, 0"
     rec["shards"][0]["record_has_every_ended_episode"] = False
     assert "| no |" in format_faults([("f.json", rec)])[2]
     del rec["summary"]["stage_faults_brake_sim_s_max"]

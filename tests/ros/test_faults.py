@@ -119,3 +119,49 @@ def test_a_take_over_belongs_to_the_fault_it_began_under():
     assert own_takeovers(events, {"t": 7.4, "recovered_t": 11.4}) == []
     assert own_takeovers(events, {"t": 7.2, "recovered_t": 11.4}) == [{"t": 7.3}]
     assert own_takeovers(events, {"t": 7.2}) == [{"t": 7.3}, {"t": 19.2}]   # the episode ended before recovery
+
+
+def _campaign():
+    eps = [{"seed": 700000, "outcome": "collision", "sim_time_s": 9.0, "faults": 2, "outcome_without": "success",
+            "end_since_last_recovery_s": 2.0},
+           {"seed": 700001, "outcome": "success", "sim_time_s": 20.0, "faults": 1, "outcome_without": "success"},
+           {"seed": 710000, "outcome": "collision", "sim_time_s": 12.0, "faults": 1, "outcome_without": "success",
+            "started_during_recovery": True},
+           {"seed": 710001, "outcome": "collision", "sim_time_s": 15.0, "faults": 1, "outcome_without": "success"}]
+    return {"benchmark": "faults", "scenario": "fiveway", "policy": "classical", "seed_start": 700000,
+            "seed_block": faults.SEED_BLOCK, "time_limit_s": 120.0, "real_time_factor": 1.0, "episodes": eps}
+
+
+def test_control_drives_each_shards_seeds_again_and_compares_outcomes(monkeypatch):
+    graph = {700000: "success", 700001: "success", 710000: "success", 710001: "collision"}
+    seen = []
+
+    def fake_shards(specs, log=print):
+        seen.extend(specs)
+        return [{"launcher_rc": 0, "timed_out": False,
+                 "episodes": [{"seed": s, "outcome": graph[s], "sim_time_s": 10.0}
+                              for s in range(sp["seed_start"], sp["seed_start"] + sp["episodes"])]} for sp in specs]
+
+    monkeypatch.setattr(faults, "_run_shards", fake_shards)
+    out = faults.control_faults(_campaign(), log=lambda s: None)
+    assert [(sp["seed_start"], sp["episodes"], sp["control"]) for sp in seen] == [(700000, 2, True), (710000, 2, True)]
+    assert [e["outcome_graph_without"] for e in out["episodes"]] == ["success", "success", "success", "collision"]
+    c = out["control"]["summary"]
+    # the episode begun during a recovery is left out, as in the campaign's own summary
+    assert c["episodes_compared"] == 3
+    assert c["graph_without_to_with"] == {"success -> collision": 1, "success -> success": 1, "collision -> collision": 1}
+    assert c["inprocess_to_graph_without"] == {"success -> success": 2, "success -> collision": 1}
+    assert c["collision_with_faults_success_in_graph_without"] == [
+        {"seed": 700000, "collision_t": 9.0, "since_last_recovery_s": 2.0}]
+    assert "control" not in _campaign()                  # the input record is not changed in place
+
+
+def test_control_refuses_another_record_and_seeds_it_cannot_replay():
+    import pytest
+
+    with pytest.raises(ValueError, match="not a fault-campaign record"):
+        faults.control_faults({"benchmark": "evaluate", "episodes": []})
+    rec = _campaign()
+    rec["episodes"] = [e for e in rec["episodes"] if e["seed"] != 700000]     # block 0 no longer starts at its first seed
+    with pytest.raises(ValueError, match="consecutive seeds from 700000"):
+        faults.control_faults(rec, log=lambda s: None)
