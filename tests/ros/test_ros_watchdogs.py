@@ -108,3 +108,44 @@ def test_a_frozen_bridge_resumes_at_its_pace_without_a_burst_or_a_take_over(tmp_
     assert min(gaps) > 0.5 * DT / RTF, gaps          # the real-time pace (period 0.2 s wall), not a burst
     rec = json.loads((tmp_path / "out.json").read_text())
     assert rec["graph"]["tick_overruns"] >= 1 and rec["graph"]["takeovers"] == 0, rec["graph"]
+
+
+def test_a_take_over_that_lasts_resubscribes_then_ends_the_episode_as_fault(tmp_path, rclpy_node):
+    """The controller frozen (SIGSTOP) for longer than realtime_fault_s of sim time: the bridge makes
+    its /control/command subscription anew every resubscribe_s, then ends the episode with outcome
+    `fault` instead of holding a stopped car until the time limit; resumed, the controller's
+    commands reach the re-made subscription and the next episode is driven without a take-over at
+    its end. Mutation check: without the fault limit the first episode runs to its timeout."""
+    node = rclpy_node
+    diags = []
+    ds = codec.schema("/diagnostics")
+    node.create_subscription(ds.msg_class(), ds.topic, lambda m: diags.extend(
+        {kv.key: kv.value for kv in s.values} for s in m.status if s.name == "sim_bridge_node"), ds.qos_profile())
+    states = []
+    ss = codec.schema("/sim/ego/state")
+    node.create_subscription(ss.msg_class(), ss.topic, lambda m: states.append(codec.decode_ego_state(m)),
+                             ss.qos_profile())
+    p, lines = launch_lines(tmp_path, f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: 8.0\n"
+                            f"    real_time_factor: {RTF}\n    diagnostics_period_s: 0.3\n    resubscribe_s: 0.4\n"
+                            f"    realtime_fault_s: 1.5\n", "--episodes", "2", "--seed-start", "760000",
+                            "--mode", "real_time")
+    try:
+        assert spin_until(node, lambda: _pids(lines) and states and states[-1].t > 1.0, 240), "".join(lines)[-3000:]
+        pid = _pids(lines)["controller_node"]
+        os.kill(pid, signal.SIGSTOP)
+        try:
+            # frozen until the bridge has ended the episode (its t goes back to 0)
+            t_prev = states[-1].t
+            spin_until(node, lambda: states[-1].t < t_prev - 0.5 or p.poll() is not None, 60)
+        finally:
+            os.kill(pid, signal.SIGCONT)
+        assert spin_until(node, lambda: p.poll() is not None, 120), "the run did not end"
+    finally:
+        stop_process(p, timeout=20)
+    rec = json.loads((tmp_path / "out.json").read_text())
+    first, second = rec["episodes_detail"]
+    assert first["outcome"] == "fault" and first["sim_time_s"] < 8.0, first
+    assert rec["graph"]["faults"] == 1 and rec["graph"]["command_resubscribes"] >= 2, rec["graph"]
+    assert second["outcome"] != "fault"
+    ev = rec["graph"]["episodes"][1]
+    assert ev["takeover_frames"] < 0.5 * second["steps"], ev       # the commands reach the new subscription
