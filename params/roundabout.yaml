@@ -18,7 +18,6 @@
     real_time_factor: 1.0          # real_time: sim seconds per wall second
     command_timeout_s: 0.2         # [s sim] real_time: newest valid command older -> watchdog take-over (MRM)
     command_resume_s: 0.3          # [s sim] real_time: valid commands in a row before control is handed back
-    resubscribe_s: 2.0             # [s sim] real_time: a take-over this long -> /control/command subscribed anew
     realtime_fault_s: 30.0         # [s sim] real_time: one take-over this long -> outcome fault
     sync_timeout_s: 5.0            # [s] synchronous: wall time before frame k is published again
     sync_fault_s: 60.0             # [s] synchronous: wall time without frame k's command -> outcome fault

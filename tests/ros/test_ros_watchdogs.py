@@ -110,12 +110,11 @@ def test_a_frozen_bridge_resumes_at_its_pace_without_a_burst_or_a_take_over(tmp_
     assert rec["graph"]["tick_overruns"] >= 1 and rec["graph"]["takeovers"] == 0, rec["graph"]
 
 
-def test_a_take_over_that_lasts_resubscribes_then_ends_the_episode_as_fault(tmp_path, rclpy_node):
-    """The controller frozen (SIGSTOP) for longer than realtime_fault_s of sim time: the bridge makes
-    its /control/command subscription anew every resubscribe_s, then ends the episode with outcome
-    `fault` instead of holding a stopped car until the time limit; resumed, the controller's
-    commands reach the re-made subscription and the next episode is driven without a take-over at
-    its end. Mutation check: without the fault limit the first episode runs to its timeout."""
+def test_a_take_over_that_lasts_ends_the_episode_as_fault(tmp_path, rclpy_node):
+    """The controller frozen (SIGSTOP) for longer than realtime_fault_s of sim time: the bridge ends
+    the episode with outcome `fault` instead of holding a stopped car until the time limit;
+    resumed, the controller drives the next episode. Mutation check: without the fault limit the
+    first episode runs to its timeout."""
     node = rclpy_node
     diags = []
     ds = codec.schema("/diagnostics")
@@ -126,7 +125,7 @@ def test_a_take_over_that_lasts_resubscribes_then_ends_the_episode_as_fault(tmp_
     node.create_subscription(ss.msg_class(), ss.topic, lambda m: states.append(codec.decode_ego_state(m)),
                              ss.qos_profile())
     p, lines = launch_lines(tmp_path, f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: 8.0\n"
-                            f"    real_time_factor: {RTF}\n    diagnostics_period_s: 0.3\n    resubscribe_s: 0.4\n"
+                            f"    real_time_factor: {RTF}\n    diagnostics_period_s: 0.3\n"
                             f"    realtime_fault_s: 1.5\n", "--episodes", "2", "--seed-start", "760000",
                             "--mode", "real_time")
     try:
@@ -145,7 +144,7 @@ def test_a_take_over_that_lasts_resubscribes_then_ends_the_episode_as_fault(tmp_
     rec = json.loads((tmp_path / "out.json").read_text())
     first, second = rec["episodes_detail"]
     assert first["outcome"] == "fault" and first["sim_time_s"] < 8.0, first
-    assert rec["graph"]["faults"] == 1 and rec["graph"]["command_resubscribes"] >= 2, rec["graph"]
+    assert rec["graph"]["faults"] == 1, rec["graph"]
     assert second["outcome"] != "fault"
     ev = rec["graph"]["episodes"][1]
-    assert ev["takeover_frames"] < 0.5 * second["steps"], ev       # the commands reach the new subscription
+    assert ev["takeover_frames"] < 0.5 * second["steps"], ev       # driven again, not held

@@ -31,10 +31,9 @@ valid command is the sim time of the current frame minus the sim time of the fra
   1.0 (standstill).
 - hand-back: only after valid commands (age <= one frame) have arrived for `command_resume_s`
   of sim time in a row (default 0.3 s); until then the MRM stays in force.
-- a take-over that lasts: every `resubscribe_s` (default 2 s sim) the /control/command
-  subscription is made anew (counted: command_resubscribes), and after `realtime_fault_s`
-  (default 30 s sim) the graph is taken as unable to recover: the episode ends with outcome
-  `fault` (a stopped car, held, is safe, but a run that never moves again is no timeout).
+- a take-over that lasts `realtime_fault_s` (default 30 s sim): the graph is taken as unable to
+  recover and the episode ends with outcome `fault` (a stopped car, held, is safe, but a run
+  that never moves again is no timeout).
 The record's `graph.episodes` keeps per episode the take-overs, the take-over frames and the
 wall-clock span (the launcher adds the node restarts inside it).
 
@@ -173,8 +172,6 @@ class SimBridgeNode(LoopNode):
                                     "brake", lo=0.0, hi=1000.0)
         self.command_watchdog = p("command_watchdog", True, "real_time: the command watchdog (false only for tests' "
                                   "mutation check)")
-        self.resubscribe_s = p("resubscribe_s", 2.0, "[s] real_time: sim time of a take-over after which (and again "
-                               "each time as long) the /control/command subscription is made anew", lo=0.1, hi=600.0)
         self.realtime_fault_s = p("realtime_fault_s", 30.0, "[s] real_time: sim time of one take-over after which the "
                                   "graph is taken as unable to recover: the episode ends with outcome `fault`",
                                   lo=0.1, hi=3600.0)
@@ -237,7 +234,7 @@ class SimBridgeNode(LoopNode):
 
         self.diag = Diagnostics(self, period_s=period, warn_keys=("sync_timeouts",))
         self.diag.counters.update(sync_timeouts=0, episodes_done=0, late_commands=0, takeovers=0, takeover_frames=0,
-                                  faults=0, command_resubscribes=0)
+                                  faults=0)
         from ..watchdog import CommandWatchdog, WatchdogParams
 
         self.watchdog = CommandWatchdog(WatchdogParams(
@@ -275,8 +272,9 @@ class SimBridgeNode(LoopNode):
         self._route_xy = None                       # the episode's centreline, for the ego view
         self._route_msgs = None                     # the episode's route pair (republish_route)
         self._route_resent = -math.inf              # [s monotonic] when republish_route last sent it
-        self._subscribe_command()
-        self._resubscribed_at = 0.0                  # [s sim] take-over time of the last resubscription
+        sch = schema("/control/command")
+        self.sub_cmd = event_loop().subscribe(self, sch.msg_class(), sch.topic, self._on_command, sch.qos_profile(),
+                                              raw=takes_raw(sch))
         dsch = schema("/diagnostics")
         self.peer_ready: Dict[str, bool] = {}
         self.peer_values: Dict[str, Dict[str, str]] = {}
@@ -292,18 +290,6 @@ class SimBridgeNode(LoopNode):
         self.episode, self.seed, self.done = 0, self.seed_start, 0   # the current episode, episodes finished
         self.obs = None                             # the env's latest observation
         self.takeover_events: List[dict] = []       # this episode's take-overs (t, last valid t, speed, brake)
-
-    def _subscribe_command(self) -> None:
-        """/control/command, taken by the event loop. Made anew during a long take-over: a reader
-        that receives from no writer (seen once in a fault campaign after a bridge freeze: no
-        command from the controller, nor from a new publisher, reached the callback again) is
-        replaced by a fresh one, matched afresh."""
-        sch = schema("/control/command")
-        old = getattr(self, "sub_cmd", None)
-        if old is not None:
-            self.destroy_subscription(old)
-        self.sub_cmd = event_loop().subscribe(self, sch.msg_class(), sch.topic, self._on_command, sch.qos_profile(),
-                                              raw=takes_raw(sch))
 
     # ---------------------------------------------------------------- callbacks
     def _on_command(self, msg) -> None:
@@ -506,13 +492,6 @@ class SimBridgeNode(LoopNode):
                 self.diag.count("faults")
                 raise GraphFault(f"no valid command for {held:.1f} s of sim time (take-over since t = "
                                  f"{self.takeover_events[-1]['t']:.1f} s)")
-            if held - self._resubscribed_at >= self.resubscribe_s:
-                self._resubscribed_at = held
-                self.diag.count("command_resubscribes")
-                self.get_logger().warning(f"no valid command for {held:.1f} s: /control/command subscribed anew")
-                self._subscribe_command()
-        else:
-            self._resubscribed_at = 0.0
         self.diag.set_watchdog("command", *wd.state)
         return cmd
 
@@ -612,7 +591,7 @@ class SimBridgeNode(LoopNode):
                                    "rejected_commands": c["rejected_total"],
                                    # the command watchdog (real_time) and graphs that did not recover (synchronous)
                                    "takeovers": c["takeovers"], "takeover_frames": c["takeover_frames"],
-                                   "faults": c["faults"], "command_resubscribes": c["command_resubscribes"],
+                                   "faults": c["faults"],
                                    # real_time frames whose deadline had passed (re-anchored, no catch-up burst)
                                    "tick_overruns": c.get("tick_overruns", 0),
                                    "episodes": getattr(self, "graph_episodes", []),
