@@ -544,10 +544,12 @@ class SimBridgeNode(LoopNode):
                 obs = self.obs
                 end_stamp = self.stamp(obs)
                 self.pub_clock.publish(encode_clock(end_stamp))
-                self.pub_status.publish(encode_status(end_stamp, e, self.seed, obs.frame, obs.t, d["outcome"],
-                                                      len(details) + 1, self.episodes,
-                                                      self.diag.counters["sync_timeouts"]))
+                # in the record before the status announces it: an interrupt right after the status
+                # (a tool that stops the run on it) must find the episode among the finished ones
                 details.append(d)
+                self.pub_status.publish(encode_status(end_stamp, e, self.seed, obs.frame, obs.t, d["outcome"],
+                                                      len(details), self.episodes,
+                                                      self.diag.counters["sync_timeouts"]))
                 self.graph_episodes.append({
                     "seed": self.seed, "takeovers": self.watchdog.takeovers - wd0[0],
                     "takeover_frames": self.watchdog.takeover_frames - wd0[1],
