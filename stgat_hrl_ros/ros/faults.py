@@ -582,16 +582,14 @@ def bench_faults(scenario: str, policy: str, faults_per_node: int, seed_start: i
                  jobs: int = 1, bridge_kills: int = 1, log=print) -> Dict:
     """`jobs` shards in parallel, each its own launcher, ROS domain and share of the rotation; then
     the in-process baselines of every seed that took a fault."""
-    use_graph_env()
     rounds = math.ceil(faults_per_node * len(NODES) / len(ROTATION))     # rounds of the rotation in all
     per_shard = [len(ROTATION) * (rounds // jobs + (1 if j < rounds % jobs else 0)) for j in range(jobs)]
-    seed_block = SEED_BLOCK
     t0 = time.time()
     specs = []
     for j, n in enumerate(per_shard):
-        specs.append({"scenario": scenario, "policy": policy, "seed_start": seed_start + j * seed_block, "n_faults": n,
+        specs.append({"scenario": scenario, "policy": policy, "seed_start": seed_start + j * SEED_BLOCK, "n_faults": n,
                       "k0": 0, "time_limit_s": time_limit_s, "first": list(first), "gap": list(gap), "rtf": rtf,
-                      "bridge_kills": ([[seed_start + j * seed_block + seed_block - 1 - i, float(first[0])]
+                      "bridge_kills": ([[seed_start + j * SEED_BLOCK + SEED_BLOCK - 1 - i, float(first[0])]
                                         for i in range(bridge_kills)] if j == 0 else [])})
         log(f"shard {j}: {n} faults from seed {specs[-1]['seed_start']}")
     shards = _run_shards(specs, log)
@@ -606,7 +604,7 @@ def bench_faults(scenario: str, policy: str, faults_per_node: int, seed_start: i
         if b is not None:
             e["outcome_without"], e["sim_time_s_without"] = b["outcome"], b["sim_time_s"]
     return {"benchmark": "faults", "scenario": scenario, "policy": policy, "faults_per_node_target": faults_per_node,
-            "jobs": jobs, "seed_start": seed_start, "seed_block": seed_block, "time_limit_s": time_limit_s,
+            "jobs": jobs, "seed_start": seed_start, "seed_block": SEED_BLOCK, "time_limit_s": time_limit_s,
             "real_time_factor": rtf, "first_fault_s": list(first), "fault_gap_s": list(gap),
             "brake_dv_mps": BRAKE_DV, "peak_window_s": PEAK_WINDOW_S, "freeze_s": list(FREEZE_S),
             "rotation": [list(x) for x in ROTATION], "wall_s": wall_s,
