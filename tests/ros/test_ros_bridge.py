@@ -67,18 +67,24 @@ def test_synchronous_bridge_waits_retries_and_faults(procs, rclpy_node, tmp_path
 
 
 def test_real_time_bridge_steps_on_the_wall_clock(procs, rclpy_node, tmp_path):
+    """The stack engages on its answer to frame 0 (the world waits for it); from then on the bridge
+    steps on the wall clock whether or not commands come, under the command watchdog."""
     node = rclpy_node
     states, diags, pub = _io(node)
     p = _bridge(procs, tmp_path, "-p", "mode:=real_time", "-p", "time_limit_s:=2.0", "-p", "real_time_factor:=2.0")
+    assert spin_until(node, lambda: len(states) >= 1, 60), "no frame 0"
+    spin_until(node, lambda: False, 0.6)
+    assert len(states) == 1, "the bridge ran its clock before the stack engaged"
+    pub.publish(codec.encode_command(states[0].stamp_ns, np.array([0.0, 0.0, 0.5, 0.0])))   # frame 0: brake
     assert spin_until(node, lambda: p.poll() is not None, 60), "bridge did not finish"
     assert p.returncode == 0
     rec = json.loads((tmp_path / "out.json").read_text())
     assert rec["mode"] == "real_time" and rec["episodes_detail"][0]["steps"] == 20
-    assert rec["graph"]["late_commands"] == 20                        # nobody answered; it did not wait
-    # nobody ever commanded: the watchdog held the brake from frame 0 (one take-over, every frame)
-    assert rec["graph"]["takeovers"] == 1 and rec["graph"]["takeover_frames"] == 20
+    assert rec["graph"]["late_commands"] == 19                        # nobody answered; it did not wait
+    # frame 0's command is fresh for one more frame, then the watchdog holds the brake: one take-over
+    assert rec["graph"]["takeovers"] == 1 and rec["graph"]["takeover_frames"] == 18
     v = EGO_FIELDS.index("speed")
-    assert states and max(s.ego[v] for s in states) <= states[0].ego[v] + 1e-9
+    assert max(s.ego[v] for s in states) <= states[0].ego[v] + 1e-9
 
 
 def _in_process_digest(scenario, seed, time_limit):

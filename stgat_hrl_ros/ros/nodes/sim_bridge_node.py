@@ -77,7 +77,8 @@ from ..transport import LoopNode, create_publisher, event_loop
 class GraphDriver:
     """The node graph as the driver of evaluation.runner.drive_episode: reset(route, seed) publishes
     the episode's latched route, act(obs) publishes frame `obs` and returns the command the graph
-    sends for it (synchronous mode: waits for it; real_time: the newest at the end of the tick).
+    sends for it (synchronous mode: waits for it; real_time: waits for the episode's first one --
+    the stack engages -- then the newest at the end of each tick).
     With the bridge's latency_baseline, `shadow` -- the in-process driver of the recorded policy,
     built by the runner -- is timed on each frame just before the frame is published, and frames
     where its command differs from the graph's are counted."""
@@ -88,6 +89,7 @@ class GraphDriver:
         self.shadow_ms: List[float] = []            # in-process act() per frame [ms]
         self.shadow_mismatches = 0                  # frames whose in-process command != the graph's
         self.tick = 0.0
+        self.engaged = False                        # real_time: the episode's first frame was answered
 
     def reset(self, route, seed: int) -> None:
         b = self.bridge
@@ -99,6 +101,7 @@ class GraphDriver:
                                                    fov_deg=b.fov_deg or None))
             self.shadow.reset(route, seed)
         self.tick = time.monotonic()
+        self.engaged = False
 
     def _time_shadow(self, obs) -> Optional[np.ndarray]:
         if self.shadow is None:
@@ -115,6 +118,12 @@ class GraphDriver:
         b.publish_frame(stamp, obs)
         if b.mode == "synchronous":
             cmd = b.command_sync(stamp, obs)
+        elif not self.engaged:
+            # real_time: the stack engages on its answer to the episode's first frame (the world waits
+            # for it as in synchronous mode); from then on the clock runs and the world does not wait
+            cmd = b.command_sync(stamp, obs)
+            self.engaged = True
+            self.tick = time.monotonic()
         else:
             period = b.dt / b.real_time_factor
             self.tick += period
