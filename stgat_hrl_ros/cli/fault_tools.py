@@ -3,6 +3,8 @@
     stgat-hrl bench faults --scenario fiveway --policy classical --faults-per-node 60 --jobs 6 \
         --json results/faults/fiveway-classical.json
     stgat-hrl bench faults-control --record results/faults/fiveway-classical.json   # the same seeds, no faults
+    stgat-hrl bench outage --scenario roundabout --policy gat-hrl --seeds 30 --workers 2 \
+        --json results/outage/roundabout-gat-hrl.json      # the MRM's variants in-process (ros/outage.py)
 """
 from __future__ import annotations
 
@@ -36,6 +38,40 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     c.add_argument("--json", default="", help="write the record with the control here (default: over --record, "
                                               "atomically)")
     c.set_defaults(func=run_control)
+    o = bench_sub.add_parser("outage", help="in-process: the stack's commands lost for a while at moment after moment "
+                                            "of each episode, the bridge's watchdog driving; MRM variants compared")
+    o.add_argument("--scenario", default="roundabout", choices=SCENARIOS)
+    o.add_argument("--policy", default=DEFAULT_POLICY, choices=GRAPH_POLICIES)
+    o.add_argument("--seeds", type=int, default=30)
+    o.add_argument("--seed-start", type=int, default=50_000, help="validation seeds by default")
+    o.add_argument("--outage-s", type=float, default=3.0, help="[s sim] how long the commands are lost")
+    o.add_argument("--every-s", type=float, default=4.0, help="[s sim] one outage moment every this long")
+    o.add_argument("--first-s", type=float, default=2.0, help="[s sim] the first outage moment")
+    o.add_argument("--time-limit-s", type=float, default=None, help="[s sim] (default: the scenario's)")
+    o.add_argument("--variant", action="append", default=None, help="MRM variant (repeatable; default: all of "
+                                                                      "ros.outage.VARIANTS)")
+    o.add_argument("--workers", type=int, default=1, help="Ray workers (1: in this process)")
+    o.add_argument("--json", required=True, help="write the record here (atomically)")
+    o.set_defaults(func=run_outage)
+
+
+def run_outage(args) -> int:
+    from ..core.files import atomic_write_json
+    from ..ros.outage import VARIANTS, bench_outage
+
+    try:
+        rec = bench_outage(args.scenario, args.policy, args.seeds, args.seed_start, args.outage_s, args.every_s,
+                           first_s=args.first_s, time_limit_s=args.time_limit_s, workers=args.workers,
+                           variants=args.variant or tuple(VARIANTS))
+    except ValueError as e:
+        raise SystemExit(f"stgat-hrl bench outage: {e}")
+    atomic_write_json(args.json, rec)
+    for name, g in rec["summary"].items():
+        print(f"{name:12s} outages {g['outages']:4d}  outcomes {g['outcomes']}  plain successes that collide "
+              f"{len(g['success_to_collision'])} (near the outage {len(g['success_to_collision_near'])})  "
+              f"rolled clear {g['cleared_zone']}")
+    print(f"wrote {args.json}")
+    return 0
 
 
 def run_control(args) -> int:

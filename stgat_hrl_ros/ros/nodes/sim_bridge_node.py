@@ -23,12 +23,17 @@ valid command is the sim time of the current frame minus the sim time of the fra
   with its throttle cut to 0 (steer and brake kept) -- a stale throttle is never applied for
   more than one frame (state WARN "command stale").
 - age >= `command_timeout_s` (no valid command newer than it): take-over (counted: takeovers, takeover_frames; state ERROR with the
-  reason on /diagnostics). Wheels straight, throttle 0, turn signal 0 (the command has no hazard
-  light), brake `mrm_brake` (comfortable, 0.375 = 3 m/s^2) or `mrm_emergency_brake` (1.0 =
-  8 m/s^2) when the ego is faster than `mrm_fast_speed_mps` or another vehicle is within
+  reason on /diagnostics). Steered along the episode's route lane (`mrm_follow_lane`; Stanley on
+  the route the bridge published, false: wheels straight), throttle 0, turn signal 0 (the command
+  has no hazard light), brake `mrm_brake` (comfortable, 0.375 = 3 m/s^2) or `mrm_emergency_brake`
+  (1.0 = 8 m/s^2) when the ego is faster than `mrm_fast_speed_mps` or another vehicle is within
   `mrm_conflict_gap_m` (centre to centre, from the frame's objects -- the bridge's stand-in for
   the radar a vehicle interface's AEB would read); once slower than 0.1 m/s the brake is held at
-  1.0 (standstill).
+  1.0 (standstill). Conflict zones of the route (`mrm_clear_zones`): a take-over too fast to stop
+  before one at the comfortable rate stops short of it at the emergency rate if that suffices;
+  one with the ego's body in a zone, or unable to stop before it even so, rolls clear of it first
+  at `mrm_clear_speed_mps`, unless a vehicle within `mrm_conflict_gap_m` is ahead: then the
+  emergency brake, and it stays stopped.
 - hand-back: only after valid commands (age <= one frame) have arrived for `command_resume_s`
   of sim time in a row (default 0.3 s); until then the MRM stays in force.
 - a take-over that lasts `realtime_fault_s` (default 30 s sim): the graph is taken as unable to
@@ -93,6 +98,7 @@ class GraphDriver:
 
     def reset(self, route, seed: int) -> None:
         b = self.bridge
+        b.watchdog.reset(route)          # the MRM steers along this route and clears its conflict zones
         b.publish_route(route, seed)
         if b.latency_log and b.latency_baseline:
             from ...evaluation.runner import EpisodeSpec, build_driver
@@ -179,6 +185,12 @@ class SimBridgeNode(LoopNode):
                                     lo=0.0, hi=100.0)
         self.mrm_conflict_gap_m = p("mrm_conflict_gap_m", 12.0, "[m] take-over with a vehicle this close: emergency "
                                     "brake", lo=0.0, hi=1000.0)
+        self.mrm_follow_lane = p("mrm_follow_lane", True, "watchdog take-over: steer along the route's lane (false: "
+                                 "straight on)")
+        self.mrm_clear_zones = p("mrm_clear_zones", True, "watchdog take-over where the ego would stop inside a "
+                                 "conflict zone: roll clear of it at mrm_clear_speed_mps first")
+        self.mrm_clear_speed_mps = p("mrm_clear_speed_mps", 2.0, "[m/s] watchdog take-over: speed while rolling clear "
+                                     "of a conflict zone", lo=0.5, hi=10.0)
         self.command_watchdog = p("command_watchdog", True, "real_time: the command watchdog (false only for tests' "
                                   "mutation check)")
         self.realtime_fault_s = p("realtime_fault_s", 30.0, "[s] real_time: sim time of one take-over after which the "
@@ -249,7 +261,8 @@ class SimBridgeNode(LoopNode):
         self.watchdog = CommandWatchdog(WatchdogParams(
             timeout_s=self.command_timeout_s, resume_s=self.command_resume_s, brake=self.mrm_brake,
             emergency_brake=self.mrm_emergency_brake, fast_speed_mps=self.mrm_fast_speed_mps,
-            conflict_gap_m=self.mrm_conflict_gap_m, enabled=self.command_watchdog))
+            conflict_gap_m=self.mrm_conflict_gap_m, follow_lane=self.mrm_follow_lane,
+            clear_zones=self.mrm_clear_zones, clear_speed_mps=self.mrm_clear_speed_mps, enabled=self.command_watchdog))
         self.diag.set_watchdog("command", "OK", "waiting for frame 0")
         pub = lambda t: create_publisher(self, t)  # noqa: E731
         self.pub_clock = pub("/clock")
@@ -539,7 +552,6 @@ class SimBridgeNode(LoopNode):
         try:
             for e in range(self.episodes):
                 self.episode, self.seed, self.done = e, self.seed_start + e, len(details)
-                self.watchdog.reset()
                 self.takeover_events: List[dict] = []
                 wd0 = (self.watchdog.takeovers, self.watchdog.takeover_frames, self.diag.counters["sync_timeouts"])
                 wall0 = time.time()
