@@ -44,6 +44,16 @@ def init_ray(address: Optional[str] = None, num_cpus: Optional[int] = None, obje
     return ray
 
 
+def local_pool(workers: int):
+    """A pool of `workers` local processes that start fresh (spawn, not fork): a child forked from
+    a process that has already run torch can find its OpenMP thread pool locked and hang at its
+    first tensor operation (an evaluation of gat-hrl with --workers 2 did, at the first ST-GAT)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+
+
 def chunks(items: Sequence[T], n: int) -> List[List[T]]:
     """`items` in n contiguous, near-equal chunks (fewer when there are fewer items)."""
     n = max(1, min(n, len(items)))

@@ -18,12 +18,12 @@ from __future__ import annotations
 
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
+from ..scaleout import local_pool
 from ..core.risk import RiskParams, assess_risk, obb_distance
 from ..core.types import EGO, OBJ, Observation
 
@@ -333,7 +333,7 @@ def risk_eval(scenario: str, episodes: int, seed_start: int, policy: str = "idm"
     if workers <= 1:
         _collect(map(_run_job, jobs))
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with local_pool(workers) as pool:
             _collect(pool.map(_run_job, jobs))
     bar.close()
     rec = {"scenario": scenario, "policy": policy, "episodes": episodes, "seed_start": seed_start,

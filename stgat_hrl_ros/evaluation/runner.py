@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Dict, Iterable, List, Optional
@@ -13,6 +12,7 @@ from typing import Callable, Dict, Iterable, List, Optional
 import numpy as np
 
 from ..core.perception.sensor import TRACK_MEMORY_S
+from ..scaleout import local_pool
 from .records import summarise
 
 
@@ -193,7 +193,7 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
     elif workers <= 1:
         _tick(run_episode(s) for s in specs)
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with local_pool(workers) as pool:
             _tick(pool.map(run_episode, specs, chunksize=max(1, len(specs) // (workers * 8))))
     bar.close()
     if stress is not None:
