@@ -1,5 +1,6 @@
 # Everything of core.types.Route that a Path cannot carry, typed as key/value pairs, latched.
-# status[0] describes the route; status[1..] one conflict zone each (Route.conflict_zones order).
+# status[0] describes the route; then one conflict zone each (Route.conflict_zones order), then one
+# adjacent lane each (Route.adjacent_lanes order).
 topic: /sim/ego/route_info
 type: diagnostic_msgs/msg/DiagnosticArray
 encoding: route_info
@@ -30,3 +31,9 @@ zone_status:
     - {key: s_end, dtype: float, unit: m}
     - {key: ego_has_priority, dtype: int, unit: "1", doc: "0 / 1"}
     - {key: kind, dtype: str, unit: "-", doc: "merge | cross | diverge"}
+adjacent_status:
+  name: adjacent_lane
+  values:
+    - {key: s_start, dtype: float, unit: m, doc: arc length along the centreline}
+    - {key: s_end, dtype: float, unit: m}
+    - {key: offset, dtype: float, unit: m, doc: "its centre's lateral offset from the route lane's, left +"}

@@ -53,6 +53,8 @@
     kind: sac                      # rule | sac
     period: 5                      # [frames] replanning period (2 Hz)
     scenario: fiveway
+    pass_blocked: false            # pass a vehicle standing in the route lane (core.planning.blocked); on
+                                   # with the surround rig, which sees the lane beside behind the car
     sac:
       weights: hrl_planner_stgat_both.pt   # "" = weights/hrl_planner_<context>_<scenario|both>.pt
       context: stgat               # stgat | none (c_t of eq. 7: /prediction/latent)

@@ -40,6 +40,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--risk-prediction", choices=RISK_PREDICTIONS,
                    help="gat-hrl / gat-hrl-noaeb / hrl-mlp: the risk module's predictor when it should differ from "
                         "the stack's (gat-hrl: stgat, hrl-mlp: cv)")
+    p.add_argument("--pass-blocked", choices=("on", "off"), default=None,
+                   help="classical / gat-hrl / hrl-mlp: the planner's pass of a vehicle that blocks the route "
+                        "lane (core.planning.blocked; default: on with a rig that sees the lane behind, the "
+                        "surround one; off with the front camera)")
     p.add_argument("--stress", action="append", metavar="NAME[=LEVEL]",
                    help="a seeded stress (repeatable; evaluation/stress.py): traffic violators=p, hard_brake=p "
                         "[1/min], stalled=p, speeders=p; sensing noise=sigma [m], misses=p, latency=k [frames], "
@@ -82,6 +86,8 @@ def run(args: argparse.Namespace) -> int:
             raise SystemExit(f"--fov-deg must be in (0, 360] with --sensor front, got {args.fov_deg} "
                              f"with --sensor {args.sensor} ({e})")
     options = {k: getattr(args, k) for k in OPTION_POLICIES if getattr(args, k) is not None}
+    if "pass_blocked" in options:
+        options["pass_blocked"] = options["pass_blocked"] == "on"
     if args.graph and options:
         raise SystemExit(f"{', '.join('--' + k.replace('_', '-') for k in options)}: in-process only (the graph runs "
                          "the packaged files; copy a retrained pair into stgat_hrl_ros/weights/ to run it there)")

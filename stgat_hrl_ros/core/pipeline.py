@@ -2,7 +2,8 @@
 
     perception  Observation             -> Graph              (eq. 1, sensor rig, T_h history)
     prediction  Graph                   -> Prediction         (cv | ctrv | ST-GAT: eqs. 2-4, c_t)
-    planner     t, ego, c_t             -> PlannedTrajectory  (rule-based Frenet | SAC, eqs. 5, 8)
+    planner     t, ego, c_t             -> PlannedTrajectory  (rule-based Frenet | SAC, eqs. 5, 8; the
+                                           perceived Graph feeds its blocked-lane pass, if it has one)
     risk        plan, Prediction, ego   -> RiskAssessment     (III-B box overlap, 1/d penalty)
     controller  t, ego, plan, c_t, risk -> command (4,)       (Stanley/PI | WCSAC, eqs. 6, 9)
 
@@ -83,7 +84,7 @@ class Pipeline:
     def step(self, obs: Observation) -> Frame:
         graph, pred = self.sense(obs)
         c_p = self.context_of(self.planner_context, graph, pred)
-        plan = self.planner.step(obs.t, obs.ego, c_p)
+        plan = self.planner.step(obs.t, obs.ego, c_p, graph=graph)
         boxes = pred if self.risk_prediction is None else self.risk_prediction.step(graph)
         risk = self.risk.step(plan, boxes, obs.ego, graph)
         c_c = self.controller_context_of(c_p, graph, pred)

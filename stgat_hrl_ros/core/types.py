@@ -78,6 +78,18 @@ class ConflictZone:
 
 
 @dataclass
+class AdjacentLane:
+    """A lane beside the route's, in the same direction, that the ego may change into and back.
+
+    s_start/s_end: [m] arc length along Route.centerline where it runs beside the route lane.
+    offset: [m] its centre's lateral offset from the route lane's (Frenet, left +).
+    """
+    s_start: float
+    s_end: float
+    offset: float
+
+
+@dataclass
 class Route:
     """The ego's route from an entry arm to an exit arm.
 
@@ -85,6 +97,8 @@ class Route:
     lane_width: [m]. speed_limit: [m/s]. route_id: small int naming the (entry, exit) pair,
     the v^3 'route ID' of the paper's eq. 5. turn: -1 right, 0 straight-ish, +1 left (which
     signal a driver should show). conflict_zones: where the route meets other traffic.
+    adjacent_lanes: same-direction lanes beside the route lane (a stalled car ahead can be passed
+    there; the learned policies never read them).
     """
     centerline: np.ndarray
     lane_width: float
@@ -94,6 +108,7 @@ class Route:
     entry: str
     exit: str
     conflict_zones: List[ConflictZone] = field(default_factory=list)
+    adjacent_lanes: List[AdjacentLane] = field(default_factory=list)
 
     @property
     def length(self) -> float:

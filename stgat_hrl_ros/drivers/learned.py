@@ -22,6 +22,7 @@ from ..core.perception.sensor import FRONT_FOV_DEG, TRACK_MEMORY_S
 from ..core.perception.stage import PerceptionStage
 from ..core.perception.stress import SensingStress
 from ..core.pipeline import Pipeline
+from ..core.planning.blocked import BlockedLanePass
 from ..core.planning.rule import PlannerStage
 from ..core.planning.sac_planner import MAPLESS_PLANNER_FIELDS, PLANNER_FIELDS, SACPlanner
 from ..core.prediction.context import CONTEXTS
@@ -156,7 +157,7 @@ class GatHrlStack(ClassicalStack):
                  controller_weights=None, stgat_weights=None, controller_context: Optional[str] = None,
                  risk_prediction: Optional[str] = None, aeb_time: float = 0.0,
                  memory_s: float = TRACK_MEMORY_S, stall_s: float = 0.0, fov_deg: float = FRONT_FOV_DEG,
-                 sensing: Optional[SensingStress] = None, mapless: bool = False):
+                 sensing: Optional[SensingStress] = None, mapless: bool = False, pass_blocked: bool = False):
         prediction = prediction or ("stgat" if context == "stgat" else "cv")
         self.name = {"stgat": "gat-hrl", "mlp": "hrl-mlp"}.get(context, f"hrl-{context}")
         self.scenario = scenario
@@ -172,6 +173,9 @@ class GatHrlStack(ClassicalStack):
             raise HRLWeightsError(f"{cfg.planner_weights}: a mapless stack needs a planner trained on eq. 5's "
                                   f"state (stgat-hrl train --stage planner --state mapless), this one reads "
                                   f"{', '.join(f for f in planner.fields if f not in MAPLESS_PLANNER_FIELDS)}")
+        if pass_blocked and mapless:
+            raise ValueError("the blocked-lane pass reads the map's adjacent lanes and conflict zones: not mapless")
+        planner.passer = BlockedLanePass() if pass_blocked else None
         self.stgat_weights = cfg.stgat_weights
         # the risk module's predictor (default: the same one); "cv" with prediction "stgat" keeps c_t
         # from ST-GAT but checks the plan against constant-velocity boxes

@@ -29,8 +29,22 @@ OPTION_POLICIES: Dict[str, Tuple[str, ...]] = {
     "context": ("gat-hrl", "gat-hrl-noaeb"),
     "stgat_weights": ("gat-hrl", "gat-hrl-noaeb", "gat-hrl-mapless"),
     "flat_weights": ("flat-sac",),
+    "pass_blocked": ("classical", "gat-hrl", "hrl-mlp"),
 }
 RISK_PREDICTIONS = ("cv", "ctrv", "stgat")
+
+
+def pass_blocked_on(policy: str, sensor: str = "front", fov_deg: float = FRONT_FOV_DEG,
+                    pass_blocked: Optional[bool] = None) -> Optional[bool]:
+    """Whether `policy` drives with the blocked-lane pass (core.planning.blocked): None for the
+    policies without one; else `pass_blocked`, by default on where the rig sees the lane behind
+    (SensorRig.sees_behind: surround), off with the paper's front camera, which cannot check the
+    lane it would move into."""
+    if policy not in OPTION_POLICIES["pass_blocked"]:
+        return None
+    if pass_blocked is not None:
+        return bool(pass_blocked)
+    return SensorRig(sensor, fov_deg=float(fov_deg)).sees_behind
 
 
 def check_options(name: str, **options) -> Dict[str, object]:
@@ -55,7 +69,8 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
                 planner_weights: Optional[str] = None, controller_weights: Optional[str] = None,
                 fov_deg: float = FRONT_FOV_DEG, sensing: Optional[SensingStress] = None,
                 context: Optional[str] = None, risk_prediction: Optional[str] = None,
-                stgat_weights: Optional[str] = None, flat_weights: Optional[str] = None):
+                stgat_weights: Optional[str] = None, flat_weights: Optional[str] = None,
+                pass_blocked: Optional[bool] = None):
     """Build the driver called `name` for `scenario` with a 'front' (fov_deg [deg] wide) or
     'surround' sensor rig and memory_s [s] of track coasting (core.perception.sensor.TrackMemory; 0 = the
     paper's memoryless camera).
@@ -69,24 +84,29 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
     context: the planner's c_t of gat-hrl / gat-hrl-noaeb instead of stgat (stgat | mlp | none);
     stgat_weights: the ST-GAT file of gat-hrl / gat-hrl-noaeb (it must be the one the planner
     was trained on: drivers.learned.matching_stgat_weights);
-    flat_weights: another flat-sac policy file."""
+    flat_weights: another flat-sac policy file;
+    pass_blocked: the planner's pass of a vehicle that blocks the route lane (core.planning.blocked)
+    for classical, gat-hrl and hrl-mlp, default: pass_blocked_on (gat-hrl-noaeb is the learned
+    stack alone and gat-hrl-mapless reads no map, so neither has it)."""
     if name not in POLICIES:
         raise ValueError(f"unknown policy {name!r}; known: {', '.join(POLICIES)}")
     opts = check_options(name, planner_weights=planner_weights, controller_weights=controller_weights,
                          risk_prediction=risk_prediction, context=context, stgat_weights=stgat_weights,
-                         flat_weights=flat_weights)
+                         flat_weights=flat_weights, pass_blocked=pass_blocked)
     rig = SensorRig(sensor, fov_deg=float(fov_deg))   # checks fov_deg for every policy
     m, f = float(memory_s), rig.fov_deg
     w = {k: opts.get(k) for k in ("planner_weights", "controller_weights", "risk_prediction", "stgat_weights")}
     ctx = opts.get("context", "stgat")
+    pb = bool(pass_blocked_on(name, sensor, f, opts.get("pass_blocked")))
     builders: Dict[str, Callable] = {
         "idm": lambda: _baselines().IDMDriver(sensor=rig, memory_s=m, sensing=sensing),
         "fsm-ttc": lambda: _baselines().FSMTTCDriver(sensor=rig, memory_s=m, sensing=sensing),
         "classical": lambda: _classical().ClassicalStack(scenario=scenario, sensor=sensor, memory_s=m, fov_deg=f,
-                                                         sensing=sensing),
+                                                         sensing=sensing, pass_blocked=pb),
         # the learned stacks (issue 5): SAC planner + WCSAC controller, and the two ablations
         "gat-hrl": lambda: _learned().GatHrlStack(scenario=scenario, sensor=sensor, context=ctx, aeb_time=AEB_TIME_S,
-                                              memory_s=m, stall_s=STALL_S, fov_deg=f, sensing=sensing, **w),
+                                              memory_s=m, stall_s=STALL_S, fov_deg=f, sensing=sensing,
+                                              pass_blocked=pb, **w),
         "gat-hrl-noaeb": lambda: _learned().GatHrlStack(scenario=scenario, sensor=sensor, context=ctx, memory_s=m,
                                                     fov_deg=f, sensing=sensing, **w),
         # the paper's mapless claim: planner state eq. 5 + c_t (a planner file trained with --state mapless,
@@ -95,7 +115,8 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
             scenario=scenario, sensor=sensor, context="stgat", aeb_time=AEB_TIME_S, memory_s=m, stall_s=STALL_S,
             fov_deg=f, sensing=sensing, mapless=True, **w),
         "hrl-mlp": lambda: _learned().GatHrlStack(scenario=scenario, sensor=sensor, context="mlp", aeb_time=AEB_TIME_S,
-                                              memory_s=m, stall_s=STALL_S, fov_deg=f, sensing=sensing, **w),
+                                              memory_s=m, stall_s=STALL_S, fov_deg=f, sensing=sensing,
+                                              pass_blocked=pb, **w),
         "flat-sac": lambda: _learned().FlatSacDriver(scenario=scenario, sensor=sensor, aeb_time=AEB_TIME_S, memory_s=m,
                                                 fov_deg=f, sensing=sensing, weights=opts.get("flat_weights")),
     }

@@ -11,7 +11,7 @@ from typing import Callable, Dict, Iterable, List, Optional
 
 import numpy as np
 
-from ..core.perception.sensor import TRACK_MEMORY_S
+from ..core.perception.sensor import FRONT_FOV_DEG, TRACK_MEMORY_S
 from ..scaleout import local_pool
 from .records import summarise
 
@@ -140,7 +140,8 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
              fov_deg: Optional[float] = None, backend: str = "local", ray_address: Optional[str] = None,
              intent: str = "signal", stress: Optional[Dict[str, float]] = None,
              context: Optional[str] = None, risk_prediction: Optional[str] = None,
-             stgat_weights: Optional[str] = None, flat_weights: Optional[str] = None) -> Dict:
+             stgat_weights: Optional[str] = None, flat_weights: Optional[str] = None,
+             pass_blocked: Optional[bool] = None) -> Dict:
     """Run `episodes` seeds starting at `seed_start`; `workers` > 1 uses separate processes.
     backend "ray": the episodes run as Ray tasks (scaleout.ray_map; a local cluster of `workers`
     cores, or the cluster at ray_address), the record identical to the local backend's.
@@ -148,7 +149,8 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
     fov_deg: [deg] the front camera's field of view, None = 90 (recorded only when given).
     intent: what the other vehicles' turn_signal carries (sim.make_env: "signal" = their indicators,
     "oracle" = their route's turn, "none" = 0; recorded when not "signal").
-    planner_weights / controller_weights / stgat_weights / flat_weights, context, risk_prediction:
+    planner_weights / controller_weights / stgat_weights / flat_weights, context, risk_prediction,
+    pass_blocked:
     the policy options of drivers.registry.make_driver (refused for the policies they do not
     apply to); when given they are checked by building one driver before any episode runs and
     recorded (a file with its sha256).
@@ -156,18 +158,21 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
     when given, with the stalled-car results counted (`stalled_counts`) when it has `stalled`."""
     from tqdm import tqdm
 
-    from ..drivers.registry import check_options
+    from ..drivers.registry import check_options, pass_blocked_on
     from .stress import check_stress, stall_counts
 
     extra = run_conditions(scenario, sensor, time_limit_s, fov_deg, intent)   # FOV / intent checked before any episode
     given = check_options(policy, planner_weights=planner_weights, controller_weights=controller_weights,
                           context=context, risk_prediction=risk_prediction, stgat_weights=stgat_weights,
-                          flat_weights=flat_weights)
+                          flat_weights=flat_weights, pass_blocked=pass_blocked)
     if given:
         from ..core.files import sha256_file
 
         for key, val in given.items():
             extra[key] = {"path": str(val), "sha256": sha256_file(val)} if key.endswith("_weights") else val
+    pb = pass_blocked_on(policy, sensor, extra.get("fov_deg", FRONT_FOV_DEG), given.get("pass_blocked"))
+    if pb is not None:
+        extra["pass_blocked"] = pb       # recorded for every policy that has the pass, default or not
     files = driver_files(policy, scenario, sensor, memory_s, given)    # builds one driver: options checked
     if files:
         extra["weights"] = files

@@ -24,6 +24,7 @@ def stage_params(driver, scenario: str) -> NodeParams:
     from ..core.control.tracker import ControllerStage, SpeedParams, StanleyParams, TrackerParams
     from ..core.control.wcsac_controller import WCSACController, WCSACControllerParams
     from ..core.pipeline import Pipeline
+    from ..core.planning.blocked import PassParams
     from ..core.planning.rule import PlannerStage, RulePlannerParams
     from ..core.planning.sac_planner import SACPlanner
     from ..core.risk import RiskParams
@@ -53,6 +54,10 @@ def stage_params(driver, scenario: str) -> NodeParams:
     else:
         raise refuse(f"planner {type(planner).__name__} is not one planner_node hosts")
     out["planner_node"].update(period=planner.period, scenario=scenario)
+    passer = getattr(planner, "passer", None)        # core.planning.blocked.BlockedLanePass or None
+    if passer is not None and passer.p != PassParams():
+        raise refuse("its blocked-lane pass parameters differ from planner_node's")
+    out["planner_node"]["pass_blocked"] = passer is not None
 
     if risk.params != RiskParams():
         raise refuse("its risk parameters differ from risk_node's")

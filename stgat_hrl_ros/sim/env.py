@@ -17,7 +17,8 @@ import numpy as np
 from highway_env.envs.common.abstract import AbstractEnv
 
 from ..config import SCENARIOS
-from ..core.types import EGO_FIELDS, OBJ_FIELDS, ConflictZone, Observation, Route
+from ..core.frenet import FrenetFrame
+from ..core.types import EGO_FIELDS, OBJ_FIELDS, AdjacentLane, ConflictZone, Observation, Route
 from .ego import EgoVehicle
 from .network import RAIL_DS, ScenarioMap, get_map
 from .signals import (
@@ -183,7 +184,25 @@ class ScenarioEnv(AbstractEnv):
         n_arms = len(smap.arms)
         return Route(centerline=centerline, lane_width=4.0, speed_limit=float(smap.speed_limit),
                      route_id=int(spec.entry_arm * n_arms + spec.exit_arm), turn=int(spec.turn),
-                     entry=spec.entry, exit=spec.exit, conflict_zones=zones)
+                     entry=spec.entry, exit=spec.exit, conflict_zones=zones,
+                     adjacent_lanes=self._adjacent_lanes(spec, centerline))
+
+    def _adjacent_lanes(self, spec, centerline: np.ndarray):
+        """The entry arm's other lane (same nodes, the other lane index) beside the route's first
+        lane, from the route start to the arm's end; its offset measured on the route's frame."""
+        key = spec.lanes[0]
+        other = (key[0], key[1], 1 - key[2])
+        if other not in self.smap.lanes:
+            return []
+        lane, beside = self.smap.lanes[key], self.smap.lanes[other]
+        s_arm_end = float(spec.lane_s0[1]) if len(spec.lanes) > 1 else float(lane.length)
+        s1 = s_arm_end - self._s0
+        if s1 <= 0.0:
+            return []
+        long, _ = beside.local_coordinates(lane.position(s_arm_end - 0.5 * s1, 0.0))
+        p = beside.position(long, 0.0)
+        _, d = FrenetFrame(centerline).to_frenet(np.array([p[0], -p[1]]))
+        return [AdjacentLane(0.0, float(s1), float(np.round(float(d), 2)))]
 
     # ------------------------------------------------------------------ step
     def step(self, cmd):

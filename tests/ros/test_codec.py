@@ -9,7 +9,7 @@ import yaml
 from stgat_hrl_ros.core.perception.features import FEATURE_FIELDS, Graph
 from stgat_hrl_ros.core.planning.trajectory import PlannedTrajectory
 from stgat_hrl_ros.core.risk import RiskAssessment
-from stgat_hrl_ros.core.types import CMD_FIELDS, EGO_FIELDS, OBJ_FIELDS, ConflictZone, Route
+from stgat_hrl_ros.core.types import CMD_FIELDS, EGO_FIELDS, OBJ_FIELDS, AdjacentLane, ConflictZone, Route
 from stgat_hrl_ros.ros import codecs as codec
 from stgat_hrl_ros.ros.codecs import CodecError
 
@@ -165,14 +165,17 @@ def test_route_odometry_image_status_round_trip():
     xy = np.cumsum(RNG.random((50, 2)), axis=0)
     route = Route(centerline=xy, lane_width=4.0, speed_limit=8.333333333333334, route_id=3, turn=-1,
                   entry="n", exit="e", conflict_zones=[ConflictZone(10.1, 20.2, False, "merge"),
-                                                       ConflictZone(30.0, 31.7, True, "diverge")])
+                                                       ConflictZone(30.0, 31.7, True, "diverge")],
+                  adjacent_lanes=[AdjacentLane(0.0, 50.0, -4.0)])
     path, info = codec.encode_route(STAMP, route, episode=4, seed=1234)
     rm = codec.decode_route(path, info)
     assert (rm.episode, rm.seed, rm.stamp_ns) == (4, 1234, STAMP)
     r = rm.route
     assert r.centerline.tobytes() == xy.tobytes() and r.speed_limit == route.speed_limit
     assert (r.route_id, r.turn, r.entry, r.exit, r.lane_width) == (3, -1, "n", "e", 4.0)
-    assert r.conflict_zones == route.conflict_zones
+    assert r.conflict_zones == route.conflict_zones and r.adjacent_lanes == route.adjacent_lanes
+    info.status = [info.status[0], info.status[3], info.status[1]]     # a lane before a zone: refused
+    assert _kind(codec.decode_route, path, info).kind == "layout"
 
     ego = _ego()
     odo = codec.decode_odometry(codec.encode_odometry(STAMP, ego))

@@ -39,17 +39,21 @@ class PlannerStage:
         self._plan: Optional[PlannedTrajectory] = None
         self._k = 0
         self._s: Optional[float] = None
+        self.passer = None     # core.planning.blocked.BlockedLanePass, or None (the route lane only)
 
     def reset(self, route: Route) -> None:
         self.route, self.frame = route, FrenetFrame(route.centerline)
         self._plan, self._k, self._s = None, 0, None
+        if self.passer is not None:
+            self.passer.reset(route, self.frame)
 
     def target_speed(self, s: float) -> float:
         ss = np.linspace(s, s + self.p.preview, 12)
         kappa = float(np.max(np.abs(self.frame.curvature_at(ss))))
         return float(min(self.route.speed_limit, np.sqrt(self.p.lat_accel_max / max(kappa, 1e-4))))
 
-    def step(self, t: float, ego: np.ndarray, latent: np.ndarray) -> PlannedTrajectory:
+    def step(self, t: float, ego: np.ndarray, latent: np.ndarray, graph=None) -> PlannedTrajectory:
+        """The plan for frame t; `graph` (the perceived one) feeds the blocked-lane pass, if any."""
         if self.route is None:
             raise RuntimeError("PlannerStage.step before reset(route)")
         replan = self._plan is None or self._k % self.period == 0
@@ -72,7 +76,12 @@ class PlannerStage:
             if abs(d_ref - d0) < self.p.replan_tolerance:
                 d_dot_ref = float(np.interp(tau, prev.times, np.gradient(prev.d, prev.times)))
                 d0, d_dot0 = d_ref, d_dot_ref
+        d_end, v_target = self.p.d_end, self.target_speed(self._s)
+        if self.passer is not None and graph is not None:
+            d_over, v_cap = self.passer.step(t, self._s, float(d), graph)
+            d_end = d_end if d_over is None else d_over
+            v_target = v_target if v_cap is None else min(v_target, v_cap)
         self._plan = generate_trajectory(
             self.frame, t0=t, s0=self._s, d0=d0, d_dot0=d_dot0, v0=v,
-            d_end=self.p.d_end, v_target=self.target_speed(self._s), horizon=self.p.horizon, dt=self.dt)
+            d_end=d_end, v_target=v_target, horizon=self.p.horizon, dt=self.dt)
         return self._plan

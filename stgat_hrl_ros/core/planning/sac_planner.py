@@ -115,9 +115,12 @@ class SACPlanner:
         self._s: Optional[float] = None
         self.last_obs: Optional[np.ndarray] = None
         self.last_action: Optional[np.ndarray] = None
+        self.passer = None     # core.planning.blocked.BlockedLanePass, or None (the policy alone)
 
     def reset(self, route: Route) -> None:
         self.route, self.frame = route, FrenetFrame(route.centerline)
+        if self.passer is not None:
+            self.passer.reset(route, self.frame)
         self._rule.reset(route)
         self._yield = yield_zones(route)
         self._plan, self._k, self._s = None, 0, None
@@ -174,8 +177,8 @@ class SACPlanner:
         """True when the next `step` computes a new plan (every `period` frames)."""
         return self._plan is None or self._k % self.period == 0
 
-    def step(self, t: float, ego: np.ndarray, latent: np.ndarray, action: Optional[np.ndarray] = None
-             ) -> PlannedTrajectory:
+    def step(self, t: float, ego: np.ndarray, latent: np.ndarray, action: Optional[np.ndarray] = None,
+             graph=None) -> PlannedTrajectory:
         """Same contract as PlannerStage.step. `action` (training only) overrides the policy."""
         if self.route is None:
             raise RuntimeError("SACPlanner.step before reset(route)")
@@ -189,5 +192,17 @@ class SACPlanner:
                 raise RuntimeError("SACPlanner has no policy (load weights or pass action=)")
             action = self.policy(obs)
         self.last_obs, self.last_action = obs, np.asarray(action, np.float64)
+        if self.passer is not None and graph is not None:
+            action = self._pass_blocked(t, ego, action, graph)
         self._plan = self.plan_from_action(t, ego, action)
         return self._plan
+
+    def _pass_blocked(self, t: float, ego: np.ndarray, action: np.ndarray, graph) -> np.ndarray:
+        """The action with the blocked-lane pass's lateral end point and speed cap (core.planning.blocked)."""
+        s, d = self.frame.to_frenet(ego[[EGO["x"], EGO["y"]]], s_hint=self._s)
+        d_over, v_cap = self.passer.step(t, float(s), float(d), graph)
+        if d_over is None and v_cap is None:
+            return action
+        d_end, v_target = self.action_to_targets(action)
+        return self.targets_to_action(d_end if d_over is None else d_over,
+                                      v_target if v_cap is None else min(v_target, v_cap))

@@ -9,7 +9,7 @@ from typing import List, NamedTuple, Optional
 import numpy as np
 
 from ...config import PACKAGE
-from ...core.types import OBJ_FIELDS, OUTCOMES, ConflictZone, Route
+from ...core.types import OBJ_FIELDS, OUTCOMES, AdjacentLane, ConflictZone, Route
 from .primitives import header_ns, make_header, ns_to_stamp, pose_list, quaternion_to_yaw, yaw_to_quaternion
 from .records import decode_records, encode_records
 from .schema import CodecError, check_frame, schema
@@ -149,7 +149,12 @@ def encode_route(stamp_ns: int, route: Route, episode: int, seed: int):
         st.values = [_kv("s_start", float(z.s_start)), _kv("s_end", float(z.s_end)),
                      _kv("ego_has_priority", int(bool(z.ego_has_priority))), _kv("kind", z.kind)]
         zones.append(st)
-    info.status = [head] + zones
+    lanes = []
+    for a in route.adjacent_lanes:
+        st = DiagnosticStatus(name="adjacent_lane", hardware_id=PACKAGE, message="")
+        st.values = [_kv("s_start", float(a.s_start)), _kv("s_end", float(a.s_end)), _kv("offset", float(a.offset))]
+        lanes.append(st)
+    info.status = [head] + zones + lanes
     return path, info
 
 
@@ -184,7 +189,7 @@ class RouteMsg(NamedTuple):
 
 
 def decode_route_info(msg) -> dict:
-    """Validate /sim/ego/route_info. Returns {'stamp_ns', 'head': {...}, 'zones': [ConflictZone]}."""
+    """Validate /sim/ego/route_info. Returns {'stamp_ns', 'head': {...}, 'zones': [ConflictZone], 'lanes': [AdjacentLane]}."""
     from diagnostic_msgs.msg import DiagnosticArray
 
     si = schema("/sim/ego/route_info")
@@ -194,16 +199,21 @@ def decode_route_info(msg) -> dict:
     if not msg.status or msg.status[0].name != "route":
         raise CodecError(si.topic, "layout", "status[0] must be the 'route' record")
     head = _kv_dict(si.topic, msg.status[0], si.raw["route_status"]["values"])
-    zones = []
+    zones, lanes = [], []
     for st in msg.status[1:]:
-        if st.name != "conflict_zone":
-            raise CodecError(si.topic, "layout", f"status name {st.name!r}, expected 'conflict_zone'")
+        if st.name == "adjacent_lane":
+            a = _kv_dict(si.topic, st, si.raw["adjacent_status"]["values"])
+            lanes.append(AdjacentLane(s_start=a["s_start"], s_end=a["s_end"], offset=a["offset"]))
+            continue
+        if st.name != "conflict_zone" or lanes:
+            raise CodecError(si.topic, "layout", f"status name {st.name!r}, expected 'conflict_zone' entries, "
+                                                 f"then 'adjacent_lane' ones")
         z = _kv_dict(si.topic, st, si.raw["zone_status"]["values"])
         if z["kind"] not in _ZONE_KINDS:
             raise CodecError(si.topic, "value", f"conflict_zone.kind {z['kind']!r} not in {_ZONE_KINDS}")
         zones.append(ConflictZone(s_start=z["s_start"], s_end=z["s_end"], ego_has_priority=bool(z["ego_has_priority"]),
                                   kind=z["kind"]))
-    return {"stamp_ns": header_ns(msg), "head": head, "zones": zones}
+    return {"stamp_ns": header_ns(msg), "head": head, "zones": zones, "lanes": lanes}
 
 
 def decode_route_path(msg) -> np.ndarray:
@@ -233,7 +243,7 @@ def decode_route(path_msg, info_msg) -> RouteMsg:
         raise CodecError("/sim/ego/route_info", "value", f"n_points {head['n_points']} != {len(xy)} route poses")
     route = Route(centerline=xy, lane_width=head["lane_width"], speed_limit=head["speed_limit"],
                   route_id=head["route_id"], turn=head["turn"], entry=head["entry"], exit=head["exit"],
-                  conflict_zones=info["zones"])
+                  conflict_zones=info["zones"], adjacent_lanes=info["lanes"])
     return RouteMsg(info["stamp_ns"], head["episode"], head["seed"], route)
 
 
