@@ -126,6 +126,7 @@ def run_table(args: argparse.Namespace) -> int:
     from ..evaluation.records import (
         committed_faults,
         committed_records,
+        committed_stalled,
         committed_validations,
         format_markdown,
         format_table,
@@ -138,9 +139,10 @@ def run_table(args: argparse.Namespace) -> int:
         recs = [load_record(p) for p in paths]
         validations = [] if args.record else committed_validations()
         faults = [] if args.record else committed_faults()
+        stalled = [] if args.record else committed_stalled()
         from pathlib import Path
 
-        md = format_markdown([(Path(p).name, r) for p, r in zip(paths, recs)], validations, faults)
+        md = format_markdown([(Path(p).name, r) for p, r in zip(paths, recs)], validations, faults, stalled)
     except (OSError, ValueError) as e:
         raise SystemExit(f"stgat-hrl table: {e}")
     print(format_table(recs))

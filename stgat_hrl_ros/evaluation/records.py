@@ -176,10 +176,11 @@ def format_faults(named: Sequence[Tuple[str, Dict]]) -> List[str]:
 
 
 def format_markdown(named: List[Tuple[str, Dict]], validations: Sequence[Tuple[str, Dict]] = (),
-                    faults: Sequence[Tuple[str, Dict]] = ()) -> str:
+                    faults: Sequence[Tuple[str, Dict]] = (), stalled: Sequence[Tuple[str, Dict]] = ()) -> str:
     """docs/RESULTS.md: every evaluation record, a table per scenario, generated (never edited by
-    hand) from the records' episodes, then the validation records (model selection) and the fault
-    campaigns if given. named / validations / faults: (file name, record) pairs."""
+    hand) from the records' episodes, then the validation records (model selection), the fault
+    campaigns and the stalled-car records if given. named / validations / faults / stalled:
+    (file name, record) pairs."""
     out = ["# Results", "",
            "Generated from the committed records by `stgat-hrl table --markdown docs/RESULTS.md` (a test checks",
            "that this file is current). Rates are recomputed from each record's episodes. **success**: the route",
@@ -230,6 +231,13 @@ def format_markdown(named: List[Tuple[str, Dict]], validations: Sequence[Tuple[s
                 "where a control was run (`stgat-hrl bench faults-control`) the same seeds driven again through it without",
                 "faults give the pairs the faults account for, beside the fault-free graph's own against in-process.", ""]
         out += format_faults(faults) + [""]
+    if stalled:
+        out += ["## A stalled car on the entry arm (`--stress stalled`, results/stress/pass/)", "",
+                "A broken-down car in the ego's entry lane in a share of the episodes (sim/stress.py), the blocked-lane",
+                "pass (core/planning/blocked.py) on and off on the same seeds. Per episode with a stalled car: passed",
+                "(got by without standing behind it), waited (stood behind it, then got by), deadlock (timeout behind",
+                "it), collision (with the episode's end before getting by), other.", ""]
+        out += format_stalled(stalled) + [""]
     return "\n".join(out)
 
 
@@ -245,6 +253,30 @@ def _committed(results_dir: str, folder: str, keep) -> List[Tuple[str, Dict]]:
 def committed_validations(results_dir: str = "results") -> List[Tuple[str, Dict]]:
     """(file name, record) of every validation record under results_dir/validation, sorted."""
     return _committed(results_dir, "validation", lambda r: r.get("protocol") == "validation")
+
+
+def committed_stalled(results_dir: str = "results") -> List[Tuple[str, Dict]]:
+    """(file name, record) of every evaluation record under results_dir/stress/pass (a stalled car,
+    the blocked-lane pass on and off), sorted."""
+    return _committed(results_dir, "stress/pass", lambda r: "stalled_counts" in r)
+
+
+def format_stalled(named: Sequence[Tuple[str, Dict]]) -> List[str]:
+    """Markdown rows of stalled-car records: outcomes overall and per stalled-car result."""
+    from ..sim.stress import STALL_RESULTS
+
+    cols = ("record", "scenario", "policy", "sensor", "pass", "episodes", "seeds", "success", "collision", "timeout",
+            "with a stalled car") + STALL_RESULTS
+    out = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for name, r in named:
+        seeds = [d["seed"] for d in r["episodes_detail"]]
+        c = r["stalled_counts"]
+        cells = (f"`{name}`", r["scenario"], r["policy"], r.get("sensor", "front"),
+                 {True: "on", False: "off"}.get(r.get("pass_blocked"), "-"), str(r["episodes"]),
+                 f"{min(seeds)}–{max(seeds)}", f"{100 * r['success_rate']:.2f} %", f"{100 * r['collision_rate']:.2f} %",
+                 f"{100 * r['timeout_rate']:.2f} %", str(c["placed"])) + tuple(str(c[k]) for k in STALL_RESULTS)
+        out.append("| " + " | ".join(cells) + " |")
+    return out
 
 
 def committed_faults(results_dir: str = "results") -> List[Tuple[str, Dict]]:

@@ -8,6 +8,7 @@ from pathlib import Path
 from stgat_hrl_ros.evaluation.records import (
     committed_faults,
     committed_records,
+    committed_stalled,
     committed_validations,
     format_markdown,
     load_record,
@@ -20,11 +21,13 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_results_md_is_generated_from_the_committed_records():
     paths = committed_records(str(ROOT / "results"))
     want = format_markdown([(Path(p).name, load_record(p)) for p in paths], committed_validations(str(ROOT / "results")),
-                           committed_faults(str(ROOT / "results")))
+                           committed_faults(str(ROOT / "results")), committed_stalled(str(ROOT / "results")))
     have = (ROOT / "docs" / "RESULTS.md").read_text()
     assert have == want, "docs/RESULTS.md is stale: run `stgat-hrl table --markdown docs/RESULTS.md`"
     for p in paths:   # every evaluation record has its row
         assert f"`{Path(p).name}`" in have
+    for name, _ in committed_stalled(str(ROOT / "results")):
+        assert f"`{name}`" in have
 
 
 def test_markdown_rows_carry_the_recomputed_rates(tmp_path):

@@ -130,3 +130,18 @@ def test_fault_table_reads_the_campaign_summary_and_refuses_another_record():
     del rec["summary"]["stage_faults_brake_sim_s_max"]
     with pytest.raises(ValueError, match="f.json.*stage_faults_brake_sim_s_max"):
         format_faults([("f.json", rec)])
+
+
+def test_stalled_table_counts_the_stalled_car_results_and_says_whether_the_pass_was_on():
+    from stgat_hrl_ros.evaluation.records import format_stalled
+
+    rec = {"scenario": "fiveway", "policy": "classical", "sensor": "surround", "pass_blocked": True, "episodes": 2,
+           "episodes_detail": [{"seed": 100000}, {"seed": 100001}], "success_rate": 0.5, "collision_rate": 0.0,
+           "timeout_rate": 0.5, "stalled_counts": {"placed": 2, "passed": 1, "waited": 0, "deadlock": 1,
+                                                   "collision": 0, "other": 0}}
+    head, _, row = format_stalled([("s.json", rec)])
+    cells = dict(zip([c.strip() for c in head.strip("|").split("|")], [c.strip() for c in row.strip("|").split("|")]))
+    assert (cells["pass"], cells["with a stalled car"], cells["passed"], cells["deadlock"]) == ("on", "2", "1", "1")
+    assert cells["success"] == "50.00 %" and cells["seeds"] == "100000–100001"
+    rec["pass_blocked"] = False
+    assert "| off |" in format_stalled([("s.json", rec)])[2]
