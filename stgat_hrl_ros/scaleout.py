@@ -44,6 +44,18 @@ def init_ray(address: Optional[str] = None, num_cpus: Optional[int] = None, obje
     return ray
 
 
+def one_thread() -> None:
+    """Compute on one thread, as every worker does (OMP_NUM_THREADS=1): torch's kernels round
+    differently with another thread count (an in-process gat-hrl episode on two threads ended 0.2 s
+    later than on one), so episodes run in this process, in local workers and on Ray agree only
+    when each runs single-threaded."""
+    import sys
+
+    os.environ["OMP_NUM_THREADS"] = "1"
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
+
+
 def local_pool(workers: int):
     """A pool of `workers` local processes that start fresh (spawn, not fork): a child forked from
     a process that has already run torch can find its OpenMP thread pool locked and hang at its

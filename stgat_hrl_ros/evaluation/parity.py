@@ -18,9 +18,11 @@ def in_process(scenario: str, policy: str, seeds: Sequence[int], time_limit_s: O
                sensor: str = "front") -> List[Dict]:
     """The reference: each seed driven in-process, with its command digest."""
     from ..drivers.registry import make_driver
+    from ..scaleout import one_thread
     from ..sim import make_env
     from .runner import drive_episode
 
+    one_thread()             # as the graph's nodes and every evaluation worker compute
     env = make_env(scenario, time_limit_s=time_limit_s)
     driver = make_driver(policy, scenario=scenario, sensor=sensor)
     return [drive_episode(env, driver, s, command_sha256=True) for s in seeds]

@@ -4,7 +4,6 @@ and the result record (evaluation.records) both write."""
 from __future__ import annotations
 
 import hashlib
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Dict, Iterable, List, Optional
@@ -12,7 +11,7 @@ from typing import Callable, Dict, Iterable, List, Optional
 import numpy as np
 
 from ..core.perception.sensor import FRONT_FOV_DEG, TRACK_MEMORY_S
-from ..scaleout import local_pool
+from ..scaleout import local_pool, one_thread
 from .records import summarise
 
 
@@ -78,7 +77,7 @@ def drive_episode(env, driver, seed: int, on_obs: Optional[Callable] = None, com
 
 def run_episode(spec: EpisodeSpec) -> Dict:
     """Drive one seeded episode (fresh env and driver) to its outcome; see drive_episode."""
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    one_thread()
     from ..sim import make_env
 
     from .stress import split_stress

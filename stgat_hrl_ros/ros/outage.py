@@ -83,9 +83,9 @@ def outage_times(duration_s: float, first_s: float, every_s: float, outage_s: fl
 
 def run_seed(job: Dict) -> Dict:
     """One seed: the plain episode, then every outage moment under every variant (a Ray task's item)."""
-    import os
+    from ..scaleout import one_thread
 
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    one_thread()
     from ..evaluation.runner import EpisodeSpec, build_driver, drive_episode
     from ..sim import make_env
 

@@ -149,7 +149,9 @@ def test_evaluate_records_the_policy_options_and_the_cli_exposes_them(tmp_path):
 @pytest.mark.slow      # two short gat-hrl evaluations
 def test_local_worker_processes_give_the_single_process_record(tmp_path):
     """--workers 2 runs the episodes in fresh (spawned) processes: forked from a process that had
-    run torch they could hang at their first tensor operation. The record equals --workers 1's."""
+    run torch they could hang at their first tensor operation. The record equals --workers 1's,
+    episode for episode: every episode computes on one thread wherever it runs (scaleout.one_thread;
+    on two threads seed 50000 ends 0.2 s later)."""
     import json
     import subprocess
     import sys
@@ -157,9 +159,12 @@ def test_local_worker_processes_give_the_single_process_record(tmp_path):
     from stgat_hrl_ros.evaluation.runner import evaluate
 
     out = tmp_path / "w2.json"
-    p = subprocess.run([sys.executable, "-m", "stgat_hrl_ros", "evaluate", "--scenario", "fiveway", "--policy",
-                        "gat-hrl", "--episodes", "3", "--seed-start", "50000", "--time-limit-s", "6", "--workers", "2",
+    import torch
+
+    torch.set_num_threads(2)          # what this process would compute with, left alone on 2 cores
+    p = subprocess.run([sys.executable, "-m", "stgat_hrl_ros", "evaluate", "--scenario", "roundabout", "--policy",
+                        "gat-hrl", "--episodes", "2", "--seed-start", "50000", "--workers", "2",
                         "--json", str(out)], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr[-2000:]
-    one = evaluate("fiveway", "gat-hrl", 3, 50000, progress=False, time_limit_s=6.0)
+    one = evaluate("roundabout", "gat-hrl", 2, 50000, progress=False)
     assert json.loads(out.read_text())["episodes_detail"] == one["episodes_detail"]
