@@ -54,6 +54,7 @@ CMD = {name: i for i, name in enumerate(CMD_FIELDS)}
 MAX_STEER = np.pi / 4   # [rad]
 MAX_ACCEL = 5.0         # [m/s^2]
 MAX_BRAKE = 8.0         # [m/s^2]
+EGO_LENGTH_M = 5.0      # [m] the ego's length (highway-env's vehicle; its kinematic bicycle's wheelbase)
 
 OUTCOMES = ("success", "collision", "timeout", "offroad", "fault")   # fault: the node graph did not recover (ros/)
 

@@ -11,10 +11,9 @@ import numpy as np
 
 from ..core.control.tracker import StanleyParams, stanley_steer
 from ..core.frenet import FrenetFrame
-from ..core.types import CMD, EGO, MAX_BRAKE, MAX_STEER, OBJ, ConflictZone, Route
+from ..core.types import CMD, EGO, EGO_LENGTH_M, MAX_BRAKE, MAX_STEER, OBJ, ConflictZone, Route
 
 STANDSTILL_MPS = 0.1    # [m/s] below this the MRM holds the full brake
-EGO_LENGTH_M = 5.0      # [m] the ego's body along the route (highway-env's vehicle length)
 
 
 @dataclass

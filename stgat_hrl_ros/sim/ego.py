@@ -11,7 +11,7 @@ import math
 import numpy as np
 from highway_env.vehicle.kinematics import Vehicle
 
-from ..core.types import CMD, MAX_ACCEL, MAX_BRAKE, MAX_STEER
+from ..core.types import CMD, EGO_LENGTH_M, MAX_ACCEL, MAX_BRAKE, MAX_STEER
 
 
 class EgoVehicle(Vehicle):
@@ -20,7 +20,7 @@ class EgoVehicle(Vehicle):
     Speed never goes negative: braking (and rolling) stops at 0 within the step, no reverse.
     """
 
-    LENGTH = 5.0
+    LENGTH = EGO_LENGTH_M
     WIDTH = 2.0
     MAX_SPEED = 20.0      # [m/s]
     color = (50, 200, 0)

@@ -15,9 +15,9 @@ from ..frenet import FrenetFrame
 from ..geometry import wrap_angle
 from ..planning.trajectory import PlannedTrajectory
 from ..risk import RiskAssessment
-from ..types import CMD, DT, EGO, MAX_ACCEL, MAX_BRAKE, MAX_STEER, Route
+from ..types import CMD, DT, EGO, EGO_LENGTH_M, MAX_ACCEL, MAX_BRAKE, MAX_STEER, Route
 
-WHEELBASE = 5.0  # [m] highway-env's kinematic bicycle uses the vehicle length as wheelbase
+WHEELBASE = EGO_LENGTH_M  # [m] highway-env's kinematic bicycle uses the vehicle length as wheelbase
 
 
 @dataclass

@@ -40,9 +40,7 @@ import numpy as np
 
 from ..frenet import FrenetFrame
 from ..perception.features import FEAT, Graph
-from ..types import Route
-
-EGO_LENGTH_M = 5.0
+from ..types import EGO_LENGTH_M, Route
 
 
 @dataclass
