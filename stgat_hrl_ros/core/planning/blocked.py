@@ -158,6 +158,15 @@ class BlockedLanePass:
         self.passes += 1
         return offset, self._out_speed(s_ego, d_ego, self.passing)
 
+    def adjust(self, t: float, s_ego: float, d_ego: float, graph: Optional[Graph], d_end: float,
+               v_target: float) -> Optional[Tuple[float, float]]:
+        """A planner's (d_end, v_target) with this step's override and speed cap applied, or None
+        when the pass changes neither (the planner's choice stands as it was)."""
+        d_over, v_cap = self.step(t, s_ego, d_ego, graph)
+        if d_over is None and v_cap is None:
+            return None
+        return (d_end if d_over is None else d_over), (v_target if v_cap is None else min(v_target, v_cap))
+
     def _out_speed(self, s_ego: float, d_ego: float, ps: dict) -> float:
         """Speed cap while moving over: the plan's lateral move takes its horizon (`lateral_s`)
         whatever the speed, so the ego may cover only the gap to the blocker's rear in that time

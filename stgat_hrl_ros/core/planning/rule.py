@@ -77,10 +77,8 @@ class PlannerStage:
                 d_dot_ref = float(np.interp(tau, prev.times, np.gradient(prev.d, prev.times)))
                 d0, d_dot0 = d_ref, d_dot_ref
         d_end, v_target = self.p.d_end, self.target_speed(self._s)
-        if self.passer is not None and graph is not None:
-            d_over, v_cap = self.passer.step(t, self._s, float(d), graph)
-            d_end = d_end if d_over is None else d_over
-            v_target = v_target if v_cap is None else min(v_target, v_cap)
+        if self.passer is not None:
+            d_end, v_target = self.passer.adjust(t, self._s, float(d), graph, d_end, v_target) or (d_end, v_target)
         self._plan = generate_trajectory(
             self.frame, t0=t, s0=self._s, d0=d0, d_dot0=d_dot0, v0=v,
             d_end=d_end, v_target=v_target, horizon=self.p.horizon, dt=self.dt)

@@ -192,7 +192,7 @@ class SACPlanner:
                 raise RuntimeError("SACPlanner has no policy (load weights or pass action=)")
             action = self.policy(obs)
         self.last_obs, self.last_action = obs, np.asarray(action, np.float64)
-        if self.passer is not None and graph is not None:
+        if self.passer is not None:
             action = self._pass_blocked(t, ego, action, graph)
         self._plan = self.plan_from_action(t, ego, action)
         return self._plan
@@ -200,9 +200,5 @@ class SACPlanner:
     def _pass_blocked(self, t: float, ego: np.ndarray, action: np.ndarray, graph) -> np.ndarray:
         """The action with the blocked-lane pass's lateral end point and speed cap (core.planning.blocked)."""
         s, d = self.frame.to_frenet(ego[[EGO["x"], EGO["y"]]], s_hint=self._s)
-        d_over, v_cap = self.passer.step(t, float(s), float(d), graph)
-        if d_over is None and v_cap is None:
-            return action
-        d_end, v_target = self.action_to_targets(action)
-        return self.targets_to_action(d_end if d_over is None else d_over,
-                                      v_target if v_cap is None else min(v_target, v_cap))
+        targets = self.passer.adjust(t, float(s), float(d), graph, *self.action_to_targets(action))
+        return action if targets is None else self.targets_to_action(*targets)
