@@ -25,6 +25,9 @@ common:
   eval_every: 4000             # [env steps]
   eval_episodes: 4             # per scenario, deterministic policy, validation seeds
   perturb_plans: 0.5           # controller stage: share of episodes with perturbed rule plans
+  replay_share: 0.0            # prioritised scenarios (training/scenario_replay.py): share of episodes that
+  replay_pool: 500             # replay a training (seed, scenario) that failed; pool size; an entry leaves
+  replay_solved: 2             # after this many successes in a row when replayed
   sac:
     hidden: [128, 128]
     batch_size: 128
@@ -175,5 +178,17 @@ configs:
     eval_episodes: 6
     bc_weight: 1.0
     bc_weight_final: 0.5
+    planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
+    path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}
+  planner_v3_replay:           # planner_v3 with prioritised scenarios: half of the training episodes replay
+    demo_steps: 1500           # a training (seed, scenario) that failed, until it succeeds twice in a row
+    bc_updates: 3000           # (training/scenario_replay.py); compared with planner_v3 at the same budget
+    critic_warmup_updates: 1000
+    update_every: 2
+    eval_every: 2000
+    eval_episodes: 6
+    bc_weight: 1.0
+    bc_weight_final: 0.5
+    replay_share: 0.5
     planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
     path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}

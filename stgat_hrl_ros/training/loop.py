@@ -14,8 +14,13 @@ seeds (val_seed_base + i, never used for training and < 100000); the best actor 
 (success rate, mean return) is kept. Checkpoints every `checkpoint_every_s` of wall time and at
 the end: agent (with optimizers), replay buffer, demo buffer, counters, RNG states.
 
+Episodes are fresh (seed seed_base + e) or, with `replay_share` > 0, replays of training
+episodes that failed (training.scenario_replay; the pool is in the checkpointed state).
+
 Outputs under --out: train.csv (episodes), updates.csv, eval.csv, curves.png, ckpt/, and
-weights/hrl_<stage>_<context>_<scenario>.pt + .json manifest (sha256, config, seeds, metrics).
+weights/hrl_<stage>_<context>_<scenario>.pt + .json manifest (sha256, config, seeds, metrics);
+weights/steps/ keeps every evaluated actor (`<name>.<phase>.<env step>.pt`), for a validation
+larger than the run's own to choose among them.
 """
 from __future__ import annotations
 
@@ -35,6 +40,7 @@ from ..core.rl.sac import SAC, SACConfig, load_checkpoint
 from ..core.rl.wcsac import WCSAC, WCSACConfig
 from ..core.weights import save_policy, write_manifest
 from .envs import ControllerEnv, FlatEnv, PlannerEnv
+from .scenario_replay import ScenarioReplay
 
 STAGES = ("controller", "planner", "flat")
 
@@ -138,8 +144,11 @@ class _CSV:
     `<tag>/<column>` at step `env_step`."""
 
     def __init__(self, path: Path, fields: List[str], tb=None, tag: str = ""):
-        self.path, self.fields, self.tb, self.tag = path, fields, tb, tag
         new = not path.is_file()
+        if not new:     # a resumed run keeps the columns its log was started with
+            with open(path, newline="") as fh:
+                fields = next(csv.reader(fh), None) or fields
+        self.path, self.fields, self.tb, self.tag = path, fields, tb, tag
         self.fh = open(path, "a", newline="")
         self.w = csv.DictWriter(self.fh, fieldnames=fields, extrasaction="ignore")
         if new:
@@ -254,9 +263,12 @@ def plot_curves(out: Path) -> None:
             axes[0].plot(x, ret, ".", alpha=0.3)
             axes[0].plot(x, sm)
             axes[0].set_title("training episode return")
-            succ = np.array([r["outcome"] == "success" for r in rows], float)
-            axes[1].plot(x, np.convolve(succ, np.ones(k) / k, mode="same"))
-            axes[1].set_title("training success (moving avg)")
+            fresh = [r for r in rows if r.get("replayed") != "1"]     # replayed episodes are the hard ones
+            if fresh:
+                k = max(1, len(fresh) // 20)
+                succ = np.array([r["outcome"] == "success" for r in fresh], float)
+                axes[1].plot([int(r["env_step"]) for r in fresh], np.convolve(succ, np.ones(k) / k, mode="same"))
+            axes[1].set_title("training success, fresh episodes (moving avg)")
     if ev.is_file():
         rows = list(csv.DictReader(open(ev)))
         if rows:
@@ -316,6 +328,7 @@ class _Run:
             for f in ("train.csv", "updates.csv", "eval.csv"):
                 if (out / f).is_file():
                     (out / f).unlink()
+        self.replay = ScenarioReplay(cfg, self.st, self.scen)
         self.name = f"hrl_{stage}_{cfg['context']}_{scenario}"
         (out / "weights").mkdir(exist_ok=True)
         meta = {"stage": stage, "context": cfg["context"], "scenario": scenario, "prediction": cfg["prediction"],
@@ -334,7 +347,7 @@ class _Run:
         self.meta = meta
         tb = _tensorboard(out)
         self.train_csv = _CSV(out / "train.csv", ["env_step", "episode", "phase", "scenario", "seed", "outcome",
-                                                  "return", "cost", "length", "wall_s"], tb, "train")
+                                                  "return", "cost", "length", "replayed", "wall_s"], tb, "train")
         self.upd_csv = _CSV(out / "updates.csv", ["update", "env_step", "q_loss", "actor_loss", "alpha", "entropy",
                                                   "q_reward", "q_safe", "safety_value", "hinge_active", "bc_weight",
                                                   "bc_loss", "wall_s"], tb, "updates")
@@ -389,7 +402,7 @@ class _Run:
         return write_manifest(
             path, sha, "policy", **self.meta, obs_dim=self.obs_dim, act_dim=self.act_dim, config=cfg, metrics=metrics,
             train_seeds=[int(cfg["seed_base"]), int(cfg["seed_base"]) + st["episodes"]], val_seeds=self.val_seeds,
-            env_steps=st["env_steps"], demo_steps=st["demo_steps"], rl_steps=st["rl_steps"], updates=st["updates"],
+            replayed_episodes=st.get("replayed_episodes", 0), env_steps=st["env_steps"], demo_steps=st["demo_steps"], rl_steps=st["rl_steps"], updates=st["updates"],
             wall_s=round(self.wall(), 1), torch=torch.__version__)
 
     def do_eval(self, phase: str) -> Dict:
@@ -407,6 +420,8 @@ class _Run:
         if st["best"] is None or key > st["best"]["key"]:
             st["best"] = {"key": key, "env_step": st["env_steps"], "phase": phase, **m}
             self.export(self.out / "weights" / f"{self.name}.best.pt", m)
+        # every evaluated actor is kept, so that a larger validation than the run's own can choose among them
+        self.export(self.out / "weights" / "steps" / f"{self.name}.{phase}.{st['env_steps']:08d}.pt", m)
         plot_curves(self.out)
         return m
 
@@ -438,12 +453,20 @@ class _Run:
                                   "bc_weight": bc_w, "wall_s": self.wall(),
                                   **{k: float(v) for k, v in uinfo.items()}})
 
+    def start_episode(self, env):
+        """Reset `env` to the run's next episode (training.scenario_replay picks fresh or replayed);
+        returns (obs, info, (seed, replayed))."""
+        seed, scenario, replayed = self.replay.choose(self.st["episodes"])
+        o, info = env.reset(seed=seed, options={"scenario": scenario})
+        return o, info, (seed, replayed)
+
     def episode_done(self, episode: int, seed: int, scenario, outcome: str, ret: float, cost: float,
-                     length: int, phase: Optional[str] = None) -> None:
+                     length: int, phase: Optional[str] = None, replayed: bool = False) -> None:
         st = self.st
+        self.replay.record(seed, scenario, outcome, replayed)
         self.train_csv.row({"env_step": st["env_steps"], "episode": episode, "phase": phase or st["phase"],
                             "scenario": scenario, "seed": seed, "outcome": outcome, "return": ret, "cost": cost,
-                            "length": length, "wall_s": self.wall()})
+                            "length": length, "replayed": int(bool(replayed)), "wall_s": self.wall()})
         self.bar.set_postfix(ep=episode, out=outcome, ret=f"{ret:.1f}")
 
     def finish(self) -> Dict:
@@ -483,16 +506,14 @@ def _local_loop(run: _Run) -> None:
     steps = run.steps
     timing = {"workers": 0, "rl_frames": 0, "rl_updates": 0, "rl_wall_s": 0.0}    # RL phase, evaluations excluded
     t_rl = None
-    seed = int(cfg["seed_base"]) + st["episodes"]
-    o, info = env.reset(seed=seed)
+    o, info, cur = run.start_episode(env)
     ep_ret, ep_cost, ep_len = 0.0, 0.0, 0
     while True:
         if run.should_stop():
             break
         if st["phase"] == "bc":
             run.bc_phase()
-            seed = int(cfg["seed_base"]) + st["episodes"]
-            o, info = env.reset(seed=seed)
+            o, info, cur = run.start_episode(env)
             ep_ret, ep_cost, ep_len = 0.0, 0.0, 0
             continue
         if st["phase"] == "rl" and st["rl_steps"] >= steps:
@@ -515,10 +536,10 @@ def _local_loop(run: _Run) -> None:
             if st["rl_steps"] % int(cfg["update_every"]) == 0 and len(run.buf) >= agent.config.batch_size:
                 run.update()
         if te or tr:
-            run.episode_done(st["episodes"], seed, info.get("scenario"), info["outcome"], ep_ret, ep_cost, ep_len)
+            run.episode_done(st["episodes"], cur[0], info.get("scenario"), info["outcome"], ep_ret, ep_cost, ep_len,
+                             replayed=cur[1])
             st["episodes"] += 1
-            seed = int(cfg["seed_base"]) + st["episodes"]
-            o, info = env.reset(seed=seed)
+            o, info, cur = run.start_episode(env)
             ep_ret, ep_cost, ep_len = 0.0, 0.0, 0
         if st["phase"] == "demo" and st["demo_steps"] >= int(cfg["demo_steps"]):
             st["phase"] = "bc"
@@ -529,8 +550,7 @@ def _local_loop(run: _Run) -> None:
             run.do_eval("rl")
             t_rl, u_rl = time.perf_counter(), st["updates"]
             # the episode in progress was interrupted by the evaluation episodes: start a new one
-            seed = int(cfg["seed_base"]) + st["episodes"]
-            o, info = env.reset(seed=seed)
+            o, info, cur = run.start_episode(env)
             ep_ret, ep_cost, ep_len = 0.0, 0.0, 0
         run.maybe_ckpt()
     if t_rl is not None:

@@ -13,8 +13,10 @@ Weights: the actor's state dict is put in the object store once per round. The n
 started before the learner's updates of the current one, so the workers act with the policy one
 round old (the price of keeping learner and workers busy at once); `round_steps` bounds the lag.
 
-Seeds: worker i of N runs the run's episodes i, i + N, i + 2N, ...; episode e uses seed
-seed_base + e and scenario e mod (number of scenarios), as episode e of the local loop does. The
+Seeds: worker i of N runs the run's episodes i, i + N, i + 2N, ...; episode e uses the seed and
+scenario training.scenario_replay chooses for it (fresh: seed_base + e and scenario e mod the number
+of scenarios), as episode e of the local loop does, from the pool as the learner held it when the
+round was sent. The
 workers' positions are checkpointed (state["worker_episodes"]): a resumed run starts each worker
 at its next episode (an episode in progress at a kill is dropped, as in the local loop). The
 workers' action noise is seeded per worker; it is not restored on resume.
@@ -26,6 +28,8 @@ import time
 from typing import Dict, List, Optional
 
 import numpy as np
+
+from .scenario_replay import choose, replay_config
 
 ROUND_STEPS = 50      # [frames] per worker and round (default of cfg["round_steps"])
 _ROWS = ("obs", "act", "reward", "cost", "next_obs", "done", "expert")   # the replay buffer's fields + the BC label
@@ -50,19 +54,19 @@ class RolloutWorker:
         self.obs_dim, self.act_dim = int(obs_dim), int(act_dim)
         self.actor = Actor(obs_dim, act_dim, tuple(int(h) for h in cfg["sac"]["hidden"]))
         self.index, self.n, self.k = int(index), int(n), int(position)
-        self.seed_base = int(cfg["seed_base"])
+        self.replay = replay_config(cfg)
+        self.pool: List = []
         self.obs = None
 
     def _reset(self) -> None:
         self.episode = self.index + self.k * self.n
-        self.seed = self.seed_base + self.episode
-        self.obs, self.info = self.env.reset(seed=self.seed,
-                                             options={"scenario": self.scenarios[self.episode % len(self.scenarios)]})
+        self.seed, scenario, self.replayed = choose(self.replay, self.episode, self.pool, self.scenarios)
+        self.obs, self.info = self.env.reset(seed=self.seed, options={"scenario": scenario})
         self.ret, self.cost, self.length = 0.0, 0.0, 0
 
-    def rollout(self, actor_state, n_steps: int, expert_only: bool) -> Dict:
+    def rollout(self, actor_state, n_steps: int, expert_only: bool, pool: Optional[List] = None) -> Dict:
         """Step n_steps frames (the expert's actions, or the actor's samples); the transitions and
-        the episodes finished."""
+        the episodes finished. pool: the learner's scenario-replay pool (None: replay off)."""
         from ..core.rl.replay import ReplayBuffer
         from .loop import store_step
 
@@ -70,6 +74,7 @@ class RolloutWorker:
         t0 = time.perf_counter()
         if actor_state is not None:
             self.actor.load_state_dict(actor_state)
+        self.pool = list(pool or [])
         if self.obs is None:
             self._reset()
         n_steps = int(n_steps)
@@ -90,7 +95,7 @@ class RolloutWorker:
             if te or tr:
                 episodes.append({"episode": self.episode, "seed": self.seed, "scenario": info.get("scenario"),
                                  "outcome": info["outcome"], "return": self.ret, "cost": self.cost,
-                                 "length": self.length})
+                                 "length": self.length, "replayed": self.replayed})
                 self.k += 1
                 self._reset()
         arrays = {k: getattr(buf, k)[:len(buf)] for k in _ROWS[:-1]}
@@ -136,7 +141,8 @@ def ray_loop(run, n_workers: int, address: Optional[str] = None) -> None:
         left = (int(cfg["demo_steps"]) - st["demo_steps"]) if expert_only else (run.steps - st["rl_steps"])
         counts = _split(max(left, 0), n_workers, cap)
         state = None if expert_only else ray.put({k: v.detach().cpu() for k, v in run.agent.actor.state_dict().items()})
-        return [w.rollout.remote(state, c, expert_only) for w, c in zip(workers, counts)], expert_only
+        pool = run.replay.snapshot()
+        return [w.rollout.remote(state, c, expert_only, pool) for w, c in zip(workers, counts)], expert_only
 
     pending = None
     try:
@@ -168,7 +174,8 @@ def ray_loop(run, n_workers: int, address: Optional[str] = None) -> None:
                 run.bar.update(n)
                 for ep in res["episodes"]:
                     run.episode_done(ep["episode"], ep["seed"], ep["scenario"], ep["outcome"], ep["return"],
-                                     ep["cost"], ep["length"], phase="demo" if expert_only else "rl")
+                                     ep["cost"], ep["length"], phase="demo" if expert_only else "rl",
+                                     replayed=ep["replayed"])
                     st["episodes"] += 1
                 pos[i] = res["position"]
                 if not expert_only:
