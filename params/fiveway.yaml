@@ -63,6 +63,9 @@
     use_sim_time: true
     T_f: 30                        # [frames]
     motion_check: true             # AEB time (motion_conflict_time), read by wcsac.aeb_time
+    anomaly:
+      enabled: false               # the risk-constrained response (core.anomaly): vehicles that do not move as
+                                   # predicted are checked at constant velocity too; stgat-hrl-launch --risk-response on
 /**/controller_node:
   ros__parameters:
     use_sim_time: true

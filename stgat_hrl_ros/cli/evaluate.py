@@ -9,6 +9,7 @@ from ..config import POLICIES, SCENARIOS, SENSORS
 from ..core.files import atomic_write_json
 from ..core.prediction.context import CONTEXTS
 from ..drivers.registry import OPTION_POLICIES, RISK_PREDICTIONS
+from ..ros.policy_params import GRAPH_OPTIONS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -44,6 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="classical / gat-hrl / hrl-mlp: the planner's pass of a vehicle that blocks the route "
                         "lane (core.planning.blocked; default: on with a rig that sees the lane behind, the "
                         "surround one; off with the front camera)")
+    p.add_argument("--risk-response", choices=("on", "off"), default=None,
+                   help="the hierarchical stacks: also check the constant-velocity boxes of vehicles that do not "
+                        "move as ST-GAT predicted (core.anomaly; default off)")
     p.add_argument("--stress", action="append", metavar="NAME[=LEVEL]",
                    help="a seeded stress (repeatable; evaluation/stress.py): traffic violators=p, hard_brake=p "
                         "[1/min], stalled=p, speeders=p; sensing noise=sigma [m], misses=p, latency=k [frames], "
@@ -86,9 +90,12 @@ def run(args: argparse.Namespace) -> int:
             raise SystemExit(f"--fov-deg must be in (0, 360] with --sensor front, got {args.fov_deg} "
                              f"with --sensor {args.sensor} ({e})")
     options = {k: getattr(args, k) for k in OPTION_POLICIES if getattr(args, k) is not None}
-    if "pass_blocked" in options:
-        options["pass_blocked"] = options["pass_blocked"] == "on"
-    if args.graph and options:
+    for key in ("pass_blocked", "risk_response"):
+        if key in options:
+            options[key] = options[key] == "on"
+    graph_options = {k: v for k, v in options.items() if k in GRAPH_OPTIONS}
+    if args.graph and len(graph_options) < len(options):
+        options = {k: v for k, v in options.items() if k not in GRAPH_OPTIONS}
         raise SystemExit(f"{', '.join('--' + k.replace('_', '-') for k in options)}: in-process only (the graph runs "
                          "the packaged files; copy a retrained pair into stgat_hrl_ros/weights/ to run it there)")
     try:
@@ -106,7 +113,8 @@ def run(args: argparse.Namespace) -> int:
         over = {} if args.time_limit_s is None else {"sim_bridge_node": {"time_limit_s": args.time_limit_s}}
         rec = run_graph(scenario=args.scenario, policy=args.policy, episodes=args.episodes,
                         seed_start=args.seed_start, json_path=args.json, vehicles=args.vehicles,
-                        sensor=args.sensor, memory_s=memory_s, overrides=over, fov_deg=args.fov_deg)
+                        sensor=args.sensor, memory_s=memory_s, overrides=over, fov_deg=args.fov_deg,
+                        options=graph_options)
     else:
         try:
             rec = evaluate(args.scenario, args.policy, args.episodes, args.seed_start, workers=args.workers,

@@ -1,10 +1,12 @@
 """`stgat-hrl risk-eval`: the collision-risk module measured as a detector (argparse and printing;
-the protocol and the metrics are evaluation/risk_metrics.py)."""
+the protocol and the metrics are evaluation/risk_metrics.py); `stgat-hrl anomaly-calibrate`: the
+anomaly guard's residual score (evaluation/anomaly_calibration.py)."""
 from __future__ import annotations
 
 import argparse
 
 from ..core.risk import RiskParams
+from ..evaluation import anomaly_calibration
 from ..evaluation.risk_metrics import DEFAULT_MARGIN_M, DEFAULT_THRESHOLD, PREDICTORS
 
 
@@ -29,6 +31,38 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--png", default=None, help="optional precision-recall curve PNG")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=run)
+
+    c = sub.add_parser("anomaly-calibrate", help="the anomaly guard's residual score in plain and stressed traffic",
+                       description=anomaly_calibration.__doc__,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    c.add_argument("--scenario", required=True, choices=("roundabout", "fiveway"))
+    c.add_argument("--episodes", type=int, default=20)
+    c.add_argument("--seed-start", type=int, default=1000, help="default: training seeds (the guard is calibrated "
+                                                                 "there, its threshold checked on validation seeds)")
+    c.add_argument("--policy", default="gat-hrl")
+    c.add_argument("--sensor", choices=("front", "surround"), default="front")
+    c.add_argument("--stress", action="append", default=[], metavar="NAME=LEVEL",
+                   help="a stressed condition (repeatable; each is a row beside plain traffic)")
+    c.add_argument("--workers", type=int, default=1)
+    c.add_argument("--json", required=True, help="output path (written atomically)")
+    c.add_argument("--no-progress", action="store_true")
+    c.set_defaults(func=run_calibrate)
+
+
+def run_calibrate(args: argparse.Namespace) -> int:
+    from ..core.files import atomic_write_json
+    from ..evaluation.anomaly_calibration import calibrate, format_rows
+    from ..evaluation.stress import parse_stress
+
+    try:
+        conds = [None] + [parse_stress([s]) for s in args.stress]
+        rec = calibrate(args.scenario, args.episodes, args.seed_start, conds, policy=args.policy, sensor=args.sensor,
+                        workers=args.workers, progress=not args.no_progress)
+    except ValueError as e:
+        raise SystemExit(f"stgat-hrl anomaly-calibrate: {e}")
+    atomic_write_json(args.json, rec)
+    print(format_rows(rec))
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:

@@ -314,18 +314,30 @@ class RiskStage:
     same boxes and, given the graph, against constant-velocity boxes -- an AEB assumes the others
     keep their current motion (a learned predictor may expect a queued car to pull away).
     motion_check: compute that AEB time (two more box sweeps, the risk stage's main cost); off, it
-    stays inf -- for drivers without an AEB (the classical tracker brakes on the plan's conflict)."""
+    stays inf -- for drivers without an AEB (the classical tracker brakes on the plan's conflict).
+    anomaly: the risk-constrained response (core.anomaly.AnomalyGuard; None = off): vehicles that
+    do not move as predicted are checked with their constant-velocity boxes too (needs the graph)."""
 
     def __init__(self, params: RiskParams = RiskParams(), T_f: int = T_F, dt: float = DT,
-                 motion_check: bool = False):
+                 motion_check: bool = False, anomaly=None):
+        from .anomaly import AnomalyGuard
+
         self.params, self.T_f, self.dt = params, T_f, dt
         self.motion_check = bool(motion_check)
+        self.guard = None if anomaly is None else AnomalyGuard(anomaly, T_f=T_f, dt=dt)
+
+    @property
+    def needs_graph(self) -> bool:
+        return self.motion_check or self.guard is not None
 
     def reset(self) -> None:
-        pass
+        if self.guard is not None:
+            self.guard.reset()
 
     def step(self, plan: PlannedTrajectory, pred: Prediction, ego: np.ndarray,
              graph: Optional[Graph] = None) -> RiskAssessment:
+        if self.guard is not None:
+            pred = self.guard.step(graph, pred)
         ego_plan = resample_plan(plan, pred.t, self.T_f, self.dt)
         if len(pred.ids) == 0:
             return RiskAssessment(t=pred.t)

@@ -14,6 +14,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from ..config import MAPLESS_WEIGHTS_DIR, SENSOR_WEIGHTS_DIRS, WEIGHTS_DIR
+from ..core.anomaly import AnomalyParams
 from ..core.control.shield import aeb_override
 from ..core.control.wcsac_controller import CONTROLLER_FIELDS, WCSACController, WCSACControllerParams, action_to_command
 from ..core.flat import FLAT_OBS_DIM, flat_state
@@ -150,6 +151,8 @@ class GatHrlStack(ClassicalStack):
     mapless: `gat-hrl-mapless`, the paper's claim: the planner file (default weights/mapless/) must have
     been trained on eq. 5's state (MAPLESS_PLANNER_FIELDS) and the StallBreaker reads no yield zones,
     so nothing from the map but the route's Frenet frame reaches the stack.
+    anomaly: the risk-constrained response (core.anomaly; None = off): the risk module also checks the
+    constant-velocity boxes of vehicles that do not move as predicted.
     """
 
     def __init__(self, scenario: str = "roundabout", sensor: str = "front", context: str = "stgat",
@@ -157,7 +160,8 @@ class GatHrlStack(ClassicalStack):
                  controller_weights=None, stgat_weights=None, controller_context: Optional[str] = None,
                  risk_prediction: Optional[str] = None, aeb_time: float = 0.0,
                  memory_s: float = TRACK_MEMORY_S, stall_s: float = 0.0, fov_deg: float = FRONT_FOV_DEG,
-                 sensing: Optional[SensingStress] = None, mapless: bool = False, pass_blocked: bool = False):
+                 sensing: Optional[SensingStress] = None, mapless: bool = False, pass_blocked: bool = False,
+                 anomaly: Optional[AnomalyParams] = None):
         prediction = prediction or ("stgat" if context == "stgat" else "cv")
         self.name = {"stgat": "gat-hrl", "mlp": "hrl-mlp"}.get(context, f"hrl-{context}")
         self.scenario = scenario
@@ -185,7 +189,7 @@ class GatHrlStack(ClassicalStack):
             self, PerceptionStage(sensor=sensor, memory_s=memory_s, fov_deg=fov_deg, sensing=sensing),
             PredictionStage(prediction, weights=cfg.stgat_weights),
             planner,
-            RiskStage(motion_check=aeb_time > 0),
+            RiskStage(motion_check=aeb_time > 0, anomaly=anomaly),
             load_wcsac_controller(cfg.controller_context, cfg.controller_weights, scenario,
                                   WCSACControllerParams(aeb_time=aeb_time, stall_s=stall_s,
                                                         breaker_reads_map=not mapless)),

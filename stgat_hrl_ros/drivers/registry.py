@@ -8,6 +8,7 @@ from __future__ import annotations
 from typing import Callable, Dict, Optional, Tuple
 
 from ..config import HIERARCHICAL, POLICIES
+from ..core.anomaly import AnomalyParams
 from ..core.perception.sensor import FRONT_FOV_DEG, TRACK_MEMORY_S, SensorRig
 from ..core.perception.stress import SensingStress
 from ..core.prediction.context import CONTEXTS
@@ -30,6 +31,7 @@ OPTION_POLICIES: Dict[str, Tuple[str, ...]] = {
     "stgat_weights": ("gat-hrl", "gat-hrl-noaeb", "gat-hrl-mapless"),
     "flat_weights": ("flat-sac",),
     "pass_blocked": ("classical", "gat-hrl", "hrl-mlp"),
+    "risk_response": HIERARCHICAL,
 }
 RISK_PREDICTIONS = ("cv", "ctrv", "stgat")
 
@@ -70,7 +72,7 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
                 fov_deg: float = FRONT_FOV_DEG, sensing: Optional[SensingStress] = None,
                 context: Optional[str] = None, risk_prediction: Optional[str] = None,
                 stgat_weights: Optional[str] = None, flat_weights: Optional[str] = None,
-                pass_blocked: Optional[bool] = None):
+                pass_blocked: Optional[bool] = None, risk_response: Optional[bool] = None):
     """Build the driver called `name` for `scenario` with a 'front' (fov_deg [deg] wide) or
     'surround' sensor rig and memory_s [s] of track coasting (core.perception.sensor.TrackMemory; 0 = the
     paper's memoryless camera).
@@ -87,15 +89,18 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
     flat_weights: another flat-sac policy file;
     pass_blocked: the planner's pass of a vehicle that blocks the route lane (core.planning.blocked)
     for classical, gat-hrl and hrl-mlp, default: pass_blocked_on (gat-hrl-noaeb is the learned
-    stack alone and gat-hrl-mapless reads no map, so neither has it)."""
+    stack alone and gat-hrl-mapless reads no map, so neither has it);
+    risk_response: the hierarchical stacks' response to vehicles that do not move as predicted
+    (core.anomaly; default off)."""
     if name not in POLICIES:
         raise ValueError(f"unknown policy {name!r}; known: {', '.join(POLICIES)}")
     opts = check_options(name, planner_weights=planner_weights, controller_weights=controller_weights,
                          risk_prediction=risk_prediction, context=context, stgat_weights=stgat_weights,
-                         flat_weights=flat_weights, pass_blocked=pass_blocked)
+                         flat_weights=flat_weights, pass_blocked=pass_blocked, risk_response=risk_response)
     rig = SensorRig(sensor, fov_deg=float(fov_deg))   # checks fov_deg for every policy
     m, f = float(memory_s), rig.fov_deg
     w = {k: opts.get(k) for k in ("planner_weights", "controller_weights", "risk_prediction", "stgat_weights")}
+    w["anomaly"] = AnomalyParams() if opts.get("risk_response") else None
     ctx = opts.get("context", "stgat")
     pb = bool(pass_blocked_on(name, sensor, f, opts.get("pass_blocked")))
     builders: Dict[str, Callable] = {

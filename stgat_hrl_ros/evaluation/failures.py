@@ -1,7 +1,7 @@
 """Why did the collisions of an evaluation record happen (behind `stgat-hrl collisions` and
 `stgat-hrl outcomes-by-entry`)?
 
-Replays every collision episode of the record (same policy, scenario, sensor and seed: episodes
+Replays every collision episode of the record (same policy and its options, scenario, sensor, stresses and
 are deterministic) and classifies the crash from the last frame before it:
 
     blind_spot   the partner (nearest vehicle) was in the front camera's view for at most half of
@@ -42,17 +42,21 @@ def partner_origin(smap, ego_route: int, partner_route: int) -> Dict:
             "partner_right_of_way": bool((zones & smap.z_prio[partner_route, ego_route]).any())}
 
 
-def replay(scenario: str, policy: str, sensor: str, seed: int, vehicles=None) -> Dict:
+def replay(rec: Dict, seed: int) -> Dict:
+    """Episode `seed` of evaluation record `rec`, driven again as evaluate drove it
+    (runner.spec_from_record: its policy options, weights and stresses), and its crash classified."""
     import numpy as np
 
     from ..core.perception.sensor import SensorRig
     from ..core.types import EGO, OBJ
-    from ..drivers.registry import make_driver
-    from ..sim import make_env
+    from .runner import build_driver, build_env, spec_from_record
 
-    env = make_env(scenario, vehicles=vehicles)
+    spec = spec_from_record(rec, seed)
+    env = build_env(spec)
     rig = SensorRig("front")
-    drv = make_driver(policy, scenario=scenario, sensor=sensor)
+    drv = build_driver(spec)
+    guard = getattr(getattr(drv, "risk", None), "guard", None)     # core.anomaly: the risk-constrained response
+    flagged: Dict[int, float] = {}
     obs, info = env.reset(seed=seed)
     drv.reset(info["route"], seed)
     seen: Dict[int, List[bool]] = {}
@@ -64,6 +68,9 @@ def replay(scenario: str, policy: str, sensor: str, seed: int, vehicles=None) ->
         road = env.road
         routes = dict(zip(road.ids.tolist(), road.r.tolist()))   # traffic id -> route, this frame
         obs, _, term, trunc, info = env.step(drv.act(obs))
+        if guard is not None:
+            for vid in guard.active(prev.t):
+                flagged.setdefault(vid, float(prev.t))
         if term or trunc:
             break
     env.close()
@@ -81,6 +88,8 @@ def replay(scenario: str, policy: str, sensor: str, seed: int, vehicles=None) ->
                seen_last_s=int(sum(s[-10:])), seen_frames=int(sum(s)), tracked_frames=len(s))
     out["kind"] = classify(out["ego_speed"], v_other, out["seen_last_s"], out["seen_frames"])
     pid = int(o[i, OBJ["id"]])
+    if guard is not None:      # how long before the crash the response flagged the partner (None: never)
+        out["partner_flagged_s"] = round(out["t"] - flagged[pid], 2) if pid in flagged else None
     if pid in routes:
         out.update(partner_origin(env.smap, env._ego_route_idx, routes[pid]))
     return out
@@ -125,7 +134,7 @@ def classify_collisions(rec: Dict, on_row=None) -> Dict:
     seeds = [d["seed"] for d in rec["episodes_detail"] if d["outcome"] == "collision"]
     rows = []
     for seed in seeds:
-        r = replay(rec["scenario"], rec["policy"], rec.get("sensor", "front"), seed, rec.get("vehicles"))
+        r = replay(rec, seed)
         if r["outcome"] != "collision":
             raise RuntimeError(f"seed {seed} replayed as {r['outcome']}, the record says collision: the policy, "
                                f"weights or simulator changed since the record was written")

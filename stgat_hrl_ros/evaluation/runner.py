@@ -75,15 +75,35 @@ def drive_episode(env, driver, seed: int, on_obs: Optional[Callable] = None, com
     return out
 
 
-def run_episode(spec: EpisodeSpec) -> Dict:
-    """Drive one seeded episode (fresh env and driver) to its outcome; see drive_episode."""
-    one_thread()
+def build_env(spec: EpisodeSpec):
+    """The simulator `spec` names (sim.make_env with its traffic stresses), not yet reset."""
     from ..sim import make_env
 
     from .stress import split_stress
 
-    env = make_env(spec.scenario, vehicles=spec.vehicles, time_limit_s=spec.time_limit_s, intent=spec.intent,
-                   stress=split_stress(dict(spec.stress))[0])
+    return make_env(spec.scenario, vehicles=spec.vehicles, time_limit_s=spec.time_limit_s, intent=spec.intent,
+                    stress=split_stress(dict(spec.stress))[0])
+
+
+def spec_from_record(rec: Dict, seed: int) -> EpisodeSpec:
+    """The EpisodeSpec with which `evaluate` ran episode `seed` of its record `rec`: the same
+    policy options, weight files, stresses, sensor and limits (a replay drives the same episode)."""
+    from ..drivers.registry import OPTION_POLICIES
+
+    from .stress import check_stress
+
+    opts = {k: (v["path"] if isinstance(v, dict) else v) for k, v in rec.items() if k in OPTION_POLICIES}
+    return EpisodeSpec(rec["scenario"], rec["policy"], int(seed), rec.get("vehicles"), rec.get("sensor", "front"),
+                       rec.get("memory_s", TRACK_MEMORY_S), rec.get("time_limit_s"),
+                       opts.pop("planner_weights", None), opts.pop("controller_weights", None), rec.get("fov_deg"),
+                       rec.get("intent", "signal"), tuple(check_stress(rec.get("stress") or {}).items()),
+                       tuple(sorted(opts.items())))
+
+
+def run_episode(spec: EpisodeSpec) -> Dict:
+    """Drive one seeded episode (fresh env and driver) to its outcome; see drive_episode."""
+    one_thread()
+    env = build_env(spec)
     result = drive_episode(env, build_driver(spec), spec.seed)
     env.close()
     return result
@@ -140,7 +160,7 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
              intent: str = "signal", stress: Optional[Dict[str, float]] = None,
              context: Optional[str] = None, risk_prediction: Optional[str] = None,
              stgat_weights: Optional[str] = None, flat_weights: Optional[str] = None,
-             pass_blocked: Optional[bool] = None) -> Dict:
+             pass_blocked: Optional[bool] = None, risk_response: Optional[bool] = None) -> Dict:
     """Run `episodes` seeds starting at `seed_start`; `workers` > 1 uses separate processes.
     backend "ray": the episodes run as Ray tasks (scaleout.ray_map; a local cluster of `workers`
     cores, or the cluster at ray_address), the record identical to the local backend's.
@@ -149,7 +169,7 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
     intent: what the other vehicles' turn_signal carries (sim.make_env: "signal" = their indicators,
     "oracle" = their route's turn, "none" = 0; recorded when not "signal").
     planner_weights / controller_weights / stgat_weights / flat_weights, context, risk_prediction,
-    pass_blocked:
+    pass_blocked, risk_response:
     the policy options of drivers.registry.make_driver (refused for the policies they do not
     apply to); when given they are checked by building one driver before any episode runs and
     recorded (a file with its sha256).
@@ -163,7 +183,7 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
     extra = run_conditions(scenario, sensor, time_limit_s, fov_deg, intent)   # FOV / intent checked before any episode
     given = check_options(policy, planner_weights=planner_weights, controller_weights=controller_weights,
                           context=context, risk_prediction=risk_prediction, stgat_weights=stgat_weights,
-                          flat_weights=flat_weights, pass_blocked=pass_blocked)
+                          flat_weights=flat_weights, pass_blocked=pass_blocked, risk_response=risk_response)
     if given:
         from ..core.files import sha256_file
 

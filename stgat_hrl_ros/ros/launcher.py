@@ -137,12 +137,14 @@ def node_overrides(scenario: str, policy: str = DEFAULT_POLICY, episodes: int = 
                    busy_poll_us: Optional[int] = None, executor: Optional[str] = None,
                    memory_s: Optional[float] = None, fov_deg: Optional[float] = None, mode: Optional[str] = None,
                    camera: Optional[bool] = None, record: bool = False,
-                   overrides: Optional[Dict[str, Dict[str, object]]] = None) -> Dict[str, Dict[str, object]]:
+                   overrides: Optional[Dict[str, Dict[str, object]]] = None,
+                   options: Optional[Dict[str, object]] = None) -> Dict[str, Dict[str, object]]:
     """{node: {parameter: value}} the graph sets on top of params/<scenario>.yaml: the policy's stage
     parameters (policy_params) and the run's (episodes, seeds, record path, sensor, ...). record:
-    a bag recorder runs beside (ros/bag.py): the bridge waits for it to report ready before frame 0."""
+    a bag recorder runs beside (ros/bag.py): the bridge waits for it to report ready before frame 0.
+    options: the policy's options (drivers.registry.make_driver), e.g. {"risk_response": True}."""
     node_params: Dict[str, Dict[str, object]] = {n: {} for n in NODES}
-    for node, kv in policy_params(policy, scenario, sensor).items():
+    for node, kv in policy_params(policy, scenario, sensor, options).items():
         node_params[node].update(kv)
     node_params[BRIDGE_NODE].update(scenario=scenario, episodes=int(episodes), seed_start=int(seed_start),
                                     results_json=json_path, policy=policy, sensor=sensor)
@@ -226,7 +228,7 @@ class GraphLauncher:
                  verbose: bool = True, stop_timeout: float = 5.0, container: bool = False,
                  memory_s: Optional[float] = None, busy_poll_us: Optional[int] = None,
                  fov_deg: Optional[float] = None, executor: Optional[str] = None, record_dir: Optional[str] = None,
-                 namespace: str = ""):
+                 namespace: str = "", options: Optional[Dict[str, object]] = None):
         if policy not in GRAPH_POLICIES:
             raise ValueError(f"policy {policy!r} has no node graph; available: {', '.join(GRAPH_POLICIES)}")
         if executor is not None and executor not in EXECUTORS:
@@ -248,6 +250,7 @@ class GraphLauncher:
             raise FileNotFoundError(f"no parameter file for scenario {scenario!r}: {scen}")
         self.params_files = [str(scen)] + [str(Path(p).resolve()) for p in params_files]
         self.overrides = overrides or {}
+        self.options = dict(options or {})     # the policy's options (make_driver), e.g. risk_response
         self.max_restarts = int(max_restarts)
         self.log_dir = Path(log_dir) if log_dir else None
         self.env = graph_env(env)
@@ -275,7 +278,7 @@ class GraphLauncher:
         return node_overrides(self.scenario, self.policy, self.episodes, self.seed_start, self.json_path,
                               sensor=self.sensor, vehicles=self.vehicles, busy_poll_us=self.busy_poll_us,
                               executor=self.executor, memory_s=self.memory_s, fov_deg=self.fov_deg,
-                              record=bool(self.record_dir), overrides=self.overrides)
+                              record=bool(self.record_dir), overrides=self.overrides, options=self.options)
 
     def table(self) -> List[NodeSpec]:
         """The node table this launcher starts (node_table, the launch file's too)."""
@@ -399,25 +402,26 @@ def run_graph(scenario: str, policy: str, episodes: int, seed_start: int, json_p
               overrides: Optional[Dict[str, Dict[str, object]]] = None, camera: bool = False,
               log_dir: Optional[str] = None, verbose: bool = True, max_restarts: int = 3,
               container: bool = False, memory_s: Optional[float] = None, fov_deg: Optional[float] = None,
-              executor: Optional[str] = None) -> dict:
+              executor: Optional[str] = None, options: Optional[Dict[str, object]] = None) -> dict:
     """Run the evaluation through the node graph; returns the record the bridge wrote to json_path
     (the same record as the in-process `stgat_hrl_ros.evaluation.evaluate`). The camera is off
     by default (nothing consumes it in an evaluation). container: the five stage nodes share one
     process (ros/nodes/container.py). executor: the nodes' event loop (transport.EXECUTORS; None = the
-    parameter files'). Raises RuntimeError on failure."""
+    parameter files'). options: the policy's options (make_driver). Raises RuntimeError on failure."""
     ov = {BRIDGE_NODE: {"camera_enabled": bool(camera)}}
     for n, kv in (overrides or {}).items():
         ov.setdefault(n, {}).update(kv)
     lau = GraphLauncher(scenario, episodes, seed_start, json_path, policy=policy, params_files=params_files,
                         vehicles=vehicles, sensor=sensor, overrides=ov, log_dir=log_dir, verbose=verbose,
                         max_restarts=max_restarts, container=container, memory_s=memory_s, fov_deg=fov_deg,
-                        executor=executor)
+                        executor=executor, options=options)
     rc = lau.run()
     if rc != 0:
         raise RuntimeError(f"node graph run failed (exit {rc}); restarts: {lau.restarts}")
     with open(json_path) as fh:
         rec = json.load(fh)
     rec.setdefault("graph", {})["restarts"] = dict(lau.restarts)
+    rec.update(options or {})          # recorded as the in-process evaluation records them
     return rec
 
 
@@ -451,6 +455,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "/clock and /diagnostics move with it, so several graphs share one ROS domain")
     p.add_argument("--record", default=None, metavar="DIR",
                    help="record every topic into a new rosbag2 (MCAP) directory DIR (ros/bag.py; needs rosbags)")
+    p.add_argument("--risk-response", default=None, choices=("on", "off"),
+                   help="the learned stacks' response to vehicles that do not move as predicted (core.anomaly; "
+                        "risk_node anomaly.enabled; default off)")
     p.add_argument("--executor", default=None, choices=EXECUTORS,
                    help="every node's event loop: dataloop (ros/dataloop.py, the default) or rclpy (rclpy's "
                         "SingleThreadedExecutor)")
@@ -473,7 +480,8 @@ def main(argv: Optional[List[str]] = None) -> int:
                             params_files=args.params_file, vehicles=args.vehicles, sensor=args.sensor, overrides=ov,
                             max_restarts=args.max_restarts, log_dir=args.log_dir, container=args.container,
                             memory_s=args.memory_s, busy_poll_us=args.busy_poll_us, fov_deg=args.fov_deg,
-                            executor=args.executor, record_dir=args.record, namespace=args.namespace)
+                            executor=args.executor, record_dir=args.record, namespace=args.namespace,
+                            options={"risk_response": args.risk_response == "on"} if args.risk_response else None)
     except ValueError as e:
         print(f"stgat-hrl-launch: {e}", file=sys.stderr)
         return 2

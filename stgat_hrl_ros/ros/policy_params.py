@@ -16,6 +16,8 @@ from ..config import GRAPH_POLICIES
 
 NodeParams = Dict[str, Dict[str, object]]
 GRAPH_CONTEXTS = (None, "stgat", "none")   # c_t the nodes carry: /prediction/latent (or nothing)
+# the policy options (drivers.registry.OPTION_POLICIES) the graph takes: their node parameters come from the driver
+GRAPH_OPTIONS = ("risk_response",)
 
 
 def stage_params(driver, scenario: str) -> NodeParams:
@@ -62,6 +64,9 @@ def stage_params(driver, scenario: str) -> NodeParams:
     if risk.params != RiskParams():
         raise refuse("its risk parameters differ from risk_node's")
     out["risk_node"].update(T_f=risk.T_f, motion_check=bool(risk.motion_check))
+    guard = getattr(risk, "guard", None)          # core.anomaly.AnomalyGuard: the risk-constrained response
+    out["risk_node"]["anomaly"] = ({"enabled": True, **dataclasses.asdict(guard.p)} if guard is not None
+                                   else {"enabled": False})
 
     if isinstance(ctrl, WCSACController) and files is not None and ctrl.context == driver.controller_context \
             and dataclasses.replace(ctrl.p, aeb_time=0.0, stall_s=0.0, breaker_reads_map=True) == WCSACControllerParams():
@@ -78,12 +83,13 @@ def stage_params(driver, scenario: str) -> NodeParams:
     return out
 
 
-def policy_params(policy: str, scenario: str, sensor: str = "front") -> NodeParams:
+def policy_params(policy: str, scenario: str, sensor: str = "front", options=None) -> NodeParams:
     """The stage nodes' parameters that make the graph run the in-process policy `policy`
     (config.GRAPH_POLICIES) in `scenario` with `sensor` (whose own weights a learned policy runs):
-    stage_params of the driver make_driver builds."""
+    stage_params of the driver make_driver builds. options: make_driver's policy options (e.g.
+    {"risk_response": True}); one the nodes cannot host is refused by stage_params."""
     if policy not in GRAPH_POLICIES:
         raise ValueError(f"policy {policy!r} has no node graph; available: {', '.join(GRAPH_POLICIES)}")
     from ..drivers.registry import make_driver
 
-    return stage_params(make_driver(policy, scenario=scenario, sensor=sensor), scenario)
+    return stage_params(make_driver(policy, scenario=scenario, sensor=sensor, **(options or {})), scenario)

@@ -78,7 +78,7 @@ def test_fov_reaches_every_policy_and_is_recorded():
 @pytest.mark.parametrize("option,value,policy", [
     ("flat_weights", "x.pt", "gat-hrl"), ("stgat_weights", "x.pt", "hrl-mlp"), ("context", "mlp", "hrl-mlp"),
     ("context", "none", "flat-sac"), ("risk_prediction", "cv", "classical"), ("planner_weights", "x.pt", "flat-sac"),
-    ("controller_weights", "x.pt", "idm"), ("risk_prediction", "cv", "fsm-ttc")])
+    ("controller_weights", "x.pt", "idm"), ("risk_prediction", "cv", "fsm-ttc"), ("risk_response", True, "classical")])
 def test_policy_options_are_refused_where_they_do_not_apply_naming_the_option(option, value, policy):
     from stgat_hrl_ros.drivers.registry import OPTION_POLICIES, make_driver
 
@@ -114,6 +114,27 @@ def test_policy_options_reach_the_drivers():
     assert make_driver("gat-hrl", scenario="fiveway", stgat_weights=str(ctx)).stgat_weights == ctx
     drv = make_driver("gat-hrl-noaeb", scenario="fiveway", context="mlp")
     assert (drv.context, drv.controller.p.aeb_time) == ("mlp", 0.0)
+    for policy in ("gat-hrl", "gat-hrl-noaeb", "gat-hrl-mapless", "hrl-mlp"):     # the risk-constrained response
+        assert make_driver(policy, scenario="fiveway", risk_response=True).risk.guard is not None, policy
+        assert make_driver(policy, scenario="fiveway").risk.guard is None, policy
+
+
+@pytest.mark.slow      # one short stressed gat-hrl episode, twice
+def test_a_record_names_its_episodes_exactly():
+    """spec_from_record gives back the EpisodeSpec evaluate ran (options, stresses, limits): the
+    replay of a record's episode (stgat-hrl collisions) is that episode."""
+    import dataclasses
+
+    from stgat_hrl_ros.evaluation.runner import evaluate, run_episode, spec_from_record
+
+    rec = evaluate("fiveway", "gat-hrl", 1, 50007, progress=False, time_limit_s=9.0, risk_response=True,
+                   stress={"speeders": 0.5, "noise": 0.3})
+    spec = spec_from_record(rec, 50007)
+    assert dict(spec.options) == {"risk_response": True, "pass_blocked": False}
+    assert dict(spec.stress) == {"speeders": 0.5, "noise": 0.3} and spec.time_limit_s == 9.0
+    assert run_episode(spec) == rec["episodes_detail"][0]
+    other = run_episode(dataclasses.replace(spec, stress=(("speeders", 0.5),)))
+    assert other != rec["episodes_detail"][0]      # the noise stress is part of what is replayed
 
 
 @pytest.mark.slow      # two evaluations and three CLI runs

@@ -75,6 +75,39 @@ def test_gat_hrl_graph_reproduces_the_in_process_episode(tmp_path, scenario, see
             "the wider camera changed nothing in this episode: the digest cannot show that the graph applied it"
 
 
+def test_the_risk_constrained_response_runs_in_the_graph(tmp_path):
+    """--risk-response on: risk_node runs core.anomaly's guard as the in-process stack does. With a
+    threshold low enough to act in plain traffic (it does not at its calibrated default there), the
+    commands differ from the stack without it, and the graph's equal the in-process ones."""
+    import dataclasses
+
+    from stgat_hrl_ros.core.anomaly import AnomalyGuard, AnomalyParams
+    from stgat_hrl_ros.drivers.registry import make_driver
+    from stgat_hrl_ros.sim import make_env
+
+    scenario, seed, limit = "fiveway", 21, 8.0
+    low = dataclasses.replace(AnomalyParams(), threshold=0.3)
+    drv = make_driver("gat-hrl", scenario=scenario, risk_response=True)
+    drv.risk.guard = AnomalyGuard(low)
+    ref = command_digest(make_env(scenario, time_limit_s=limit), drv, seed)
+    plain = command_digest(make_env(scenario, time_limit_s=limit), make_driver("gat-hrl", scenario=scenario), seed)
+    assert ref[0] != plain[0], "the guard did not act in this episode: the digest cannot show the graph ran it"
+    over = tmp_path / "over.yaml"
+    over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {limit}\n"
+                    f"risk_node:\n  ros__parameters:\n    anomaly:\n      threshold: {low.threshold}\n")
+    cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", scenario, "--policy", "gat-hrl",
+           "--episodes", "1", "--seed-start", str(seed), "--json", str(tmp_path / "g.json"), "--risk-response", "on",
+           "--params-file", str(over), "--no-camera", "--log-dir", str(tmp_path / "logs")]
+    p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        out, _ = p.communicate(timeout=240)
+    finally:
+        stop_process(p)
+    assert p.returncode == 0, out[-3000:]
+    rec = json.loads((tmp_path / "g.json").read_text())
+    assert rec["graph"]["command_sha256"][str(seed)] == ref[0]
+
+
 def _braking_controller(tmp_path, scenario):
     """The shipped WCSAC controller with its throttle/brake output pinned to full brake (its
     steering kept): a controller that keeps braking, as the learned one does when it brakes for a

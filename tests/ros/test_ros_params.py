@@ -78,6 +78,12 @@ def test_policy_params_give_the_graph_the_in_process_policy():
     n = policy_params("gat-hrl-noaeb", "fiveway")
     assert n["risk_node"]["motion_check"] is False and n["controller_node"]["wcsac"]["aeb_time"] == 0.0
     assert n["controller_node"]["wcsac"]["stall_s"] == 0.0
+    r = policy_params("gat-hrl", "fiveway", options={"risk_response": True})["risk_node"]["anomaly"]
+    from stgat_hrl_ros.core.anomaly import AnomalyParams
+    import dataclasses
+
+    assert r == {"enabled": True, **dataclasses.asdict(AnomalyParams())}     # the response, with core's settings
+    assert g["risk_node"]["anomaly"] == {"enabled": False}
     c = policy_params("classical", "roundabout")
     assert c["risk_node"]["motion_check"] is False and c["controller_node"]["kind"] == "stanley"
     assert (c["prediction_node"]["kind"], c["planner_node"]["kind"]) == ("cv", "rule")

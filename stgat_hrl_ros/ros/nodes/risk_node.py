@@ -3,7 +3,10 @@
 
 Ego plan vs predicted neighbour boxes over the horizon (paper III-B, core.risk.RiskStage); with
 motion_check the graph gives the constant-velocity boxes of the AEB check
-(RiskAssessment.motion_conflict_time), and only then is /perception/graph subscribed.
+(RiskAssessment.motion_conflict_time). anomaly.enabled: the risk-constrained response
+(core.anomaly): vehicles that do not move as predicted are checked at constant velocity too; the
+guard's state is on /diagnostics (watchdog/anomaly WARN naming the vehicles, anomaly/score). Only
+with one of the two is /perception/graph subscribed.
 """
 from __future__ import annotations
 
@@ -25,6 +28,7 @@ class RiskNode(PipelineNode):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
+        from ...core.anomaly import AnomalyParams
         from ...core.risk import RiskParams, RiskStage
         from ...core.types import T_F
 
@@ -32,11 +36,17 @@ class RiskNode(PipelineNode):
         params = declare_dataclass(self, "risk", RiskParams, "risk penalty", positive=("d_floor_m", "dt"))
         motion = declare(self, "motion_check", False, "compute motion_conflict_time (the AEB of controller_node's "
                          "wcsac.aeb_time needs it)")
-        self.stage = build_stage("risk.dt", lambda: RiskStage(params=params, T_f=T_f, motion_check=motion))
+        anomaly_on = declare(self, "anomaly.enabled", False, "the risk-constrained response: check the constant-velocity "
+                             "boxes of vehicles that do not move as predicted (core.anomaly)")
+        anomaly = declare_dataclass(self, "anomaly", AnomalyParams, "anomaly guard",
+                                    positive=("sigma0_m", "threshold", "sigma_speed_s", "hold_s", "inflate_m"))
+        self.stage = build_stage("risk.dt", lambda: RiskStage(params=params, T_f=T_f, motion_check=motion,
+                                                              anomaly=anomaly if anomaly_on else None))
         self.episode = None
         self.pub = self.publisher("/risk/assessment")
         # the graph (its constant-velocity boxes) is only the AEB's: without it, not waited for
-        self.sync = FrameSync(("ego", "plan", "pred") + (("graph",) if motion else ()), self.on_frame,
+        needs_graph = self.stage.needs_graph
+        self.sync = FrameSync(("ego", "plan", "pred") + (("graph",) if needs_graph else ()), self.on_frame,
                               on_rewind=self._rewind, clock_ns=self.sim_clock_ns)
         self.subscribe("/sim/ego/state", decode_ego_state, lambda s, v: self.sync.put("ego", v.stamp_ns, v))
         self.subscribe("/planning/trajectory/points", PlanCache().decode,
@@ -44,7 +54,7 @@ class RiskNode(PipelineNode):
         # validated on arrival; Prediction.t is set to the frame's exact time when the frame fires
         self.subscribe("/prediction/trajectories", lambda m: decode_prediction(m, t=0.0),
                        lambda s, v: self.sync.put("pred", s, v))
-        if motion:
+        if needs_graph:
             self.subscribe("/perception/graph", decode_graph,
                            lambda s, v: self.sync.put("graph", s, v))
 
@@ -63,6 +73,14 @@ class RiskNode(PipelineNode):
             return
         self.pub.publish_value(stamp_ns, risk, as_cdr(encode_risk))
         self.diag.count("frames")
+        guard = self.stage.guard
+        if guard is not None:
+            active = guard.active(ego.t)
+            self.diag.values["anomaly/score"] = f"{guard.score:.2f}"
+            self.diag.values["anomaly/vehicles"] = " ".join(map(str, active))
+            self.diag.set_watchdog("anomaly", "WARN" if active else "OK",
+                                   f"not moving as predicted: vehicle {', '.join(map(str, active))}" if active
+                                   else "traffic moves as predicted")
 
 
 def main(args=None) -> int:
