@@ -63,14 +63,14 @@ def calibrate(scenario: str, episodes: int, seed_start: int, stresses: Sequence[
     """One row per condition (None = plain traffic, else {stress: level}) on the same seeds."""
     from tqdm import tqdm
 
-    from .stress import check_stress
+    from .stress import check_stress, stress_name
 
     rows = []
     for st in stresses:
         levels = check_stress(st or {})
         specs = [EpisodeSpec(scenario, policy, seed_start + i, sensor=sensor, stress=tuple(levels.items()))
                  for i in range(episodes)]
-        name = ",".join(f"{k}={v:g}" for k, v in levels.items()) or "none"
+        name = stress_name(levels)
         bar = tqdm(total=len(specs), desc=f"{policy}@{scenario} {name}", disable=not progress, unit="ep")
         eps = []
         if workers <= 1:
@@ -89,10 +89,12 @@ def calibrate(scenario: str, episodes: int, seed_start: int, stresses: Sequence[
 
 
 def format_rows(rec: Dict) -> str:
+    from .stress import stress_name
+
     head = f"{'stress':<20}{'samples':>9}{'z p50':>8}{'z p99':>8}{'z p99.9':>9}{'z max':>8}{'> thr':>9}{'episodes':>10}"
     lines = [head, "-" * len(head)]
     for r in rec["rows"]:
-        name = ",".join(f"{k}={v:g}" for k, v in r["stress"].items()) or "none"
+        name = stress_name(r["stress"])
         lines.append(f"{name:<20}{r['samples']:>9}{r.get('z_p50', 0):>8.2f}{r.get('z_p99', 0):>8.2f}"
                      f"{r.get('z_p99.9', 0):>9.2f}{(r['z_max'] or 0):>8.2f}{100 * r['share_above_threshold']:>8.2f}%"
                      f"{r['episodes_above_threshold']:>5}/{r['episodes']:<4}")

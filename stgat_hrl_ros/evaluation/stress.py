@@ -35,6 +35,11 @@ def check_stress(levels: Mapping[str, float]) -> Dict[str, float]:
     return {k: out[k] for k in STRESSES if k in out}
 
 
+def stress_name(levels: Mapping[str, float]) -> str:
+    """{name: level} as one label: "violators=0.1,noise=0.3", "none" for plain traffic."""
+    return ",".join(f"{k}={v:g}" for k, v in levels.items()) or "none"
+
+
 def parse_stress(items: Optional[Iterable[str]]) -> Dict[str, float]:
     """["violators=0.1", "occlusion", ...] -> {name: level}, checked; a bare NAME is DEFAULT_LEVELS[NAME]."""
     levels: Dict[str, float] = {}
@@ -193,7 +198,7 @@ def format_traffic_check(rec: Dict) -> str:
            f"{'veh. in coll./1000':>20}"
     lines = [head, "-" * len(head)]
     for r in rec["rows"]:
-        st = ",".join(f"{k}={v:g}" for k, v in r["stress"].items()) or "none"
+        st = stress_name(r["stress"])
         lines.append(f"{rec['scenario']:<11}{st:<28}{r['sim_seconds']:>8.0f}{r['vehicles_spawned']:>9}"
                      f"{r['collisions']:>11}{r['collisions_per_1000_vehicles']:>9.2f}"
                      f"{r['vehicles_in_collisions_per_1000']:>20.2f}")
