@@ -6,17 +6,18 @@ from __future__ import annotations
 import argparse
 import json
 
-from ..config import POLICIES, SCENARIOS
+from ..config import SCENARIOS
 from ..core.files import atomic_write_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from ..evaluation.stress import STRESSES
+    from ..evaluation.stress import STRESSES, sweep_series
 
     p = sub.add_parser("stress-sweep", help="success / collision / timeout rate of policies against the level "
                                             "of one stress (the same seeds at every level)")
     p.add_argument("--scenario", required=True, choices=SCENARIOS)
-    p.add_argument("--policy", action="append", required=True, choices=POLICIES, help="repeatable")
+    p.add_argument("--policy", action="append", required=True, choices=sweep_series(),
+                   help="repeatable; <policy>+response: a hierarchical policy with the risk-constrained response")
     p.add_argument("--stress", required=True, choices=STRESSES)
     p.add_argument("--levels", required=True, type=_levels, help="comma-separated, e.g. 0,0.05,0.15")
     p.add_argument("--episodes", type=int, default=30)

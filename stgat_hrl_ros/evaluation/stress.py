@@ -73,13 +73,33 @@ def stall_counts(details: Sequence[Dict]) -> Dict[str, int]:
 
 
 # ---------------------------------------------------------------------------------- sweep
+RESPONSE_SUFFIX = "+response"      # a sweep series: a hierarchical policy with the risk-constrained response on
+
+
+def sweep_series() -> Tuple[str, ...]:
+    """The series a sweep can plot: every policy, and each hierarchical one with the response (core.anomaly)."""
+    from ..config import HIERARCHICAL, POLICIES
+
+    return tuple(POLICIES) + tuple(p + RESPONSE_SUFFIX for p in HIERARCHICAL)
+
+
+def series_policy(series: str) -> Tuple[str, Dict]:
+    """A sweep series -> (policy, its options): "gat-hrl+response" -> ("gat-hrl", {"risk_response": True})."""
+    if series not in sweep_series():
+        raise ValueError(f"unknown series {series!r}; known: {', '.join(sweep_series())}")
+    if series.endswith(RESPONSE_SUFFIX):
+        return series[:-len(RESPONSE_SUFFIX)], {"risk_response": True}
+    return series, {}
+
+
 def sweep(scenario: str, policies: Sequence[str], stress: str, levels: Sequence[float], episodes: int,
           seed_start: int, workers: int = 1, progress: bool = True, baseline: Optional[Dict] = None,
           **evaluate_kw) -> Dict:
     """Every policy at every level of one stress (evaluation.runner.evaluate, the same seeds at every
     level): the stress-sweep record, a row of outcome rates per (policy, level) and the full
-    evaluation records. baseline: another sweep record whose level-0 records (same scenario,
-    episodes and seeds) are reused instead of running level 0 again (level 0 = no stress exactly)."""
+    evaluation records. policies: sweep series (sweep_series: a policy, or "<hierarchical policy>+response").
+    baseline: another sweep record whose level-0 records (same scenario, episodes and seeds) are
+    reused instead of running level 0 again (level 0 = no stress exactly)."""
     from .runner import evaluate
 
     if stress not in STRESSES:
@@ -88,11 +108,12 @@ def sweep(scenario: str, policies: Sequence[str], stress: str, levels: Sequence[
     reuse = _level0_records(baseline, scenario, episodes, seed_start) if baseline else {}
     rows, records = [], {}
     for policy in policies:
+        name, options = series_policy(policy)
         for level in levels:
             rec = reuse.get(policy) if level == 0 else None
             if rec is None:
-                rec = evaluate(scenario, policy, episodes, seed_start, workers=workers, progress=progress,
-                               stress={stress: level}, **evaluate_kw)
+                rec = evaluate(scenario, name, episodes, seed_start, workers=workers, progress=progress,
+                               stress={stress: level}, **options, **evaluate_kw)
             else:
                 rec = dict(rec, stress={stress: level}, level0_from=baseline["stress"])   # no stress, the same run
             records[f"{policy}@{level:g}"] = rec

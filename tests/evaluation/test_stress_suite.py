@@ -53,6 +53,21 @@ def test_sweep_reuses_level_zero_from_a_baseline(tmp_path):
         sweep("roundabout", ["idm"], "hard_brake", [0], 3, 100000, baseline=a, **kw)   # other episodes
 
 
+def test_a_sweep_series_runs_a_policy_with_the_response():
+    from stgat_hrl_ros.evaluation.stress import series_policy, sweep_series
+
+    assert series_policy("gat-hrl+response") == ("gat-hrl", {"risk_response": True})
+    assert series_policy("classical") == ("classical", {})
+    assert "classical+response" not in sweep_series()          # a hierarchical policy's option only
+    with pytest.raises(ValueError, match="unknown series"):
+        series_policy("idm+response")
+    rec = sweep("fiveway", ["gat-hrl", "gat-hrl+response"], "hard_brake", [3], 1, 50000, progress=False,
+                time_limit_s=4.0)
+    assert rec["records"]["gat-hrl+response@3"]["risk_response"] is True
+    assert "risk_response" not in rec["records"]["gat-hrl@3"]
+    assert [r["policy"] for r in rec["rows"]] == ["gat-hrl", "gat-hrl+response"]
+
+
 def test_cli_stress_sweep_and_evaluate(tmp_path):
     out, png = tmp_path / "s.json", tmp_path / "s.png"
     assert main(["stress-sweep", "--scenario", "fiveway", "--policy", "idm", "--policy", "fsm-ttc", "--stress",
