@@ -67,6 +67,25 @@ def row(name: str, records: Dict[str, Dict]) -> Dict:
     return out
 
 
+def paired_difference(rec: Dict, a: str, b: str) -> Dict:
+    """Candidate a's strict success minus b's over the same validation episodes (all scenarios),
+    with the standard error of the paired differences: the candidates drive the same seeds, so most
+    episodes end alike and the difference is far more certain than two independent rates' SEs say.
+    a_only / b_only: episodes only a / only b succeeded in."""
+    d = []
+    for scen in rec["scenarios"]:
+        ea = {e["seed"]: e["outcome"] == "success" for e in rec["records"][a][scen]["episodes_detail"]}
+        eb = {e["seed"]: e["outcome"] == "success" for e in rec["records"][b][scen]["episodes_detail"]}
+        if set(ea) != set(eb):
+            raise ValueError(f"{a} and {b} were not validated on the same {scen} seeds")
+        d += [int(ea[k]) - int(eb[k]) for k in sorted(ea)]
+    n = len(d)
+    mean = sum(d) / n
+    var = sum((x - mean) ** 2 for x in d) / (n - 1) if n > 1 else float("nan")
+    return {"a": a, "b": b, "episodes": n, "difference": mean, "se": math.sqrt(var / n),
+            "a_only": sum(x > 0 for x in d), "b_only": sum(x < 0 for x in d)}
+
+
 def select(rows: Sequence[Dict]) -> str:
     """The selected candidate's name (module docstring's order)."""
     def key(r):
@@ -129,7 +148,9 @@ def format_rows(rec: Dict) -> str:
     scen = rec["scenarios"]
     head = "| candidate | " + " | ".join(f"{s} success | {s} collision-free | {s} t50" for s in scen) + \
            " | mean success |"
-    lines = [head, "|" + "---|" * (2 + 3 * len(scen))]
+    ref = rec["rows"][0]["candidate"] if rec["rows"] else None
+    head += f" paired difference to {ref} |"
+    lines = [head, "|" + "---|" * (3 + 3 * len(scen))]
     for r in rec["rows"]:
         cells = []
         for s in scen:
@@ -138,6 +159,11 @@ def format_rows(rec: Dict) -> str:
             cells += [f"{100 * x['success']:.1f} ± {100 * x['success_se']:.1f} %",
                       f"{100 * x['collision_free']:.1f} ± {100 * x['collision_free_se']:.1f} %", t50]
         mark = " (selected)" if r["candidate"] == rec["selected"] else ""
+        if r["candidate"] == ref:
+            pd = "-"
+        else:
+            x = paired_difference(rec, r["candidate"], ref)
+            pd = f"{100 * x['difference']:+.1f} ± {100 * x['se']:.1f} pts ({x['a_only']} / {x['b_only']})"
         lines.append(f"| {r['candidate']}{mark} | " + " | ".join(cells) +
-                     f" | {100 * r['mean_success']:.1f} ± {100 * r['mean_success_se']:.1f} % |")
+                     f" | {100 * r['mean_success']:.1f} ± {100 * r['mean_success_se']:.1f} % | {pd} |")
     return "\n".join(lines)

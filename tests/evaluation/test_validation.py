@@ -7,6 +7,7 @@ import pytest
 from stgat_hrl_ros.evaluation.validation import (
     check_validation_seeds,
     format_rows,
+    paired_difference,
     parse_candidate,
     row,
     select,
@@ -49,8 +50,37 @@ def test_rows_standard_errors_and_selection():
     b = row("b", {"roundabout": _rec(95, 1), "fiveway": _rec(91, 1)})      # same mean success, fewer collisions
     c = row("c", {"roundabout": _rec(95, 1, t=30.0), "fiveway": _rec(91, 1, t=30.0)})   # ... but slower
     assert select([a, b, c]) == "b" and select([c, a]) == "c"
-    table = format_rows({"scenarios": ["roundabout", "fiveway"], "rows": [a, b], "selected": "b"})
-    assert "b (selected)" in table and "96.0 ± 2.0 %" in table
+    table = format_rows({"scenarios": ["roundabout", "fiveway"], "rows": [b], "selected": "b"})
+    assert "b (selected)" in table and "95.0 ± 2.2 %" in table
+
+
+def _seeded(outcomes):
+    n = len(outcomes)
+    det = [{"seed": 50000 + i, "outcome": o, "sim_time_s": 20.0} for i, o in enumerate(outcomes)]
+    return {"episodes": n, "success_rate": outcomes.count("success") / n,
+            "collision_rate": outcomes.count("collision") / n, "timeout_rate": outcomes.count("timeout") / n,
+            "episodes_detail": det}
+
+
+def test_paired_difference_over_the_same_seeds():
+    """Two candidates that differ in 3 of 200 episodes: the paired SE is far below the rates' own."""
+    base = ["success"] * 95 + ["collision"] * 5
+    better = ["success"] * 97 + ["collision"] * 3          # two of base's collisions become successes
+    worse = ["collision"] + ["success"] * 94 + ["collision"] * 5
+    rec = {"scenarios": ["roundabout", "fiveway"],
+           "records": {"a": {"roundabout": _seeded(better), "fiveway": _seeded(base)},
+                       "b": {"roundabout": _seeded(base), "fiveway": _seeded(worse)}}}
+    d = paired_difference(rec, "a", "b")
+    assert (d["episodes"], d["a_only"], d["b_only"]) == (200, 3, 0)
+    assert d["difference"] == pytest.approx(0.015)
+    assert d["se"] == pytest.approx(math.sqrt((3 * (1 - 0.015) ** 2 + 197 * 0.015 ** 2) / 199 / 200))
+    assert d["se"] < 0.5 * math.sqrt(2) * standard_error(0.96, 200)     # half the SE of two independent rates
+    rows = [row("b", rec["records"]["b"]), row("a", rec["records"]["a"])]
+    table = format_rows({**rec, "rows": rows, "selected": "a"})
+    assert "paired difference to b" in table and "+1.5 ± 0.9 pts (3 / 0)" in table
+    rec["records"]["b"]["fiveway"]["episodes_detail"][0]["seed"] = 1
+    with pytest.raises(ValueError, match="same fiveway seeds"):
+        paired_difference(rec, "a", "b")
 
 
 @pytest.mark.slow
