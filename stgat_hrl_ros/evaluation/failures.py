@@ -128,9 +128,9 @@ def classify_collisions(rec: Dict, on_row=None) -> Dict:
     docstring). Returns {"counts": {kind: n}, "origins": {arm_offset: {..}, partner_right_of_way: n},
     "collisions": [replay rows]}; on_row(row) after each replay. RuntimeError when a seed does not replay as a collision (the
     policy, weights or simulator changed since the record was written)."""
-    import os
+    from ..scaleout import one_thread
 
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    one_thread()      # as the evaluation computed its episodes: another thread count rounds otherwise
     seeds = [d["seed"] for d in rec["episodes_detail"] if d["outcome"] == "collision"]
     rows = []
     for seed in seeds:

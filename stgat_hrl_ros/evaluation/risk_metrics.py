@@ -16,14 +16,13 @@ Protocol (one row per predictor):
 """
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
-from ..scaleout import local_pool
+from ..scaleout import local_pool, one_thread
 from ..core.risk import RiskParams, assess_risk, obb_distance
 from ..core.types import EGO, OBJ, Observation
 
@@ -218,7 +217,7 @@ class _Job:
 
 
 def _run_job(job: _Job) -> Dict:
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    one_thread()
     log = run_logged_episode(job.scenario, job.policy, job.seed, job.vehicles, job.sensor)
     events = near_miss_events(log, job.near_miss_m)
     scores = episode_scores(log, job.predictors, job.sensor, job.window, job.params, job.margins)
