@@ -21,7 +21,10 @@ risk and time to conflict in its state (eq. 6's risk inputs), the AEB the earlie
 
 Calibrated, not trained: sigma0 / sigma_speed and the threshold from the residuals of the shipped
 ST-GAT in plain and in stressed traffic on training seeds (`stgat-hrl anomaly-calibrate`,
-evaluation/anomaly_calibration.py): in plain traffic z stays below the threshold.
+evaluation/anomaly_calibration.py; results/anomaly/). What that shows: hard braking stands out
+(z p99 4.5 against 1.2-1.4), speeders and violators do not (their z is distributed as in plain
+traffic, where 0.2-0.35 % of the samples exceed 3: ST-GAT's own errors at junction decisions are as
+large as theirs), so the guard acts on hard brakers and, now and then, on ordinary traffic.
 """
 from __future__ import annotations
 
