@@ -273,7 +273,10 @@ def plot_curves(out: Path) -> None:
         rows = list(csv.DictReader(open(ev)))
         if rows:
             x = [int(r["env_step"]) for r in rows]
-            axes[2].plot(x, [float(r["success_rate"]) for r in rows], "o-", label="policy")
+            p = np.array([float(r["success_rate"]) for r in rows])
+            n = np.array([max(1, sum(json.loads(r["outcomes"]).values())) for r in rows])
+            axes[2].errorbar(x, p, yerr=np.sqrt(p * (1 - p) / n), fmt="o-", capsize=3,
+                             label=f"policy (± 1 SE, {int(n[-1])} episodes)")
             axes[2].plot(x, [float(r["expert_success_rate"]) for r in rows], "--", label="classical expert")
             axes[2].set_ylim(-0.05, 1.05)
             axes[2].legend()
