@@ -6,7 +6,8 @@
 
 Arguments: scenario, policy, sensor, mode ('' = the parameter file's), episodes, seed_start,
 namespace, params_file (extra parameter files, ':'-separated, applied last), json (the
-evaluation record), record (a rosbag2 directory; see ros/README.md), camera (true/false).
+evaluation record), record (a rosbag2 directory; see ros/README.md), camera (true/false),
+risk_response (on/off: the anomaly guard of core/anomaly.py in risk_node).
 The launch ends when the bridge exits (its episodes are done). DDS stays on this machine:
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless already set (as stgat-hrl-launch).
 
@@ -24,19 +25,24 @@ ARGUMENTS = {   # name: (default, description)
     "json": ("", "path of the evaluation record the bridge writes ('' = none)"),
     "record": ("", "rosbag2 (MCAP) directory to record every topic into ('' = no recording)"),
     "camera": ("", "true | false: render /sim/camera/image ('' = the parameter file's)"),
+    "risk_response": ("", "on | off: the learned stacks' risk-constrained response (core.anomaly; '' = off)"),
 }
 
 
 def table(scenario="roundabout", policy="gat-hrl", sensor="front", mode="", episodes="1", seed_start="100000",
-          params_file="", json="", camera="", record="", namespace="", **_):
+          params_file="", json="", camera="", record="", namespace="", risk_response="", **_):
     """The node table for these launch arguments (strings, as launch gives them)."""
     from stgat_hrl_ros.ros.launcher import graph_table
 
     cam = None if camera == "" else camera.lower() in ("1", "true", "yes")
+    if risk_response not in ("", "on", "off"):
+        raise ValueError(f"risk_response must be on or off, got {risk_response!r}")
+    options = {"risk_response": risk_response == "on"} if risk_response else None
     return graph_table(scenario, [p for p in params_file.split(":") if p], namespace=namespace, policy=policy,
                        sensor=sensor,
                        mode=mode or None, episodes=int(episodes), seed_start=int(seed_start),
-                       json_path=os.path.abspath(json) if json else "", camera=cam, record=bool(record))
+                       json_path=os.path.abspath(json) if json else "", camera=cam, record=bool(record),
+                       options=options)
 
 
 def _nodes(context, *_, **__):

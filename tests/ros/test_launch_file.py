@@ -44,6 +44,19 @@ def test_launch_file_node_table_equals_the_launchers(tmp_path, scenario, policy)
     assert "stgat_hrl_recorder" in got[-1].parameters["require_nodes"]      # the bridge waits for the recorder
 
 
+def test_launch_file_takes_the_risk_response():
+    from stgat_hrl_ros.ros.launcher import GraphLauncher
+
+    mod = _load()
+    got = mod.table(scenario="fiveway", policy="gat-hrl", risk_response="on")
+    assert got == GraphLauncher("fiveway", 1, 100_000, None, verbose=False, options={"risk_response": True}).table()
+    risk = next(s for s in got if s.name == "risk_node")
+    assert risk.parameters["anomaly"]["enabled"] is True
+    assert next(s for s in mod.table() if s.name == "risk_node").parameters["anomaly"] == {"enabled": False}
+    with pytest.raises(ValueError, match="risk_response"):
+        mod.table(risk_response="yes")
+
+
 def test_launch_file_defaults_are_the_launchers_defaults():
     from stgat_hrl_ros.ros.launcher import GraphLauncher
 
