@@ -27,6 +27,7 @@ def register(sub) -> None:
     p.add_argument("--json", required=True, help="output path (written atomically)")
     p.add_argument("--resume", action="store_true",
                    help="keep the candidates already in --json (same protocol), evaluate the others")
+    p.add_argument("--png", default=None, help="also plot each candidate's success with its standard error")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=run)
 
@@ -49,4 +50,9 @@ def run(args: argparse.Namespace) -> int:
     atomic_write_json(args.json, rec)
     print(format_rows(rec))
     print(f"selected: {rec['selected']}")
+    if args.png:
+        from ..evaluation.validation import plot_rows
+
+        plot_rows(rec, args.png)
+        print(f"wrote {args.png}")
     return 0

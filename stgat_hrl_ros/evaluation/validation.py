@@ -167,3 +167,36 @@ def format_rows(rec: Dict) -> str:
         lines.append(f"| {r['candidate']}{mark} | " + " | ".join(cells) +
                      f" | {100 * r['mean_success']:.1f} ± {100 * r['mean_success_se']:.1f} % | {pd} |")
     return "\n".join(lines)
+
+
+def plot_rows(rec: Dict, path: str) -> None:
+    """Each candidate's strict success per scenario with ± 1 SE bars (a group of bars per
+    candidate, the selected one marked); written atomically as PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..core.files import atomic_write_png
+
+    rows, scen = rec["rows"], rec["scenarios"]
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.7 * len(rows) + 2), 4))
+    w = 0.8 / len(scen)
+    for j, sc in enumerate(scen):
+        x = [i + (j - (len(scen) - 1) / 2) * w for i in range(len(rows))]
+        y = [100 * r["scenarios"][sc]["success"] for r in rows]
+        e = [100 * r["scenarios"][sc]["success_se"] for r in rows]
+        ax.bar(x, y, w, yerr=e, capsize=3, label=sc, color=f"C{j}")
+    ax.set_xticks(range(len(rows)))
+    ax.set_xticklabels([r["candidate"] + (" *" if r["candidate"] == rec["selected"] else "") for r in rows],
+                       rotation=35, ha="right", fontsize=8)
+    lo = min(100 * r["scenarios"][sc]["success"] for r in rows for sc in scen)
+    ax.set_ylim(max(0.0, lo - 10), 100.5)
+    ax.set_ylabel("success [%] (± 1 SE)")
+    ax.set_title(f"{rec['policy']}: validation, {rec['episodes_per_scenario']} episodes per scenario from seed "
+                 f"{rec['seed_start']} (* selected)", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    atomic_write_png(path, fig)
+    plt.close(fig)
+

@@ -8,6 +8,7 @@ from stgat_hrl_ros.evaluation.validation import (
     check_validation_seeds,
     format_rows,
     paired_difference,
+    plot_rows,
     parse_candidate,
     row,
     select,
@@ -62,7 +63,7 @@ def _seeded(outcomes):
             "episodes_detail": det}
 
 
-def test_paired_difference_over_the_same_seeds():
+def test_paired_difference_over_the_same_seeds(tmp_path):
     """Two candidates that differ in 3 of 200 episodes: the paired SE is far below the rates' own."""
     base = ["success"] * 95 + ["collision"] * 5
     better = ["success"] * 97 + ["collision"] * 3          # two of base's collisions become successes
@@ -78,6 +79,10 @@ def test_paired_difference_over_the_same_seeds():
     rows = [row("b", rec["records"]["b"]), row("a", rec["records"]["a"])]
     table = format_rows({**rec, "rows": rows, "selected": "a"})
     assert "paired difference to b" in table and "+1.5 ± 0.9 pts (3 / 0)" in table
+    png = tmp_path / "v.png"
+    plot_rows({**rec, "rows": rows, "selected": "a", "policy": "gat-hrl", "episodes_per_scenario": 100,
+               "seed_start": 50000}, str(png))
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     rec["records"]["b"]["fiveway"]["episodes_detail"][0]["seed"] = 1
     with pytest.raises(ValueError, match="same fiveway seeds"):
         paired_difference(rec, "a", "b")
