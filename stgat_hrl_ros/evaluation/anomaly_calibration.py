@@ -10,6 +10,7 @@ traffic stays below it and the stresses do not.
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 from typing import Dict, List, Optional, Sequence
@@ -34,15 +35,16 @@ def episode_residuals(spec: EpisodeSpec, params: AnomalyParams = AnomalyParams()
     samples: List[tuple] = []
     out = drive_episode(env, drv, spec.seed, on_obs=lambda obs, info: samples.extend(guard.residuals.values()))
     env.close()
-    return {"seed": spec.seed, "outcome": out["outcome"], "sim_time_s": out["sim_time_s"], "samples": np.asarray(samples, np.float64).reshape(-1, 2)}
+    return {"seed": spec.seed, "outcome": out["outcome"], "sim_time_s": out["sim_time_s"],
+            "samples": np.asarray(samples, np.float64).reshape(-1, 2)}
 
 
 def summarise(episodes: List[Dict], params: AnomalyParams) -> Dict:
     a = np.concatenate([e["samples"] for e in episodes]) if episodes else np.zeros((0, 2))
     err, speed = a[:, 0], a[:, 1]
     z = err / (params.sigma0_m + params.sigma_speed_s * speed)
-    above = [bool(np.any(e["samples"][:, 0] / (params.sigma0_m + params.sigma_speed_s * e["samples"][:, 1])
-                         > params.threshold)) for e in episodes]
+    ends = np.cumsum([len(e["samples"]) for e in episodes])[:-1]
+    above = [bool(np.any(ze > params.threshold)) for ze in np.split(z, ends)] if episodes else []
     pct = (50.0, 99.0, 99.9)
     bands = {}
     for lo, hi in SPEED_BANDS:
@@ -73,15 +75,11 @@ def calibrate(scenario: str, episodes: int, seed_start: int, stresses: Sequence[
         name = stress_name(levels)
         bar = tqdm(total=len(specs), desc=f"{policy}@{scenario} {name}", disable=not progress, unit="ep")
         eps = []
-        if workers <= 1:
-            for s in specs:
-                eps.append(episode_residuals(s, params))
+        run = functools.partial(episode_residuals, params=params)
+        with (local_pool(workers) if workers > 1 else contextlib.nullcontext()) as pool:
+            for r in (pool.map(run, specs) if pool is not None else map(run, specs)):
+                eps.append(r)
                 bar.update(1)
-        else:
-            with local_pool(workers) as pool:
-                for r in pool.imap(functools.partial(episode_residuals, params=params), specs):
-                    eps.append(r)
-                    bar.update(1)
         bar.close()
         rows.append({"stress": levels, **summarise(eps, params)})
     return {"scenario": scenario, "policy": policy, "sensor": sensor, "seed_start": seed_start,

@@ -18,7 +18,7 @@ def test_summary_counts_samples_above_the_threshold():
     assert r["speed_bands"]["4-8"]["samples"] == 1 and r["speed_bands"]["0-1"]["samples"] == 1
 
 
-@pytest.mark.slow       # three gat-hrl episodes
+@pytest.mark.slow       # seven gat-hrl episodes, two of them in spawned workers
 def test_a_watching_guard_changes_nothing_and_hard_braking_scores_higher():
     spec = EpisodeSpec("fiveway", "gat-hrl", 1000, time_limit_s=12.0)
     watched = episode_residuals(spec)
@@ -30,3 +30,6 @@ def test_a_watching_guard_changes_nothing_and_hard_braking_scores_higher():
     assert none["stress"] == {} and braking["stress"] == {"hard_brake": 3.0}
     assert braking["z_p99"] > none["z_p99"]
     assert "hard_brake=3" in format_rows(rec)
+    two = calibrate("fiveway", 2, 1000, [None], progress=False, workers=2)      # spawned workers, one thread each
+    one = calibrate("fiveway", 2, 1000, [None], progress=False)
+    assert two["rows"] == one["rows"] and two["rows"][0]["episodes"] == 2
