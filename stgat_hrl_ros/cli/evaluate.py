@@ -93,10 +93,9 @@ def run(args: argparse.Namespace) -> int:
     for key in ("pass_blocked", "risk_response"):
         if key in options:
             options[key] = options[key] == "on"
-    graph_options = {k: v for k, v in options.items() if k in GRAPH_OPTIONS}
-    if args.graph and len(graph_options) < len(options):
-        options = {k: v for k, v in options.items() if k not in GRAPH_OPTIONS}
-        raise SystemExit(f"{', '.join('--' + k.replace('_', '-') for k in options)}: in-process only (the graph runs "
+    in_process_only = [k for k in options if k not in GRAPH_OPTIONS]
+    if args.graph and in_process_only:
+        raise SystemExit(f"{', '.join('--' + k.replace('_', '-') for k in in_process_only)}: in-process only (the graph runs "
                          "the packaged files; copy a retrained pair into stgat_hrl_ros/weights/ to run it there)")
     try:
         stress = parse_stress(args.stress) if args.stress else None
@@ -114,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
         rec = run_graph(scenario=args.scenario, policy=args.policy, episodes=args.episodes,
                         seed_start=args.seed_start, json_path=args.json, vehicles=args.vehicles,
                         sensor=args.sensor, memory_s=memory_s, overrides=over, fov_deg=args.fov_deg,
-                        options=graph_options)
+                        options={k: v for k, v in options.items() if k in GRAPH_OPTIONS})
     else:
         try:
             rec = evaluate(args.scenario, args.policy, args.episodes, args.seed_start, workers=args.workers,

@@ -115,10 +115,9 @@ class AnomalyGuard:
         if pred.traj.shape[1] >= h:
             self._past.append((float(pred.t), {int(i): np.asarray(tr[h - 1, :2], np.float64)
                                                for i, tr in zip(pred.ids, pred.traj)}))
-        t = float(graph.t)
-        self.flagged = {i: tl for i, tl in self.flagged.items() if t - tl <= self.p.hold_s + 1e-9}
-        active = set(self.flagged)
-        rows = [r for r in range(1, len(graph.ids)) if int(graph.ids[r]) in active]
+        active = self.active(float(graph.t))
+        self.flagged = {i: self.flagged[i] for i in active}      # the ones held no longer are forgotten
+        rows = [r for r in range(1, len(graph.ids)) if int(graph.ids[r]) in self.flagged]
         if not rows:
             return pred
         cv = predictors.PREDICTORS["cv"](graph.feats, graph.mask, T_f=pred.traj.shape[1], dt=self.dt)

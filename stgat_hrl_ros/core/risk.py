@@ -30,6 +30,7 @@ from typing import Optional
 
 import numpy as np
 
+from .anomaly import AnomalyGuard, AnomalyParams
 from .geometry import wrap_angle
 from .perception.features import Graph
 from .planning.trajectory import PlannedTrajectory
@@ -319,9 +320,7 @@ class RiskStage:
     do not move as predicted are checked with their constant-velocity boxes too (needs the graph)."""
 
     def __init__(self, params: RiskParams = RiskParams(), T_f: int = T_F, dt: float = DT,
-                 motion_check: bool = False, anomaly=None):
-        from .anomaly import AnomalyGuard
-
+                 motion_check: bool = False, anomaly: Optional[AnomalyParams] = None):
         self.params, self.T_f, self.dt = params, T_f, dt
         self.motion_check = bool(motion_check)
         self.guard = None if anomaly is None else AnomalyGuard(anomaly, T_f=T_f, dt=dt)
