@@ -405,7 +405,8 @@ class _Run:
         return write_manifest(
             path, sha, "policy", **self.meta, obs_dim=self.obs_dim, act_dim=self.act_dim, config=cfg, metrics=metrics,
             train_seeds=[int(cfg["seed_base"]), int(cfg["seed_base"]) + st["episodes"]], val_seeds=self.val_seeds,
-            replayed_episodes=st.get("replayed_episodes", 0), env_steps=st["env_steps"], demo_steps=st["demo_steps"], rl_steps=st["rl_steps"], updates=st["updates"],
+            replayed_episodes=st.get("replayed_episodes", 0), env_steps=st["env_steps"], demo_steps=st["demo_steps"],
+            rl_steps=st["rl_steps"], updates=st["updates"],
             wall_s=round(self.wall(), 1), torch=torch.__version__)
 
     def do_eval(self, phase: str) -> Dict:
