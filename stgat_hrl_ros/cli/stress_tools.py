@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 
 from ..config import SCENARIOS
 from ..core.files import atomic_write_json
@@ -26,7 +27,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--time-limit-s", type=float, default=None, help="[s] episode limit (default: the scenario's)")
     p.add_argument("--baseline", default=None, help="another sweep record (same scenario, episodes, seeds) whose "
                                                     "level-0 runs are reused (level 0 = no stress exactly)")
-    p.add_argument("--json", required=True, help="the sweep record (written atomically)")
+    p.add_argument("--json", required=True, help="the sweep record (written atomically, after each evaluation "
+                                                 "too, with complete: false until the last)")
+    p.add_argument("--resume", action="store_true", help="keep the evaluations an existing --json record of this "
+                                                         "sweep holds and run only the others")
     p.add_argument("--png", default=None, help="the plot (written atomically)")
     p.set_defaults(func=cmd_sweep)
 
@@ -54,12 +58,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise SystemExit("--episodes must be >= 1")
     try:
-        baseline = None
-        if args.baseline:
-            with open(args.baseline) as fh:
-                baseline = json.load(fh)
+        baseline = _load(args.baseline) if args.baseline else None
+        resume = _load(args.json) if args.resume and os.path.exists(args.json) else None
         rec = sweep(args.scenario, args.policy, args.stress, args.levels, args.episodes, args.seed_start,
-                    workers=args.workers, baseline=baseline, time_limit_s=args.time_limit_s)
+                    workers=args.workers, baseline=baseline, resume=resume,
+                    on_record=lambda partial: atomic_write_json(args.json, partial), time_limit_s=args.time_limit_s)
     except (OSError, ValueError) as e:
         raise SystemExit(f"stgat-hrl stress-sweep: {e}")
     atomic_write_json(args.json, rec)
@@ -69,6 +72,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         plot_sweep(rec, args.png)
         print(f"wrote {args.png}")
     return 0
+
+
+def _load(path: str) -> dict:
+    try:
+        with open(path) as fh:
+            return json.load(fh)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path} is not a JSON record: {e}") from None
 
 
 def cmd_traffic_stress(args: argparse.Namespace) -> int:

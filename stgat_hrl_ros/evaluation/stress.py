@@ -9,7 +9,7 @@ level-0 point of a sweep is the plain evaluation.
 """
 from __future__ import annotations
 
-from typing import Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
+from typing import Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 from ..core.perception.stress import SENSING_STRESSES, SensingStress
 from ..sim.stress import STALL_RESULTS, TRAFFIC_STRESSES, check_traffic_levels
@@ -94,33 +94,45 @@ def series_policy(series: str) -> Tuple[str, Dict]:
 
 def sweep(scenario: str, policies: Sequence[str], stress: str, levels: Sequence[float], episodes: int,
           seed_start: int, workers: int = 1, progress: bool = True, baseline: Optional[Dict] = None,
+          resume: Optional[Dict] = None, on_record: Optional[Callable[[Dict], None]] = None,
           **evaluate_kw) -> Dict:
     """Every policy at every level of one stress (evaluation.runner.evaluate, the same seeds at every
     level): the stress-sweep record, a row of outcome rates per (policy, level) and the full
     evaluation records. policies: sweep series (sweep_series: a policy, or "<hierarchical policy>+response").
     baseline: another sweep record whose level-0 records (same scenario, episodes and seeds) are
-    reused instead of running level 0 again (level 0 = no stress exactly)."""
+    reused instead of running level 0 again (level 0 = no stress exactly).
+    resume: an earlier record of this sweep (same scenario, stress, episodes, seeds and evaluation
+    conditions, complete or not): its (series, level) records are kept and only the others run.
+    on_record: called with the record so far (``complete`` False) after each evaluation, e.g. to
+    write it as a checkpoint."""
     from .runner import evaluate
 
     if stress not in STRESSES:
         raise ValueError(f"unknown stress {stress!r}; known: {', '.join(STRESSES)}")
     levels = [check_stress({stress: x})[stress] for x in levels]
+    conditions = {k: evaluate_kw[k] for k in sorted(evaluate_kw)}
     reuse = _level0_records(baseline, scenario, episodes, seed_start) if baseline else {}
-    rows, records = [], {}
+    done = _resumable_records(resume, scenario, stress, episodes, seed_start, conditions) if resume else {}
+    rec = {"kind": "stress-sweep", "scenario": scenario, "stress": stress, "levels": levels,
+           "policies": list(policies), "episodes": episodes, "seed_start": seed_start, "conditions": conditions,
+           "complete": False, "rows": [], "records": {}}
     for policy in policies:
         name, options = series_policy(policy)
         for level in levels:
-            rec = reuse.get(policy) if level == 0 else None
-            if rec is None:
-                rec = evaluate(scenario, name, episodes, seed_start, workers=workers, progress=progress,
+            key = f"{policy}@{level:g}"
+            run = done.get(key)
+            if run is None and level == 0 and policy in reuse:
+                run = dict(reuse[policy], stress={stress: level}, level0_from=baseline["stress"])   # the same run
+            fresh = run is None
+            if fresh:
+                run = evaluate(scenario, name, episodes, seed_start, workers=workers, progress=progress,
                                stress={stress: level}, **options, **evaluate_kw)
-            else:
-                rec = dict(rec, stress={stress: level}, level0_from=baseline["stress"])   # no stress, the same run
-            records[f"{policy}@{level:g}"] = rec
-            rows.append(sweep_row(rec, policy, level))
-    return {"kind": "stress-sweep", "scenario": scenario, "stress": stress, "levels": levels,
-            "policies": list(policies), "episodes": episodes, "seed_start": seed_start, "rows": rows,
-            "records": records}
+            rec["records"][key] = run
+            rec["rows"].append(sweep_row(run, policy, level))
+            if fresh and on_record is not None:
+                on_record(rec)
+    rec["complete"] = True
+    return rec
 
 
 def sweep_row(rec: Dict, policy: str, level: float) -> Dict:
@@ -141,6 +153,17 @@ def _level0_records(baseline: Dict, scenario: str, episodes: int, seed_start: in
         if float(level) == 0.0:
             out[policy] = rec
     return out
+
+
+def _resumable_records(resume: Dict, scenario: str, stress: str, episodes: int, seed_start: int,
+                       conditions: Dict) -> Dict[str, Dict]:
+    same = {"kind": "stress-sweep", "scenario": scenario, "stress": stress, "episodes": episodes,
+            "seed_start": seed_start, "conditions": conditions}
+    other = {k: (resume.get(k), v) for k, v in same.items() if resume.get(k) != v}
+    if other:
+        raise ValueError("the record to resume is of another sweep: " +
+                         ", ".join(f"{k} {was!r} (now {now!r})" for k, (was, now) in other.items()))
+    return dict(resume["records"])
 
 
 def format_sweep(recs: Sequence[Dict]) -> str:

@@ -53,6 +53,42 @@ def test_sweep_reuses_level_zero_from_a_baseline(tmp_path):
         sweep("roundabout", ["idm"], "hard_brake", [0], 3, 100000, baseline=a, **kw)   # other episodes
 
 
+def test_a_sweep_resumes_from_its_checkpoint_and_runs_only_what_is_missing(monkeypatch):
+    from stgat_hrl_ros.evaluation import runner
+
+    kw = dict(progress=False, time_limit_s=6.0)
+    calls, real = [], runner.evaluate
+    monkeypatch.setattr(runner, "evaluate", lambda *a, **k: calls.append(k["stress"]) or real(*a, **k))
+    partials = []
+    full = sweep("roundabout", ["idm"], "speeders", [0, 0.5], 2, 100000, on_record=lambda r: partials.append(
+        json.loads(json.dumps(r))), **kw)
+    assert full["complete"] is True and len(calls) == 2
+    assert [p["complete"] for p in partials] == [False, False] and list(partials[0]["records"]) == ["idm@0"]
+    calls.clear()
+    resumed = sweep("roundabout", ["idm"], "speeders", [0, 0.5, 1.0], 2, 100000, resume=partials[0], **kw)
+    assert calls == [{"speeders": 0.5}, {"speeders": 1.0}]                 # level 0 kept from the checkpoint
+    assert resumed["records"]["idm@0.5"]["episodes_detail"] == full["records"]["idm@0.5"]["episodes_detail"]
+    assert [r["level"] for r in resumed["rows"]] == [0, 0.5, 1.0] and resumed["complete"] is True
+    for other in (dict(kw, time_limit_s=7.0), kw):
+        with pytest.raises(ValueError, match="another sweep"):
+            sweep("roundabout", ["idm"], "speeders" if other is not kw else "hard_brake", [0], 2, 100000,
+                  resume=full, **other)
+
+
+def test_cli_stress_sweep_resumes(tmp_path):
+    out = tmp_path / "s.json"
+    args = ["stress-sweep", "--scenario", "fiveway", "--policy", "idm", "--stress", "misses", "--episodes", "1",
+            "--time-limit-s", "5", "--json", str(out)]
+    assert main(args + ["--levels", "0"]) == 0
+    first = json.loads(out.read_text())
+    assert main(args + ["--levels", "0,0.3", "--resume"]) == 0
+    rec = json.loads(out.read_text())
+    assert rec["complete"] and rec["records"]["idm@0"] == first["records"]["idm@0"] and len(rec["rows"]) == 2
+    out.write_text("{not json")
+    with pytest.raises(SystemExit, match="not a JSON record"):
+        main(args + ["--levels", "0", "--resume"])
+
+
 def test_a_sweep_series_runs_a_policy_with_the_response():
     from stgat_hrl_ros.evaluation.stress import series_policy, sweep_series
 
