@@ -134,6 +134,7 @@ def run_table(args: argparse.Namespace) -> int:
         committed_faults,
         committed_records,
         committed_stalled,
+        committed_sweeps,
         committed_validations,
         format_markdown,
         format_table,
@@ -147,9 +148,10 @@ def run_table(args: argparse.Namespace) -> int:
         validations = [] if args.record else committed_validations()
         faults = [] if args.record else committed_faults()
         stalled = [] if args.record else committed_stalled()
+        sweeps = [] if args.record else committed_sweeps()
         from pathlib import Path
 
-        md = format_markdown([(Path(p).name, r) for p, r in zip(paths, recs)], validations, faults, stalled)
+        md = format_markdown([(Path(p).name, r) for p, r in zip(paths, recs)], validations, faults, stalled, sweeps)
     except (OSError, ValueError) as e:
         raise SystemExit(f"stgat-hrl table: {e}")
     print(format_table(recs))

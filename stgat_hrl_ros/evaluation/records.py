@@ -176,11 +176,12 @@ def format_faults(named: Sequence[Tuple[str, Dict]]) -> List[str]:
 
 
 def format_markdown(named: List[Tuple[str, Dict]], validations: Sequence[Tuple[str, Dict]] = (),
-                    faults: Sequence[Tuple[str, Dict]] = (), stalled: Sequence[Tuple[str, Dict]] = ()) -> str:
+                    faults: Sequence[Tuple[str, Dict]] = (), stalled: Sequence[Tuple[str, Dict]] = (),
+                    sweeps: Sequence[Tuple[str, Dict]] = ()) -> str:
     """docs/RESULTS.md: every evaluation record, a table per scenario, generated (never edited by
     hand) from the records' episodes, then the validation records (model selection), the fault
-    campaigns and the stalled-car records if given. named / validations / faults / stalled:
-    (file name, record) pairs."""
+    campaigns, the stalled-car records and the stress-sweep records if given. named / validations /
+    faults / stalled / sweeps: (file name, record) pairs."""
     out = ["# Results", "",
            "Generated from the committed records by `stgat-hrl table --markdown docs/RESULTS.md` (a test checks",
            "that this file is current). Rates are recomputed from each record's episodes. **success**: the route",
@@ -238,6 +239,15 @@ def format_markdown(named: List[Tuple[str, Dict]], validations: Sequence[Tuple[s
                 "(got by without standing behind it), waited (stood behind it, then got by), deadlock (timeout behind",
                 "it), collision (with the episode's end before getting by), other.", ""]
         out += format_stalled(stalled) + [""]
+    if sweeps:
+        out += [f"## Stress suite on the test seeds (`stgat-hrl stress-sweep`, results/{SWEEP_FOLDER}/)", "",
+                "Each stress at its levels, every policy on the same seeds (results/stress/README.md has the levels'",
+                "meaning and the commands). Cells: success / collision / timeout [%]; for `stalled`, the episodes with",
+                "a stalled car by result ([passed, waited, deadlock, collision, other / placed]). lost: points of",
+                "success the level costs against no stress (negative: a gain). goal: the risk-constrained series",
+                "loses at most half of `classical`'s points (nothing where classical loses nothing) and, at the",
+                "lower level of each stress, keeps at least 95 % success.", ""]
+        out += format_sweeps(sweeps)
     return "\n".join(out)
 
 
@@ -276,6 +286,84 @@ def format_stalled(named: Sequence[Tuple[str, Dict]]) -> List[str]:
                  f"{min(seeds)}–{max(seeds)}", f"{100 * r['success_rate']:.2f} %", f"{100 * r['collision_rate']:.2f} %",
                  f"{100 * r['timeout_rate']:.2f} %", str(c["placed"])) + tuple(str(c[k]) for k in STALL_RESULTS)
         out.append("| " + " | ".join(cells) + " |")
+    return out
+
+
+SWEEP_FOLDER = "stress/test300"        # the stress suite on the test seeds (stgat-hrl stress-sweep records)
+
+
+def committed_sweeps(results_dir: str = "results") -> List[Tuple[str, Dict]]:
+    """(file name, record) of every stress-sweep record under results_dir/SWEEP_FOLDER, sorted."""
+    return _committed(results_dir, SWEEP_FOLDER, lambda r: r.get("kind") == "stress-sweep")
+
+
+def _outcome_shares(rec: Dict) -> Dict[str, float]:
+    """[%] per outcome, recomputed from the record's episodes."""
+    d = rec["episodes_detail"]
+    return {o: 100.0 * sum(e["outcome"] == o for e in d) / len(d) for o in OUTCOMES}
+
+
+def format_sweeps(named: Sequence[Tuple[str, Dict]]) -> List[str]:
+    """Markdown tables of stress-sweep records, a table per scenario: success / collision / timeout [%]
+    per series at every level (level 0 once, as "none"), the points of success each level costs
+    `classical` and the risk-constrained series, and the suite's goal (that series loses at most half
+    of classical's points, and keeps >= 95 % success at the lower level of each stress)."""
+    from ..sim.stress import STALL_RESULTS
+
+    out = []
+    for scen in sorted({r["scenario"] for _, r in named}, key=lambda x: (x != "roundabout", x)):
+        recs = [(n, r) for n, r in named if r["scenario"] == scen]
+        series = list(dict.fromkeys(p for _, r in recs for p in r["policies"]))
+        resp = next((p for p in series if p.endswith("+response")), None)
+        goal = resp is not None and "classical" in series
+        base = {}
+        for _, r in recs:
+            for key, run in r["records"].items():
+                pol, _, lv = key.rpartition("@")
+                if float(lv) == 0.0:
+                    base.setdefault(pol, run)
+        cols = ("stress", "level") + tuple(series) + (("classical lost", f"{resp} lost", "goal") if goal else ())
+        incomplete = [n for n, r in recs if not r.get("complete", True)]
+        episodes = sorted({r["episodes"] for _, r in recs})
+        seeds = sorted({r["seed_start"] for _, r in recs})
+        out += [f"### {scen}: {'/'.join(map(str, episodes))} episodes per cell from seed "
+                f"{'/'.join(map(str, seeds))}", ""]
+        if incomplete:
+            out += ["Still running (cells left `…`): " + ", ".join(f"`{n}`" for n in incomplete) + ".", ""]
+        out += ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+
+        def cell(run):
+            if run is None:
+                return "…"
+            sh = _outcome_shares(run)
+            txt = f"{sh['success']:.1f} / {sh['collision']:.1f} / {sh['timeout']:.1f}"
+            st = run.get("stalled_counts")
+            return txt + (" [" + " ".join(f"{st[k]}{k[0]}" for k in STALL_RESULTS) + f" /{st['placed']}]" if st else "")
+
+        def lost(pol, run):
+            if run is None or pol not in base:
+                return None
+            return _outcome_shares(base[pol])["success"] - _outcome_shares(run)["success"]
+
+        out.append("| " + " | ".join(("none", "0") + tuple(cell(base.get(p)) for p in series)
+                                     + (("", "", "") if goal else ())) + " |")
+        for name, r in sorted(recs, key=lambda nr: nr[1]["stress"]):
+            levels = [lv for lv in r["levels"] if lv != 0]
+            for i, lv in enumerate(levels):
+                runs = {p: r["records"].get(f"{p}@{lv:g}") for p in series}
+                cells = (r["stress"], f"{lv:g}") + tuple(cell(runs[p]) for p in series)
+                if goal:
+                    c, g = lost("classical", runs["classical"]), lost(resp, runs[resp])
+                    if c is None or g is None:
+                        verdict = "…"
+                    else:
+                        ok = g <= max(0.0, 0.5 * c) + 1e-9
+                        if i == 0:      # the lower level: also >= 95 % success
+                            ok = ok and _outcome_shares(runs[resp])["success"] >= 95.0 - 1e-9
+                        verdict = "met" if ok else "not met"
+                    cells += tuple("…" if x is None else f"{x:+.1f}" for x in (c, g)) + (verdict,)
+                out.append("| " + " | ".join(cells) + " |")
+        out.append("")
     return out
 
 

@@ -9,6 +9,7 @@ from stgat_hrl_ros.evaluation.records import (
     committed_faults,
     committed_records,
     committed_stalled,
+    committed_sweeps,
     committed_validations,
     format_markdown,
     load_record,
@@ -21,7 +22,8 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_results_md_is_generated_from_the_committed_records():
     paths = committed_records(str(ROOT / "results"))
     want = format_markdown([(Path(p).name, load_record(p)) for p in paths], committed_validations(str(ROOT / "results")),
-                           committed_faults(str(ROOT / "results")), committed_stalled(str(ROOT / "results")))
+                           committed_faults(str(ROOT / "results")), committed_stalled(str(ROOT / "results")),
+                           committed_sweeps(str(ROOT / "results")))
     have = (ROOT / "docs" / "RESULTS.md").read_text()
     assert have == want, "docs/RESULTS.md is stale: run `stgat-hrl table --markdown docs/RESULTS.md`"
     for p in paths:   # every evaluation record has its row

@@ -145,3 +145,38 @@ def test_stalled_table_counts_the_stalled_car_results_and_says_whether_the_pass_
     assert cells["success"] == "50.00 %" and cells["seeds"] == "100000–100001"
     rec["pass_blocked"] = False
     assert "| off |" in format_stalled([("s.json", rec)])[2]
+
+
+def _run(outcomes, **extra):
+    return dict({"episodes_detail": [{"seed": 100000 + i, "outcome": o} for i, o in enumerate(outcomes)]}, **extra)
+
+
+def test_sweep_table_gives_the_points_lost_and_judges_the_goal():
+    from stgat_hrl_ros.evaluation.records import format_sweeps
+
+    ok, bad = ["success"] * 20, ["collision"]
+    base = {"classical@0": _run(ok), "gat-hrl+response@0": _run(ok)}
+    noise = {"kind": "stress-sweep", "scenario": "fiveway", "stress": "noise", "levels": [0, 0.3, 1.0],
+             "policies": ["classical", "gat-hrl+response"], "episodes": 20, "seed_start": 100000, "complete": False,
+             "records": dict(base, **{"classical@0.3": _run(ok[:-4] + bad * 4),           # classical -20 points
+                                      "gat-hrl+response@0.3": _run(ok[:-1] + bad),        # response -5: 95 % kept
+                                      "classical@1": _run(ok[:-2] + ["timeout"] * 2)})}
+    stall = {"kind": "stress-sweep", "scenario": "fiveway", "stress": "stalled", "levels": [0, 0.5],
+             "policies": ["classical", "gat-hrl+response"], "episodes": 20, "seed_start": 100000,
+             "records": dict(base, **{"classical@0.5": _run(ok), "gat-hrl+response@0.5": _run(
+                 ok[:-1] + bad, stalled_counts={"placed": 9, "passed": 0, "waited": 0, "deadlock": 8,
+                                                "collision": 1, "other": 0})})}
+    lines = format_sweeps([("sweep-fiveway-noise.json", noise), ("sweep-fiveway-stalled.json", stall)])
+    rows = {tuple(c.strip() for c in ln.strip("|").split("|")[:2]): [c.strip() for c in ln.strip("|").split("|")]
+            for ln in lines if ln.startswith("| ") and not ln.startswith("| stress")}
+    assert rows[("none", "0")][2:4] == ["100.0 / 0.0 / 0.0"] * 2
+    assert rows[("noise", "0.3")][2:] == ["80.0 / 20.0 / 0.0", "95.0 / 5.0 / 0.0", "+20.0", "+5.0", "met"]
+    assert rows[("noise", "1")][2:] == ["90.0 / 0.0 / 10.0", "…", "+10.0", "…", "…"]      # not run yet
+    # classical loses nothing: any point the response loses misses the goal; the stall results are shown
+    assert rows[("stalled", "0.5")][3] == "95.0 / 5.0 / 0.0 [0p 0w 8d 1c 0o /9]"
+    assert rows[("stalled", "0.5")][4:] == ["+0.0", "+5.0", "not met"]
+    assert any("Still running" in ln and "sweep-fiveway-noise.json" in ln for ln in lines)
+    # the lower level also needs 95 %: a response at 90 % there misses it even when it loses less
+    noise["records"]["gat-hrl+response@0.3"] = _run(ok[:-2] + bad * 2)
+    row = [ln for ln in format_sweeps([("n", noise)]) if ln.startswith("| noise | 0.3")][0]
+    assert row.rstrip(" |").endswith("not met")
