@@ -133,6 +133,7 @@ def run_table(args: argparse.Namespace) -> int:
     from ..evaluation.records import (
         committed_faults,
         committed_records,
+        committed_spread,
         committed_stalled,
         committed_sweeps,
         committed_validations,
@@ -149,9 +150,11 @@ def run_table(args: argparse.Namespace) -> int:
         faults = [] if args.record else committed_faults()
         stalled = [] if args.record else committed_stalled()
         sweeps = [] if args.record else committed_sweeps()
+        spread = [] if args.record else committed_spread()
         from pathlib import Path
 
-        md = format_markdown([(Path(p).name, r) for p, r in zip(paths, recs)], validations, faults, stalled, sweeps)
+        md = format_markdown([(Path(p).name, r) for p, r in zip(paths, recs)], validations, faults, stalled, sweeps,
+                             spread)
     except (OSError, ValueError) as e:
         raise SystemExit(f"stgat-hrl table: {e}")
     print(format_table(recs))

@@ -177,11 +177,11 @@ def format_faults(named: Sequence[Tuple[str, Dict]]) -> List[str]:
 
 def format_markdown(named: List[Tuple[str, Dict]], validations: Sequence[Tuple[str, Dict]] = (),
                     faults: Sequence[Tuple[str, Dict]] = (), stalled: Sequence[Tuple[str, Dict]] = (),
-                    sweeps: Sequence[Tuple[str, Dict]] = ()) -> str:
+                    sweeps: Sequence[Tuple[str, Dict]] = (), spread: Sequence[Tuple[str, Dict]] = ()) -> str:
     """docs/RESULTS.md: every evaluation record, a table per scenario, generated (never edited by
     hand) from the records' episodes, then the validation records (model selection), the fault
-    campaigns, the stalled-car records and the stress-sweep records if given. named / validations /
-    faults / stalled / sweeps: (file name, record) pairs."""
+    campaigns, the stalled-car records, the stress-sweep records and the training seeds' spread if
+    given. named / validations / faults / stalled / sweeps / spread: (file name, record) pairs."""
     out = ["# Results", "",
            "Generated from the committed records by `stgat-hrl table --markdown docs/RESULTS.md` (a test checks",
            "that this file is current). Rates are recomputed from each record's episodes. **success**: the route",
@@ -248,6 +248,12 @@ def format_markdown(named: List[Tuple[str, Dict]], validations: Sequence[Tuple[s
                 "loses at most half of `classical`'s points (nothing where classical loses nothing) and, at the",
                 "lower level of each stress, keeps at least 95 % success.", ""]
         out += format_sweeps(sweeps)
+    if spread:
+        out += [f"## Spread over training seeds (results/{SPREAD_FOLDER}/)", "",
+                "The final weights of every training seed of a recipe (results/training/), each evaluated once on",
+                "the same test seeds; the shipped files were chosen on validation seeds before (validation tables",
+                "above), never on these.", ""]
+        out += format_spread(spread) + [""]
     return "\n".join(out)
 
 
@@ -285,6 +291,66 @@ def format_stalled(named: Sequence[Tuple[str, Dict]]) -> List[str]:
                  {True: "on", False: "off"}.get(r.get("pass_blocked"), "-"), str(r["episodes"]),
                  f"{min(seeds)}–{max(seeds)}", f"{100 * r['success_rate']:.2f} %", f"{100 * r['collision_rate']:.2f} %",
                  f"{100 * r['timeout_rate']:.2f} %", str(c["placed"])) + tuple(str(c[k]) for k in STALL_RESULTS)
+        out.append("| " + " | ".join(cells) + " |")
+    return out
+
+
+SPREAD_FOLDER = "spread"      # each training seed's final weights of a recipe, on the test seeds
+
+
+def committed_spread(results_dir: str = "results") -> List[Tuple[str, Dict]]:
+    """(file name, record) of every evaluation record under results_dir/SPREAD_FOLDER, sorted."""
+    return _committed(results_dir, SPREAD_FOLDER, is_evaluation_record)
+
+
+def training_run(rec: Dict) -> Tuple[str, Optional[int]]:
+    """(recipe, training seed) of the retrained weights a record drove (evaluate --planner-weights,
+    else --controller-weights, --flat-weights): the folder holding the file, named <recipe>_s<seed>;
+    seed None when the name has none."""
+    import re
+    from pathlib import PurePath
+
+    for stage in ("planner", "controller", "flat"):
+        path = (rec.get(f"{stage}_weights") or {}).get("path")
+        if path:
+            run = PurePath(path).parent.name
+            m = re.fullmatch(r"(.+)_s(\d+)", run)
+            return (m.group(1), int(m.group(2))) if m else (run, None)
+    raise ValueError(f"a {rec.get('policy')} record of {rec.get('scenario')} drove no retrained weights")
+
+
+def _collision_free_share(rec: Dict) -> float:
+    """[%] the paper's measure (collision_free_rate), recomputed from the record's episodes."""
+    sh = _outcome_shares(rec)
+    return 100.0 - sh["collision"] - sh.get("fault", 0.0)
+
+
+def format_spread(named: Sequence[Tuple[str, Dict]]) -> List[str]:
+    """Markdown table of the training seeds of each recipe on the same test seeds: success and
+    collision-free [%] per scenario and seed, then each recipe's mean and sample standard deviation
+    over its seeds (the spread between runs of one recipe)."""
+    runs: Dict[Tuple[str, int], Dict[str, Dict]] = {}
+    for name, r in named:
+        runs.setdefault(training_run(r), {})[r["scenario"]] = r
+    scens = sorted({r["scenario"] for _, r in named}, key=lambda x: (x != "roundabout", x))
+    cols = ("recipe", "training seed") + tuple(f"{s} {m}" for s in scens for m in ("success", "collision-free", "t50"))
+    out = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for recipe in sorted({k[0] for k in runs}):
+        keys = sorted((k for k in runs if k[0] == recipe), key=lambda k: (k[1] is None, k[1]))
+        for k in keys:
+            cells = [recipe, "-" if k[1] is None else str(k[1])]
+            for s in scens:
+                r = runs[k].get(s)
+                cells += ["…"] * 3 if r is None else [f"{_outcome_shares(r)['success']:.2f} %",
+                                                      f"{_collision_free_share(r):.2f} %", _t50(r)]
+            out.append("| " + " | ".join(cells) + " |")
+        cells = [f"**{recipe}**", f"mean ± sd of {len(keys)}"]
+        for s in scens:
+            got = [runs[k][s] for k in keys if s in runs[k]]
+            for f in (lambda r: _outcome_shares(r)["success"], _collision_free_share):
+                v = np.array([f(r) for r in got])
+                cells.append("…" if len(v) < 2 else f"{v.mean():.2f} ± {v.std(ddof=1):.2f} %")
+            cells.append("")
         out.append("| " + " | ".join(cells) + " |")
     return out
 

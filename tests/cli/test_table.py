@@ -8,6 +8,7 @@ from pathlib import Path
 from stgat_hrl_ros.evaluation.records import (
     committed_faults,
     committed_records,
+    committed_spread,
     committed_stalled,
     committed_sweeps,
     committed_validations,
@@ -23,7 +24,7 @@ def test_results_md_is_generated_from_the_committed_records():
     paths = committed_records(str(ROOT / "results"))
     want = format_markdown([(Path(p).name, load_record(p)) for p in paths], committed_validations(str(ROOT / "results")),
                            committed_faults(str(ROOT / "results")), committed_stalled(str(ROOT / "results")),
-                           committed_sweeps(str(ROOT / "results")))
+                           committed_sweeps(str(ROOT / "results")), committed_spread(str(ROOT / "results")))
     have = (ROOT / "docs" / "RESULTS.md").read_text()
     assert have == want, "docs/RESULTS.md is stale: run `stgat-hrl table --markdown docs/RESULTS.md`"
     for p in paths:   # every evaluation record has its row

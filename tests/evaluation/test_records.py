@@ -66,7 +66,7 @@ def test_committed_records_are_consistent():
     assert len(paths) >= 26
     for p in paths:
         rec = load_record(p)
-        assert rec["episodes"] == 300, p
+        assert rec["episodes"] == (300 if rec.get("vehicles") is None else 150), p   # the protocol's sizes
 
 
 def test_table_cli(tmp_path):
@@ -148,7 +148,8 @@ def test_stalled_table_counts_the_stalled_car_results_and_says_whether_the_pass_
 
 
 def _run(outcomes, **extra):
-    return dict({"episodes_detail": [{"seed": 100000 + i, "outcome": o} for i, o in enumerate(outcomes)]}, **extra)
+    return dict({"episodes_detail": [{"seed": 100000 + i, "outcome": o, "sim_time_s": 10.0 + i}
+                                     for i, o in enumerate(outcomes)]}, **extra)
 
 
 def test_sweep_table_gives_the_points_lost_and_judges_the_goal():
@@ -180,3 +181,27 @@ def test_sweep_table_gives_the_points_lost_and_judges_the_goal():
     noise["records"]["gat-hrl+response@0.3"] = _run(ok[:-2] + bad * 2)
     row = [ln for ln in format_sweeps([("n", noise)]) if ln.startswith("| noise | 0.3")][0]
     assert row.rstrip(" |").endswith("not met")
+
+
+def test_spread_table_groups_the_training_seeds_of_a_recipe():
+    from stgat_hrl_ros.evaluation.records import format_spread, training_run
+
+    def rec(scen, run, outcomes):
+        return dict(_run(outcomes), scenario=scen, policy="gat-hrl",
+                    planner_weights={"path": f"results/training/c/{run}/hrl_planner_stgat_both.pt", "sha256": "x"},
+                    weights={"controller": {"path": "hrl_controller_stgat_both.pt"}})
+
+    assert training_run(rec("fiveway", "planner_v3_s2", ["success"])) == ("planner_v3", 2)
+    assert training_run(rec("fiveway", "mine", ["success"])) == ("mine", None)
+    with pytest.raises(ValueError, match="no retrained weights"):
+        training_run({"policy": "gat-hrl", "scenario": "fiveway", "weights": {"planner": {"path": "a/b_s1/p.pt"}}})
+    ok = ["success"] * 10
+    named = [(f"{s}-{r}", rec(s, r, ok[:-k] + ["collision"] * k if k else ok))
+             for s, r, k in (("roundabout", "v3_s0", 0), ("roundabout", "v3_s1", 2), ("fiveway", "v3_s0", 1),
+                             ("fiveway", "v3_s1", 3), ("roundabout", "v3_s2", 1))]
+    lines = format_spread(named)
+    rows = [[c.strip() for c in ln.strip("|").split("|")] for ln in lines[2:]]
+    assert [r[:2] for r in rows] == [["v3", "0"], ["v3", "1"], ["v3", "2"], ["**v3**", "mean ± sd of 3"]]
+    assert rows[1][2:8] == ["80.00 %", "80.00 %", "13.5 s", "70.00 %", "70.00 %", "13.0 s"]
+    assert rows[2][5:] == ["…", "…", "…"]                                    # seed 2 not run five-way yet
+    assert rows[3][2] == "90.00 ± 10.00 %" and rows[3][5] == "80.00 ± 14.14 %"   # sd over the seeds run
