@@ -369,6 +369,13 @@ def _outcome_shares(rec: Dict) -> Dict[str, float]:
     return {o: 100.0 * sum(e["outcome"] == o for e in d) / len(d) for o in OUTCOMES}
 
 
+def _weights_key(rec: Dict) -> str:
+    import json
+
+    w = rec.get("weights") or {}
+    return json.dumps({k: (v or {}).get("sha256") for k, v in sorted(w.items())})
+
+
 def format_sweeps(named: Sequence[Tuple[str, Dict]]) -> List[str]:
     """Markdown tables of stress-sweep records, a table per scenario: success / collision / timeout [%]
     per series at every level (level 0 once, as "none"), the points of success each level costs
@@ -382,12 +389,16 @@ def format_sweeps(named: Sequence[Tuple[str, Dict]]) -> List[str]:
         series = list(dict.fromkeys(p for _, r in recs for p in r["policies"]))
         resp = next((p for p in series if p.endswith("+response")), None)
         goal = resp is not None and "classical" in series
-        base = {}
-        for _, r in recs:
+        base, files = {}, {}
+        for n, r in recs:
             for key, run in r["records"].items():
                 pol, _, lv = key.rpartition("@")
                 if float(lv) == 0.0:
                     base.setdefault(pol, run)
+                files.setdefault(pol, {}).setdefault(_weights_key(run), n)
+        mixed = {p: sorted(f.values()) for p, f in files.items() if len(f) > 1}
+        if mixed:     # a sweep resumed after the shipped files changed: its levels would not compare
+            raise ValueError(f"{scen}: a series drove different weights in different records: {mixed}")
         cols = ("stress", "level") + tuple(series) + (("classical lost", f"{resp} lost", "goal") if goal else ())
         incomplete = [n for n, r in recs if not r.get("complete", True)]
         episodes = sorted({r["episodes"] for _, r in recs})

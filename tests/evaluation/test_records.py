@@ -181,6 +181,10 @@ def test_sweep_table_gives_the_points_lost_and_judges_the_goal():
     noise["records"]["gat-hrl+response@0.3"] = _run(ok[:-2] + bad * 2)
     row = [ln for ln in format_sweeps([("n", noise)]) if ln.startswith("| noise | 0.3")][0]
     assert row.rstrip(" |").endswith("not met")
+    # a level driven by other weights than the rest (a sweep resumed after the shipped files changed)
+    noise["records"]["gat-hrl+response@0.3"]["weights"] = {"planner": {"path": "p.pt", "sha256": "new"}}
+    with pytest.raises(ValueError, match="different weights"):
+        format_sweeps([("n", noise)])
 
 
 def test_spread_table_groups_the_training_seeds_of_a_recipe():
