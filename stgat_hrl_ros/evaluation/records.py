@@ -321,8 +321,7 @@ def training_run(rec: Dict) -> Tuple[str, Optional[int]]:
 
 def _collision_free_share(rec: Dict) -> float:
     """[%] the paper's measure (collision_free_rate), recomputed from the record's episodes."""
-    sh = _outcome_shares(rec)
-    return 100.0 - sh["collision"] - sh.get("fault", 0.0)
+    return 100.0 * collision_free_rate(summarise("", "", 0, rec["episodes_detail"]))
 
 
 def format_spread(named: Sequence[Tuple[str, Dict]]) -> List[str]:
@@ -365,8 +364,8 @@ def committed_sweeps(results_dir: str = "results") -> List[Tuple[str, Dict]]:
 
 def _outcome_shares(rec: Dict) -> Dict[str, float]:
     """[%] per outcome, recomputed from the record's episodes."""
-    d = rec["episodes_detail"]
-    return {o: 100.0 * sum(e["outcome"] == o for e in d) / len(d) for o in OUTCOMES}
+    again = summarise("", "", 0, rec["episodes_detail"])
+    return {o: 100.0 * again[f"{o}_rate"] for o in OUTCOMES}
 
 
 def _weights_key(rec: Dict) -> str:
