@@ -25,8 +25,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed-start", type=int, default=100_000)
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--time-limit-s", type=float, default=None, help="[s] episode limit (default: the scenario's)")
-    p.add_argument("--baseline", default=None, help="another sweep record (same scenario, episodes, seeds) whose "
-                                                    "level-0 runs are reused (level 0 = no stress exactly)")
+    p.add_argument("--baseline", default=None, help="another sweep record (same scenario, episodes, seeds and "
+                                                    "time limit) whose level-0 runs are reused (level 0 = no "
+                                                    "stress exactly)")
     p.add_argument("--json", required=True, help="the sweep record (written atomically, after each evaluation "
                                                  "too, with complete: false until the last)")
     p.add_argument("--resume", action="store_true", help="keep the evaluations an existing --json record of this "

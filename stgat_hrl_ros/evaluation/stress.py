@@ -99,8 +99,8 @@ def sweep(scenario: str, policies: Sequence[str], stress: str, levels: Sequence[
     """Every policy at every level of one stress (evaluation.runner.evaluate, the same seeds at every
     level): the stress-sweep record, a row of outcome rates per (policy, level) and the full
     evaluation records. policies: sweep series (sweep_series: a policy, or "<hierarchical policy>+response").
-    baseline: another sweep record whose level-0 records (same scenario, episodes and seeds) are
-    reused instead of running level 0 again (level 0 = no stress exactly).
+    baseline: another sweep record whose level-0 records (same scenario, episodes, seeds and evaluation
+    conditions) are reused instead of running level 0 again (level 0 = no stress exactly).
     resume: an earlier record of this sweep (same scenario, stress, episodes, seeds and evaluation
     conditions, complete or not): its (series, level) records are kept and only the others run.
     on_record: called with the record so far (``complete`` False) after each evaluation, e.g. to
@@ -111,7 +111,7 @@ def sweep(scenario: str, policies: Sequence[str], stress: str, levels: Sequence[
         raise ValueError(f"unknown stress {stress!r}; known: {', '.join(STRESSES)}")
     levels = [check_stress({stress: x})[stress] for x in levels]
     conditions = {k: evaluate_kw[k] for k in sorted(evaluate_kw)}
-    reuse = _level0_records(baseline, scenario, episodes, seed_start) if baseline else {}
+    reuse = _level0_records(baseline, scenario, episodes, seed_start, conditions) if baseline else {}
     done = _resumable_records(resume, scenario, stress, episodes, seed_start, conditions) if resume else {}
     rec = {"kind": "stress-sweep", "scenario": scenario, "stress": stress, "levels": levels,
            "policies": list(policies), "episodes": episodes, "seed_start": seed_start, "conditions": conditions,
@@ -143,10 +143,10 @@ def sweep_row(rec: Dict, policy: str, level: float) -> Dict:
     return row
 
 
-def _level0_records(baseline: Dict, scenario: str, episodes: int, seed_start: int) -> Dict[str, Dict]:
-    if baseline.get("kind") != "stress-sweep" or baseline.get("scenario") != scenario or \
-            baseline.get("episodes") != episodes or baseline.get("seed_start") != seed_start:
-        raise ValueError(f"the baseline sweep must be of {scenario} with {episodes} episodes from seed {seed_start}")
+def _level0_records(baseline: Dict, scenario: str, episodes: int, seed_start: int,
+                    conditions: Dict) -> Dict[str, Dict]:
+    _check_same_sweep(baseline, "the baseline sweep", scenario=scenario, episodes=episodes, seed_start=seed_start,
+                      conditions=conditions)
     out = {}
     for key, rec in baseline["records"].items():
         policy, _, level = key.rpartition("@")
@@ -157,13 +157,19 @@ def _level0_records(baseline: Dict, scenario: str, episodes: int, seed_start: in
 
 def _resumable_records(resume: Dict, scenario: str, stress: str, episodes: int, seed_start: int,
                        conditions: Dict) -> Dict[str, Dict]:
-    same = {"kind": "stress-sweep", "scenario": scenario, "stress": stress, "episodes": episodes,
-            "seed_start": seed_start, "conditions": conditions}
-    other = {k: (resume.get(k), v) for k, v in same.items() if resume.get(k) != v}
-    if other:
-        raise ValueError("the record to resume is of another sweep: " +
-                         ", ".join(f"{k} {was!r} (now {now!r})" for k, (was, now) in other.items()))
+    _check_same_sweep(resume, "the record to resume", scenario=scenario, stress=stress, episodes=episodes,
+                      seed_start=seed_start, conditions=conditions)
     return dict(resume["records"])
+
+
+def _check_same_sweep(record: Dict, role: str, **expected) -> None:
+    """A sweep record whose evaluations are kept must be of the same kind, scenario, episodes, seeds and
+    evaluation conditions (and stress, where given) as the sweep that keeps them."""
+    expected = dict(kind="stress-sweep", **expected)
+    other = {k: (record.get(k), v) for k, v in expected.items() if record.get(k) != v}
+    if other:
+        raise ValueError(f"{role} is of another sweep: " +
+                         ", ".join(f"{k} {was!r} (now {now!r})" for k, (was, now) in other.items()))
 
 
 def format_sweep(recs: Sequence[Dict]) -> str:

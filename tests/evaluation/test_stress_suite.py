@@ -49,8 +49,10 @@ def test_sweep_reuses_level_zero_from_a_baseline(tmp_path):
     b = sweep("roundabout", ["idm"], "hard_brake", [0, 2], 2, 100000, baseline=a, **kw)
     assert b["records"]["idm@0"]["episodes_detail"] == a["records"]["idm@0"]["episodes_detail"]
     assert b["records"]["idm@0"]["stress"] == {"hard_brake": 0}
-    with pytest.raises(ValueError):
-        sweep("roundabout", ["idm"], "hard_brake", [0], 3, 100000, baseline=a, **kw)   # other episodes
+    with pytest.raises(ValueError, match="episodes 2 .now 3"):
+        sweep("roundabout", ["idm"], "hard_brake", [0], 3, 100000, baseline=a, **kw)
+    with pytest.raises(ValueError, match="baseline sweep is of another sweep: conditions"):   # another time limit
+        sweep("roundabout", ["idm"], "hard_brake", [0], 2, 100000, baseline=a, progress=False, time_limit_s=7.0)
 
 
 def test_a_sweep_resumes_from_its_checkpoint_and_runs_only_what_is_missing(monkeypatch):
