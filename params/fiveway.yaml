@@ -21,6 +21,7 @@
     realtime_fault_s: 30.0         # [s sim] real_time: one take-over this long -> outcome fault
     sync_timeout_s: 5.0            # [s] synchronous: wall time before frame k is published again
     sync_fault_s: 60.0             # [s] synchronous: wall time without frame k's command -> outcome fault
+    fault_exit: false              # after a fault episode: exit 75 for a fresh bridge that resumes (stgat-hrl-launch: true)
     startup_timeout_s: 60.0        # [s] wall time to wait for the five stage nodes
     settle_s: 0.5                  # [s] wait between "graph ready" and frame 0 (outside tools discover topics)
     camera_enabled: true

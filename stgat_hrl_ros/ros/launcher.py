@@ -9,7 +9,10 @@ Each node runs as its own process (`python -m stgat_hrl_ros.ros.nodes.<node> --r
 params/<scenario>.yaml --params-file <overrides>`), in its own session so that a terminal's
 Ctrl-C reaches only the launcher, which then stops the nodes: SIGINT to each process group,
 SIGKILL after a timeout, never by name. A stage node that dies is restarted (counted; more than
-`--max-restarts` per node is a failure). The run ends when the bridge has written the JSON.
+`--max-restarts` per node is a failure). The run ends when the bridge has written the JSON. A
+bridge that ended an episode as `fault` (the graph did not recover) exits with FAULT_RESTART_EXIT
+and is started again, a fresh DDS participant that resumes the run's record at the next episode
+(counted as the bridge's restarts; a killed bridge -- the simulator -- ends the run).
 
 DDS stays on this machine by default: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless the user
 set it. The ROS domain is the user's ROS_DOMAIN_ID, or one derived from the pid (printed).
@@ -24,6 +27,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import uuid
 from pathlib import Path
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Sequence, Tuple
@@ -42,6 +46,7 @@ from ..config import (
     STAGE_NODES,
     share_dir,
 )
+from .node import FAULT_RESTART_EXIT
 from .policy_params import policy_params
 from .transport import EXECUTORS
 
@@ -267,6 +272,9 @@ class GraphLauncher:
         self.restart_log: List[tuple] = []    # (node, wall time) of each restart
         self._tmp = tempfile.TemporaryDirectory(prefix="stgat_hrl_launch_")
         self._logs: List = []
+        # the bridge always writes the record (a restarted bridge resumes it): --json, or one of our own
+        self.record_path = self.json_path or str(Path(self._tmp.name) / "record.json")
+        self.run_id = uuid.uuid4().hex
 
     def say(self, msg: str) -> None:
         if self.verbose:
@@ -284,9 +292,16 @@ class GraphLauncher:
         """The node table this launcher starts (node_table, the launch file's too)."""
         return node_table(self.params_files, self.node_params(), units=self.units, namespace=self.namespace)
 
-    def _override_file(self) -> str:
-        path = Path(self._tmp.name) / "overrides.yaml"
-        return write_overrides(self.node_params(), path)
+    def _override_file(self, resume: bool = False) -> str:
+        """The run's parameters over the parameter files; resume: for a bridge started again after a
+        fault (it continues the run's record)."""
+        node_params = self.node_params()
+        # what supervising adds to the graph's table (the launch file's too): the bridge exits after a
+        # fault and is started again, resuming the run's record (the user's overrides win)
+        sup = {"fault_exit": True, "run_id": self.run_id, "results_json": self.record_path, "resume": resume}
+        mine = self.overrides.get(BRIDGE_NODE, {})
+        node_params[BRIDGE_NODE].update({k: v for k, v in sup.items() if k not in mine})
+        return write_overrides(node_params, Path(self._tmp.name) / f"overrides{'-resume' if resume else ''}.yaml")
 
     # ---------------------------------------------------------------- processes
     def command(self, node: str, override: str) -> List[str]:
@@ -324,6 +339,14 @@ class GraphLauncher:
             while True:
                 time.sleep(0.2)
                 b = self.procs[BRIDGE_NODE].poll()
+                if b == FAULT_RESTART_EXIT and self.restarts[BRIDGE_NODE] < self.max_restarts:
+                    self.restarts[BRIDGE_NODE] += 1
+                    self.say(f"{BRIDGE_NODE} ended an episode as fault; restart {self.restarts[BRIDGE_NODE]}/"
+                             f"{self.max_restarts}: a fresh bridge resumes the run")
+                    self.restart_log.append((BRIDGE_NODE, time.time()))
+                    self._start(BRIDGE_NODE, self._override_file(resume=True))
+                    self.say(f"restarted {BRIDGE_NODE} (pid {self.procs[BRIDGE_NODE].pid})")
+                    continue
                 if b is not None:
                     rc = b
                     if b == 0:

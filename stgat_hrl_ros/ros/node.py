@@ -150,6 +150,11 @@ class RoutedPipelineNode(PipelineNode):
 
 
 # ============================================================================ main()
+# a node process's exit status asking its supervisor for a fresh process (EX_TEMPFAIL): the bridge
+# after a `fault` episode with fault_exit (ros/nodes/sim_bridge_node.py, ros/launcher.py)
+FAULT_RESTART_EXIT = 75
+
+
 def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[List[str]] = None,
               spin: Optional[Callable[[Node], int]] = None) -> int:
     """ros2/examples pattern for one or more nodes in this process: build them in order, run them

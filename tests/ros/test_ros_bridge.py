@@ -66,6 +66,59 @@ def test_synchronous_bridge_waits_retries_and_faults(procs, rclpy_node, tmp_path
     assert any(d.get("rejected//control/command") == "1" for d in diags)
 
 
+def test_a_bridge_that_faults_exits_for_a_fresh_one_that_resumes_the_run(procs, rclpy_node, tmp_path):
+    """fault_exit: after its `fault` episode the bridge writes the record so far (incomplete, with
+    the run's run_id) and exits with FAULT_RESTART_EXIT; a bridge of another run refuses to resume
+    it (the record untouched); a fresh bridge of the same run with `resume` drives the next episode
+    and completes the record, its counters carried on."""
+    from stgat_hrl_ros.ros.node import FAULT_RESTART_EXIT
+
+    node = rclpy_node
+    states, diags, pub = _io(node)
+    out = tmp_path / "out.json"
+    run = ("-p", "episodes:=2", "-p", "run_id:=run-a", "-p", "time_limit_s:=0.5", "-p", "sync_timeout_s:=1.0",
+           "-p", "sync_fault_s:=2.0", "-p", "fault_exit:=true")
+    p = _bridge(procs, tmp_path, *run)
+    assert spin_until(node, lambda: p.poll() is not None, 60), "the bridge did not end the unanswered episode"
+    assert p.returncode == FAULT_RESTART_EXIT, p.stdout.read().decode()[-2000:]
+    first = json.loads(out.read_text())
+    assert first["incomplete"] is True and first["episodes_planned"] == 2
+    assert [(d["seed"], d["outcome"]) for d in first["episodes_detail"]] == [(5, "fault")]
+    assert first["graph"]["run_id"] == "run-a" and first["graph"]["faults"] == 1
+    assert first["graph"]["sync_timeouts"] >= 1
+
+    other = _bridge(procs, tmp_path, *run, "-p", "resume:=true", "-p", "run_id:=run-b")
+    assert other.wait(timeout=60) == 1
+    assert json.loads(out.read_text()) == first                        # nothing lost
+
+    last_stamp = max(s.stamp_ns for s in states)
+    states.clear()
+    fresh = _bridge(procs, tmp_path, *run, "-p", "resume:=true")
+    answered = set()
+    go = np.array([0.0, 0.5, 0.0, 0.0])
+
+    def answer():
+        for s in list(states):
+            if s.stamp_ns not in answered:
+                answered.add(s.stamp_ns)
+                pub.publish(codec.encode_command(s.stamp_ns, go))
+        return fresh.poll() is not None
+
+    assert spin_until(node, answer, 120), "the resumed bridge did not finish"
+    assert fresh.returncode == 0, fresh.stdout.read().decode()[-2000:]
+    assert {s.episode for s in states} == {1}                           # it went on at episode 2
+    # on the run clock of the bridge before it: to stage nodes that kept running it is the next
+    # episode, not a restart whose first stamps they would take for late duplicates
+    assert min(s.stamp_ns for s in states) > last_stamp
+    rec = json.loads(out.read_text())
+    assert "incomplete" not in rec and rec["episodes"] == 2
+    assert [d["seed"] for d in rec["episodes_detail"]] == [5, 6] and rec["episodes_detail"][0] == \
+        first["episodes_detail"][0]
+    assert rec["episodes_detail"][1]["outcome"] != "fault" and rec["graph"]["faults"] == 1
+    assert rec["graph"]["sync_timeouts"] >= first["graph"]["sync_timeouts"] and len(rec["graph"]["episodes"]) == 2
+    assert set(rec["graph"]["command_sha256"]) == {"5", "6"}
+
+
 def test_real_time_bridge_steps_on_the_wall_clock(procs, rclpy_node, tmp_path):
     """The stack engages on its answer to frame 0 (the world waits for it); from then on the bridge
     steps on the wall clock whether or not commands come, under the command watchdog."""

@@ -119,9 +119,11 @@ def test_a_frozen_bridge_resumes_at_its_pace_without_a_burst(tmp_path, rclpy_nod
 
 def test_a_take_over_that_lasts_ends_the_episode_as_fault(tmp_path, rclpy_node):
     """The controller frozen (SIGSTOP) for longer than realtime_fault_s of sim time: the bridge ends
-    the episode with outcome `fault` instead of holding a stopped car until the time limit;
-    resumed, the controller drives the next episode. Mutation check: without the fault limit the
-    first episode runs to its timeout."""
+    the episode with outcome `fault` instead of holding a stopped car until the time limit, and
+    exits for a fresh bridge (a new DDS participant) that the launcher starts and that resumes the
+    run; resumed, the controller drives the next episode, and the record is whole. Mutation checks:
+    without the fault limit the first episode runs to its timeout; without fault_exit no bridge
+    restart."""
     node = rclpy_node
     diags = []
     ds = codec.schema("/diagnostics")
@@ -140,9 +142,11 @@ def test_a_take_over_that_lasts_ends_the_episode_as_fault(tmp_path, rclpy_node):
         pid = _pids(lines)["controller_node"]
         os.kill(pid, signal.SIGSTOP)
         try:
-            # frozen until the bridge has ended the episode (its t goes back to 0)
+            # frozen until the bridge has ended the episode (its t goes back to 0, or a fresh bridge
+            # is started: it waits for the controller to report ready)
             t_prev = states[-1].t
-            spin_until(node, lambda: states[-1].t < t_prev - 0.5 or p.poll() is not None, 60)
+            spin_until(node, lambda: states[-1].t < t_prev - 0.5 or "restarted sim_bridge_node" in "".join(lines)
+                       or p.poll() is not None, 60)
         finally:
             os.kill(pid, signal.SIGCONT)
         assert spin_until(node, lambda: p.poll() is not None, 120), "the run did not end"
@@ -153,5 +157,7 @@ def test_a_take_over_that_lasts_ends_the_episode_as_fault(tmp_path, rclpy_node):
     assert first["outcome"] == "fault" and first["sim_time_s"] < 8.0, first
     assert rec["graph"]["faults"] == 1, rec["graph"]
     assert second["outcome"] != "fault"
+    assert rec["graph"]["restarts"]["sim_bridge_node"] == 1 and "incomplete" not in rec, rec["graph"]["restarts"]
+    assert len(rec["graph"]["episodes"]) == 2
     ev = rec["graph"]["episodes"][1]
     assert ev["takeover_frames"] < 0.5 * second["steps"], ev       # driven again, not held

@@ -39,6 +39,14 @@ valid command is the sim time of the current frame minus the sim time of the fra
 - a take-over that lasts `realtime_fault_s` (default 30 s sim): the graph is taken as unable to
   recover and the episode ends with outcome `fault` (a stopped car, held, is safe, but a run
   that never moves again is no timeout).
+
+After a `fault` episode (either mode) the bridge either drives on with the next episode in this
+process (default) or, with `fault_exit` (stgat-hrl-launch sets it), exits with
+FAULT_RESTART_EXIT once the record so far is written: the supervisor starts a fresh bridge -- a new
+DDS participant, which clears a participant that stopped taking in data (FINDINGS §21) -- with
+`resume`, and it continues the record of the same run (`run_id`) at the next episode. The record
+is written after every episode (`incomplete` until the last), so a bridge that is killed loses
+no finished episode either.
 The record's `graph.episodes` keeps per episode the take-overs, the take-over frames and the
 wall-clock span (the launcher adds the node restarts inside it).
 
@@ -74,7 +82,7 @@ from ..codecs.sim import (
     encode_status,
 )
 from ..diagnostics import Diagnostics, all_matched
-from ..node import declare_event_loop, run_node
+from ..node import FAULT_RESTART_EXIT, declare_event_loop, run_node
 from ..params import ParameterError, declare
 from ..transport import LoopNode, create_publisher, event_loop
 
@@ -200,6 +208,13 @@ class SimBridgeNode(LoopNode):
                                 "before publishing the frame again", lo=0.001, hi=600.0)
         self.sync_fault_s = p("sync_fault_s", 60.0, "[s] synchronous: wall time without the frame's command after "
                               "which the episode ends with outcome `fault`", lo=0.001, hi=3600.0)
+        self.fault_exit = p("fault_exit", False, "after an episode that ends with outcome `fault`: write the record "
+                            f"so far and exit with {FAULT_RESTART_EXIT}, for the supervisor to start a fresh bridge "
+                            "(a new DDS participant) with `resume` (stgat-hrl-launch sets it)")
+        self.resume = p("resume", False, "continue the incomplete record in results_json of this run (run_id) at "
+                        "its next episode")
+        self.run_id = p("run_id", "", "the run's token, kept in its record: `resume` continues only a record of "
+                        "the same run")
         self.startup_timeout_s = p("startup_timeout_s", 60.0, "[s] wall time to wait for the stage nodes",
                                    lo=0.0, hi=3600.0)
         self.settle_s = p("settle_s", 0.5, "[s] wall time between 'graph ready' and frame 0 (lets the writer side "
@@ -538,19 +553,31 @@ class SimBridgeNode(LoopNode):
         log = self.get_logger()
         if not self._wait_ready():
             return 1
-        # the run clock's start before the first frame: stage nodes still running from an earlier
-        # bridge see their clock go back first, so they take this run's frames as a restart
-        # (FrameSync refuses an older stamp while the clock has not gone back)
-        self.pub_clock.publish(encode_clock(NS_PER_S))
-        self._spin_for(0.1)
-        log.info(f"{self.scenario}: {self.episodes} episode(s) from seed {self.seed_start}, mode {self.mode}")
-        driver = self.driver = GraphDriver(self)
         details: List[dict] = []
         digests: Dict[str, str] = {}
         self.graph_episodes: List[dict] = []     # per episode: take-overs, wall span (restarts: the launcher)
         self.base_ns = NS_PER_S
+        if self.resume:
+            try:
+                details, digests, self.graph_episodes, counters, self.base_ns = resumed_run(
+                    self.results_json, self.run_id, scenario=self.scenario, policy=self.policy,
+                    seed_start=self.seed_start, episodes_planned=self.episodes)
+            except ValueError as err:
+                log.error(f"resume: {err}")
+                return 1
+            self.diag.counters.update(counters)
+            log.info(f"resuming the run at episode {len(details) + 1} of {self.episodes}")
+        # the run clock before the first frame. A new run starts it again at 1 s: stage nodes still
+        # running from an earlier bridge see their clock go back first, so they take this run's
+        # frames as a restart (FrameSync refuses an older stamp while the clock has not gone back).
+        # A resumed run goes on where the bridge before it stopped: to the stage nodes its next
+        # episode is the next episode, as if one bridge had driven them all.
+        self.pub_clock.publish(encode_clock(self.base_ns - NS_PER_S if self.resume else NS_PER_S))
+        self._spin_for(0.1)
+        log.info(f"{self.scenario}: {self.episodes} episode(s) from seed {self.seed_start}, mode {self.mode}")
+        driver = self.driver = GraphDriver(self)
         try:
-            for e in range(self.episodes):
+            for e in range(len(details), self.episodes):
                 self.episode, self.seed, self.done = e, self.seed_start + e, len(details)
                 self.takeover_events: List[dict] = []
                 wd0 = (self.watchdog.takeovers, self.watchdog.takeover_frames, self.diag.counters["sync_timeouts"])
@@ -584,6 +611,12 @@ class SimBridgeNode(LoopNode):
                          f"sync timeouts {self.diag.counters['sync_timeouts']}, "
                          f"take-overs {self.graph_episodes[-1]['takeovers']}")
                 self.base_ns = end_stamp + NS_PER_S
+                if len(details) < self.episodes:
+                    self._write_record(details, digests, incomplete=True)    # the checkpoint
+                    if d["outcome"] == "fault" and self.fault_exit:
+                        log.error(f"exiting with {FAULT_RESTART_EXIT} after the fault: a fresh bridge resumes "
+                                  f"at episode {len(details) + 1}")
+                        return FAULT_RESTART_EXIT
         except (KeyboardInterrupt, ExternalShutdownException):
             # interrupted: the record of the finished episodes, marked incomplete (no ROS calls: the
             # context is shutting down)
@@ -624,6 +657,8 @@ class SimBridgeNode(LoopNode):
                                    # sha256 of the float64 commands applied, per seed: equal digests =
                                    # bit-identical episodes (tests compare them with the in-process run)
                                    "command_sha256": digests})
+            if self.run_id:    # what a resumed bridge continues: this run, its clock
+                rec["graph"].update(run_id=self.run_id, run_clock_next_ns=int(self.base_ns))
             if incomplete:
                 rec["incomplete"] = True
                 rec["episodes_planned"] = self.episodes
@@ -636,6 +671,43 @@ class SimBridgeNode(LoopNode):
                                                  "scenario": self.scenario,
                                                  "in_process_ms": driver.shadow_ms if driver else [],
                                                  "in_process_mismatches": driver.shadow_mismatches if driver else 0})
+
+
+# the record's graph counters a resumed bridge continues from, by the Diagnostics counter they come from
+RESUMED_COUNTERS = {"sync_timeouts": "sync_timeouts", "late_commands": "late_commands",
+                    "rejected_commands": "rejected_total", "takeovers": "takeovers",
+                    "takeover_frames": "takeover_frames", "faults": "faults", "tick_overruns": "tick_overruns"}
+
+
+def resumed_run(path: str, run_id: str, **same) -> tuple:
+    """The finished part of an incomplete graph record to continue: (episode details, command
+    digests per seed, graph.episodes, {Diagnostics counter: value}, the run-clock stamp [ns] of the
+    next episode's t = 0). ValueError naming what is
+    wrong unless `path` is an incomplete record of run `run_id` with the values `same` gives
+    (scenario, policy, seed_start, episodes_planned)."""
+    import json
+
+    if not run_id:
+        raise ValueError("resume needs the run's run_id")
+    try:
+        with open(path) as fh:
+            rec = json.load(fh)
+    except (OSError, ValueError) as e:
+        raise ValueError(f"no record to resume at {path!r} ({e})") from None
+    g = rec.get("graph", {}) if isinstance(rec, dict) else {}
+    if g.get("run_id") != run_id:
+        raise ValueError(f"{path} is the record of another run ({g.get('run_id')!r}, not {run_id!r})")
+    if not rec.get("incomplete"):
+        raise ValueError(f"{path} is a complete record: nothing to resume")
+    other = {k: (rec.get(k), v) for k, v in same.items() if rec.get(k) != v}
+    if other:
+        raise ValueError(f"{path} is of another run: " +
+                         ", ".join(f"{k} {was!r} (now {now!r})" for k, (was, now) in other.items()))
+    if not isinstance(g.get("run_clock_next_ns"), int):
+        raise ValueError(f"{path} has no run clock to go on from (graph.run_clock_next_ns)")
+    counters = {c: int(g.get(k, 0)) for k, c in RESUMED_COUNTERS.items()}
+    return (list(rec["episodes_detail"]), dict(g.get("command_sha256", {})), list(g.get("episodes", [])), counters,
+            int(g["run_clock_next_ns"]))
 
 
 def main(args=None) -> int:
