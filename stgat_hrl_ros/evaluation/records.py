@@ -405,7 +405,8 @@ def format_sweeps(named: Sequence[Tuple[str, Dict]]) -> List[str]:
         out += [f"### {scen}: {'/'.join(map(str, episodes))} episodes per cell from seed "
                 f"{'/'.join(map(str, seeds))}", ""]
         if incomplete:
-            out += ["Still running (cells left `…`): " + ", ".join(f"`{n}`" for n in incomplete) + ".", ""]
+            out += ["Not complete yet (cells left `…`; `stress-sweep --resume` runs what is missing): " +
+                    ", ".join(f"`{n}`" for n in incomplete) + ".", ""]
         out += ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
 
         def cell(run):

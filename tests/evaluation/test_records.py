@@ -176,7 +176,7 @@ def test_sweep_table_gives_the_points_lost_and_judges_the_goal():
     # classical loses nothing: any point the response loses misses the goal; the stall results are shown
     assert rows[("stalled", "0.5")][3] == "95.0 / 5.0 / 0.0 [0p 0w 8d 1c 0o /9]"
     assert rows[("stalled", "0.5")][4:] == ["+0.0", "+5.0", "not met"]
-    assert any("Still running" in ln and "sweep-fiveway-noise.json" in ln for ln in lines)
+    assert any("Not complete yet" in ln and "sweep-fiveway-noise.json" in ln for ln in lines)
     # the lower level also needs 95 %: a response at 90 % there misses it even when it loses less
     noise["records"]["gat-hrl+response@0.3"] = _run(ok[:-2] + bad * 2)
     row = [ln for ln in format_sweeps([("n", noise)]) if ln.startswith("| noise | 0.3")][0]
