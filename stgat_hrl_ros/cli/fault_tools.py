@@ -30,6 +30,8 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
                    help="[s sim] each further fault this long after the graph recovered from the previous one")
     p.add_argument("--bridge-kills", type=int, default=1, help="single-episode runs whose bridge is killed")
     p.add_argument("--real-time-factor", type=float, default=1.0)
+    p.add_argument("--warm-standby", action="store_true", help="the graphs keep a warm standby per stage node "
+                                                                "(stgat-hrl-launch --warm-standby), recorded")
     p.add_argument("--json", required=True, help="write the record here (atomically)")
     p.set_defaults(func=run)
     c = bench_sub.add_parser("faults-control", help="drive a fault campaign's seeds again through the same real-time "
@@ -38,6 +40,13 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     c.add_argument("--json", default="", help="write the record with the control here (default: over --record, "
                                               "atomically)")
     c.set_defaults(func=run_control)
+    r = bench_sub.add_parser("restart", help="how long a killed stage node is gone, with and without the launcher's "
+                                             "warm standbys (one run, both configurations)")
+    r.add_argument("--scenario", default="fiveway", choices=SCENARIOS)
+    r.add_argument("--policy", default=DEFAULT_POLICY, choices=GRAPH_POLICIES)
+    r.add_argument("--kills", type=int, default=3, help="kills per stage node and configuration")
+    r.add_argument("--json", required=True, help="write the record here (atomically)")
+    r.set_defaults(func=run_restart)
     o = bench_sub.add_parser("outage", help="in-process: the stack's commands lost for a while at moment after moment "
                                             "of each episode, the bridge's watchdog driving; MRM variants compared")
     o.add_argument("--scenario", default="roundabout", choices=SCENARIOS)
@@ -96,6 +105,21 @@ def run_control(args) -> int:
     return 0
 
 
+def run_restart(args) -> int:
+    from ..core.files import atomic_write_json
+    from ..ros.launcher import interrupt_on_sigterm
+    from ..ros.restart_bench import bench_restart, format_restart
+
+    if args.kills < 1:
+        raise SystemExit("--kills must be >= 1")
+    interrupt_on_sigterm()
+    rec = bench_restart(args.scenario, args.policy, args.kills)
+    atomic_write_json(args.json, rec)
+    print(format_restart(rec))
+    print(f"wrote {args.json}")
+    return 0
+
+
 def run(args) -> int:
     from ..core.files import atomic_write_json
     from ..ros.launcher import interrupt_on_sigterm
@@ -104,7 +128,7 @@ def run(args) -> int:
     interrupt_on_sigterm()      # SIGTERM stops the graphs this bench started, as Ctrl-C does
     rec = bench_faults(args.scenario, args.policy, args.faults_per_node, args.seed_start, args.time_limit_s,
                        first=args.first_fault, gap=args.fault_gap, rtf=args.real_time_factor, jobs=args.jobs,
-                       bridge_kills=args.bridge_kills)
+                       bridge_kills=args.bridge_kills, warm_standby=args.warm_standby)
     atomic_write_json(args.json, rec)
     s = rec["summary"]
     for key, g in sorted(s["per_kind"].items()):

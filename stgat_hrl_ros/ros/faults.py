@@ -177,19 +177,19 @@ def _measure(states: List[tuple], injected: Optional[Dict], dt: float) -> Dict:
 
 
 def _launch(scenario: str, policy: str, seed_start: int, episodes: int, tmp: Path, time_limit_s: float,
-            rtf: float, max_restarts: int):
+            rtf: float, max_restarts: int, warm_standby: bool = False):
     over = tmp / "over.yaml"
     over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {time_limit_s}\n"
                     f"    real_time_factor: {rtf}\n    diagnostics_period_s: {DIAG_PERIOD_S}\n")
     return start_launcher(["--scenario", scenario, "--policy", policy, "--episodes", str(episodes),
                            "--seed-start", str(seed_start), "--json", str(tmp / "out.json"), "--params-file",
                            str(over), "--no-camera", "--mode", "real_time", "--log-dir", str(tmp / "logs"),
-                           "--max-restarts", str(max_restarts)])
+                           "--max-restarts", str(max_restarts)] + (["--warm-standby"] if warm_standby else []))
 
 
 def run_shard(node, scenario: str, policy: str, seed_start: int, n_faults: int, k0: int, time_limit_s: float,
               first: Sequence[float], gap: Sequence[float], rtf: float = 1.0, dt: float = 0.1,
-              start_timeout_s: float = 240.0, log=print) -> Dict:
+              start_timeout_s: float = 240.0, log=print, warm_standby: bool = False) -> Dict:
     """One launcher, episodes from `seed_start` until `n_faults` faults of the rotation (from its
     k0-th) are injected and their episode has ended. Returns {faults, episodes, launcher_rc, ...}."""
     obs = Observer(node)
@@ -197,7 +197,7 @@ def run_shard(node, scenario: str, policy: str, seed_start: int, n_faults: int, 
     with tempfile.TemporaryDirectory(prefix="bench_faults_") as tmpd:
         tmp = Path(tmpd)
         p, lines = _launch(scenario, policy, seed_start, n_faults + 50, tmp, time_limit_s, rtf,
-                           max_restarts=n_faults + 10)
+                           max_restarts=n_faults + 10, warm_standby=warm_standby)
         try:
             t_end = time.monotonic() + start_timeout_s + 4 * n_faults * (time_limit_s / rtf + 10)
             k, ep, next_t, draw = k0, -1, math.inf, None
@@ -438,12 +438,13 @@ def summarise_faults(rows: List[Dict], episodes: List[Dict], base: Dict[int, Dic
 
 
 def run_control(scenario: str, policy: str, seed_start: int, episodes: int, time_limit_s: float,
-                rtf: float = 1.0) -> Dict:
+                rtf: float = 1.0, warm_standby: bool = False) -> Dict:
     """`episodes` seeds from `seed_start` through the real-time graph of a fault shard, without
     faults: {launcher_rc, timed_out, episodes: [{seed, outcome, sim_time_s}]}."""
     with tempfile.TemporaryDirectory(prefix="bench_faults_control_") as tmpd:
         tmp = Path(tmpd)
-        p, lines = _launch(scenario, policy, seed_start, episodes, tmp, time_limit_s, rtf, max_restarts=3)
+        p, lines = _launch(scenario, policy, seed_start, episodes, tmp, time_limit_s, rtf, max_restarts=3,
+                           warm_standby=warm_standby)
         timed_out = False
         try:
             p.wait(timeout=240 + episodes * (time_limit_s / rtf + 10))
@@ -491,7 +492,7 @@ def _shard_main(argv: Sequence[str]) -> int:
     interrupt_on_sigterm()                       # the bench stopped: stop this shard's launcher too
     if spec.get("control"):
         atomic_write_json(argv[1], run_control(spec["scenario"], spec["policy"], spec["seed_start"], spec["episodes"],
-                                               spec["time_limit_s"], spec["rtf"]))
+                                               spec["time_limit_s"], spec["rtf"], spec.get("warm_standby", False)))
         return 0
     import rclpy
 
@@ -500,7 +501,7 @@ def _shard_main(argv: Sequence[str]) -> int:
     try:
         out = run_shard(node, spec["scenario"], spec["policy"], spec["seed_start"], spec["n_faults"], spec["k0"],
                         spec["time_limit_s"], spec["first"], spec["gap"], spec["rtf"],
-                        log=lambda s: print(s, flush=True))
+                        log=lambda s: print(s, flush=True), warm_standby=spec.get("warm_standby", False))
         if spec.get("bridge_kills"):
             out["bridge_kills"] = [bridge_kill(node, spec["scenario"], spec["policy"], s, t, spec["time_limit_s"],
                                                spec["rtf"]) for s, t in spec["bridge_kills"]]
@@ -529,7 +530,8 @@ def control_faults(rec: Dict, log=print) -> Dict:
         if sorted(seeds) != list(range(first, first + len(seeds))):
             raise ValueError(f"shard {j}'s episodes are not the consecutive seeds from {first}")
         specs.append({"control": True, "scenario": rec["scenario"], "policy": rec["policy"], "seed_start": first,
-                      "episodes": len(seeds), "time_limit_s": rec["time_limit_s"], "rtf": rec["real_time_factor"]})
+                      "episodes": len(seeds), "time_limit_s": rec["time_limit_s"], "rtf": rec["real_time_factor"],
+                      "warm_standby": rec.get("warm_standby", False)})    # the campaign's graphs, as they were
         log(f"control shard {len(specs) - 1}: {len(seeds)} episodes from seed {first}")
     t0 = time.time()
     shards = _run_shards(specs, log)
@@ -579,9 +581,10 @@ def _run_shards(specs: Sequence[Dict], log=print) -> List[Dict]:
 
 def bench_faults(scenario: str, policy: str, faults_per_node: int, seed_start: int, time_limit_s: float,
                  first: Sequence[float] = (3.0, 8.0), gap: Sequence[float] = (4.0, 8.0), rtf: float = 1.0,
-                 jobs: int = 1, bridge_kills: int = 1, log=print) -> Dict:
+                 jobs: int = 1, bridge_kills: int = 1, log=print, warm_standby: bool = False) -> Dict:
     """`jobs` shards in parallel, each its own launcher, ROS domain and share of the rotation; then
-    the in-process baselines of every seed that took a fault."""
+    the in-process baselines of every seed that took a fault. warm_standby: the launchers keep a
+    warm standby per stage node (stgat-hrl-launch --warm-standby)."""
     rounds = math.ceil(faults_per_node * len(NODES) / len(ROTATION))     # rounds of the rotation in all
     per_shard = [len(ROTATION) * (rounds // jobs + (1 if j < rounds % jobs else 0)) for j in range(jobs)]
     t0 = time.time()
@@ -589,6 +592,7 @@ def bench_faults(scenario: str, policy: str, faults_per_node: int, seed_start: i
     for j, n in enumerate(per_shard):
         specs.append({"scenario": scenario, "policy": policy, "seed_start": seed_start + j * SEED_BLOCK, "n_faults": n,
                       "k0": 0, "time_limit_s": time_limit_s, "first": list(first), "gap": list(gap), "rtf": rtf,
+                      "warm_standby": bool(warm_standby),
                       "bridge_kills": ([[seed_start + j * SEED_BLOCK + SEED_BLOCK - 1 - i, float(first[0])]
                                         for i in range(bridge_kills)] if j == 0 else [])})
         log(f"shard {j}: {n} faults from seed {specs[-1]['seed_start']}")
@@ -605,7 +609,8 @@ def bench_faults(scenario: str, policy: str, faults_per_node: int, seed_start: i
             e["outcome_without"], e["sim_time_s_without"] = b["outcome"], b["sim_time_s"]
     return {"benchmark": "faults", "scenario": scenario, "policy": policy, "faults_per_node_target": faults_per_node,
             "jobs": jobs, "seed_start": seed_start, "seed_block": SEED_BLOCK, "time_limit_s": time_limit_s,
-            "real_time_factor": rtf, "first_fault_s": list(first), "fault_gap_s": list(gap),
+            "real_time_factor": rtf, "warm_standby": bool(warm_standby), "first_fault_s": list(first),
+            "fault_gap_s": list(gap),
             "brake_dv_mps": BRAKE_DV, "peak_window_s": PEAK_WINDOW_S, "freeze_s": list(FREEZE_S),
             "rotation": [list(x) for x in ROTATION], "wall_s": wall_s,
             "baseline": "in-process, same seeds, same time limit, no faults",

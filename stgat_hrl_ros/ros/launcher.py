@@ -46,7 +46,7 @@ from ..config import (
     STAGE_NODES,
     share_dir,
 )
-from .node import FAULT_RESTART_EXIT
+from .node import FAULT_RESTART_EXIT, STANDBY_ENV, STANDBY_GO
 from .policy_params import policy_params
 from .transport import EXECUTORS
 
@@ -233,7 +233,7 @@ class GraphLauncher:
                  verbose: bool = True, stop_timeout: float = 5.0, container: bool = False,
                  memory_s: Optional[float] = None, busy_poll_us: Optional[int] = None,
                  fov_deg: Optional[float] = None, executor: Optional[str] = None, record_dir: Optional[str] = None,
-                 namespace: str = "", options: Optional[Dict[str, object]] = None):
+                 namespace: str = "", options: Optional[Dict[str, object]] = None, warm_standby: bool = False):
         if policy not in GRAPH_POLICIES:
             raise ValueError(f"policy {policy!r} has no node graph; available: {', '.join(GRAPH_POLICIES)}")
         if executor is not None and executor not in EXECUTORS:
@@ -269,6 +269,11 @@ class GraphLauncher:
             raise ValueError(f"busy_poll_us must be >= 0, got {busy_poll_us}")
         self.busy_poll_us = busy_poll_us
         self.restarts: Dict[str, int] = {n: 0 for n in self.units + (BRIDGE_NODE,)}
+        # warm_standby: a second process per stage unit, torch imported, waiting outside ROS
+        # (ros/node.py wait_as_standby); a unit that dies is replaced by it, and a new one is started
+        self.warm_standby = bool(warm_standby)
+        self.standbys: Dict[str, subprocess.Popen] = {}
+        self.standby_restarts: Dict[str, int] = {n: 0 for n in self.units}
         self.restart_log: List[tuple] = []    # (node, wall time) of each restart
         self._tmp = tempfile.TemporaryDirectory(prefix="stgat_hrl_launch_")
         self._logs: List = []
@@ -313,14 +318,39 @@ class GraphLauncher:
             cmd += ["--params-file", p]
         return cmd + NodeSpec(node, node, (), {}, self.namespace).ros_args()
 
-    def _start(self, node: str, override: str) -> None:
+    def _start(self, node: str, override: str, standby: bool = False) -> None:
         out = None
         if self.log_dir is not None:
             self.log_dir.mkdir(parents=True, exist_ok=True)
             out = open(self.log_dir / f"{node}.log", "ab")
             self._logs.append(out)
-        self.procs[node] = subprocess.Popen(self.command(node, override), env=self.env, start_new_session=True,
-                                            stdout=out, stderr=subprocess.STDOUT if out else None)
+        proc = subprocess.Popen(self.command(node, override), start_new_session=True,
+                                env=dict(self.env, **{STANDBY_ENV: "1"}) if standby else self.env,
+                                stdin=subprocess.PIPE if standby else None,
+                                stdout=out, stderr=subprocess.STDOUT if out else None)
+        (self.standbys if standby else self.procs)[node] = proc
+
+    def _restart(self, node: str, override: str) -> None:
+        """A stage unit that died: its warm standby takes over where there is one alive (it only has
+        to join ROS), otherwise a new process; then a new standby waits behind it."""
+        sb = self.standbys.pop(node, None)
+        taken = False
+        if sb is not None and sb.poll() is None:
+            try:
+                sb.stdin.write(f"{STANDBY_GO}\n".encode())
+                sb.stdin.close()
+                taken = True
+            except OSError:          # it died just now
+                stop_process(sb, self.stop_timeout)
+        if taken:
+            self.procs[node] = sb
+            self.standby_restarts[node] += 1
+        else:
+            self._start(node, override)
+        self.say(f"restarted {node} (pid {self.procs[node].pid}){' from its warm standby' if taken else ''}")
+        if self.warm_standby:
+            self._start(node, override, standby=True)
+            self.say(f"warm standby {node} (pid {self.standbys[node].pid})")
 
     def run(self) -> int:
         """Start everything, supervise until the bridge exits; returns the exit status."""
@@ -336,6 +366,10 @@ class GraphLauncher:
             for spec in self.table():   # the stage nodes (or their container), then the bridge
                 self._start(spec.name, override)
             self.say(f"started {', '.join(f'{n} (pid {p.pid})' for n, p in self.procs.items())}")
+            if self.warm_standby:
+                for n in self.units:
+                    self._start(n, override, standby=True)
+                self.say(f"warm standbys: {', '.join(f'{n} (pid {p.pid})' for n, p in self.standbys.items())}")
             while True:
                 time.sleep(0.2)
                 b = self.procs[BRIDGE_NODE].poll()
@@ -370,8 +404,7 @@ class GraphLauncher:
                         break
                     self.say(f"{n} died (exit {c}); restart {self.restarts[n]}/{self.max_restarts}")
                     self.restart_log.append((n, time.time()))
-                    self._start(n, override)
-                    self.say(f"restarted {n} (pid {self.procs[n].pid})")
+                    self._restart(n, override)
                 if failed:
                     rc = 1
                     break
@@ -398,6 +431,8 @@ class GraphLauncher:
             return
         g = rec.setdefault("graph", {})
         g["restarts"] = dict(self.restarts)
+        if self.warm_standby:
+            g["standby_restarts"] = dict(self.standby_restarts)    # of those, taken over by a warm standby
         for ep in g.get("episodes", []):
             ep["restarts"] = {}
             for n, t in self.restart_log:
@@ -408,6 +443,13 @@ class GraphLauncher:
     def shutdown(self) -> None:
         for n in reversed(list(self.procs)):  # bridge first: it stops producing frames
             stop_process(self.procs[n], self.stop_timeout)
+        for sb in self.standbys.values():     # never joined: stdin closed, they exit 0
+            try:
+                sb.stdin.close()
+            except OSError:
+                pass
+            stop_process(sb, self.stop_timeout)
+        self.standbys.clear()
         for f in self._logs:
             f.close()
         self._logs.clear()
@@ -467,6 +509,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mode", default=None, choices=("synchronous", "real_time"))
     p.add_argument("--no-camera", action="store_true", help="do not render /sim/camera/image")
     p.add_argument("--max-restarts", type=int, default=3)
+    p.add_argument("--warm-standby", action="store_true",
+                   help="keep a second process per stage node, torch imported, outside ROS: a node that dies is "
+                        "replaced by it (it only joins), cutting a learned node's restart from the seconds its "
+                        "imports take")
     p.add_argument("--log-dir", default=None, help="write each node's output to <dir>/<node>.log")
     p.add_argument("--container", action="store_true",
                    help="run the five stage nodes in one process (ros/nodes/container.py); the bridge stays separate")
@@ -504,7 +550,8 @@ def main(argv: Optional[List[str]] = None) -> int:
                             max_restarts=args.max_restarts, log_dir=args.log_dir, container=args.container,
                             memory_s=args.memory_s, busy_poll_us=args.busy_poll_us, fov_deg=args.fov_deg,
                             executor=args.executor, record_dir=args.record, namespace=args.namespace,
-                            options={"risk_response": args.risk_response == "on"} if args.risk_response else None)
+                            options={"risk_response": args.risk_response == "on"} if args.risk_response else None,
+                            warm_standby=args.warm_standby)
     except ValueError as e:
         print(f"stgat-hrl-launch: {e}", file=sys.stderr)
         return 2

@@ -155,15 +155,39 @@ class RoutedPipelineNode(PipelineNode):
 FAULT_RESTART_EXIT = 75
 
 
+# set (to "1") by a supervisor for a warm standby: the process imports what building its nodes
+# costs most (torch, for the learned stages) and waits, outside ROS, until a line "go" on its stdin
+# makes it the node (ros/launcher.py --warm-standby); EOF or Ctrl-C: it exits 0 without joining
+STANDBY_ENV = "STGAT_HRL_STANDBY"
+STANDBY_GO = "go"
+
+
+def wait_as_standby() -> bool:
+    """True at once for a plain node process; for a warm standby (STANDBY_ENV): preload, then True
+    when the supervisor says STANDBY_GO, False when it closes stdin or the process is interrupted."""
+    if os.environ.pop(STANDBY_ENV, "") != "1":
+        return True
+    try:
+        import torch  # noqa: F401 - the learned stages' import, seconds on a loaded core
+
+        line = sys.stdin.readline()
+    except KeyboardInterrupt:
+        return False
+    return line.strip() == STANDBY_GO
+
+
 def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[List[str]] = None,
               spin: Optional[Callable[[Node], int]] = None) -> int:
     """ros2/examples pattern for one or more nodes in this process: build them in order, run them
     on the process's event loop (or `spin(first node)`), stop cleanly on Ctrl-C; a refused
-    parameter exits 2 with a message naming the node and the parameter."""
+    parameter exits 2 with a message naming the node and the parameter. A warm standby
+    (wait_as_standby) waits for its supervisor's word before any of that."""
     nodes: List[Node] = []
     rc = 0
     # DDS stays on this machine unless the user explicitly asks for more (network rule)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if not wait_as_standby():
+        return 0
     try:
         rclpy.init(args=args)
         for factory in factories:

@@ -24,6 +24,61 @@ def _launch(tmp_path, episodes, time_limit):
 _pids = started_pids
 
 
+def _standbys(lines):
+    """{node: pid} of the warm standbys the launcher reported, the newest last."""
+    import re
+
+    out = {}
+    for ln in list(lines):
+        if "warm standby" in ln:
+            out.update({n: int(p) for n, p in re.findall(r"(\w+_node) \(pid (\d+)\)", ln)})
+    return out
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@pytest.mark.slow
+def test_a_warm_standby_takes_over_a_dead_node(tmp_path, rclpy_node):
+    """--warm-standby: the controller killed mid-run is replaced by the standby process that was
+    waiting outside ROS (its pid), a new standby waits behind it, the run completes, the record
+    counts the take-over, and no process outlives the run. Mutation check: without the standby's
+    take-over a new process is started instead (another pid) and the test fails."""
+    node = rclpy_node
+    status = []
+    ss = codec.schema("/sim/status")
+    node.create_subscription(ss.msg_class(), ss.topic, lambda m: status.append(codec.decode_status(m)),
+                             ss.qos_profile())
+    p, lines = launch_lines(tmp_path, "sim_bridge_node:\n  ros__parameters:\n    time_limit_s: 8.0\n",
+                            "--episodes", "2", "--seed-start", "11", "--warm-standby")
+    try:
+        assert spin_until(node, lambda: len(status) > 20 and _pids(lines) and len(_standbys(lines)) == 5, 180), \
+            "".join(lines)[-3000:]
+        first = _standbys(lines)
+        assert set(first) == set(_pids(lines)) - {"sim_bridge_node"}
+        assert not set(first.values()) & set(_pids(lines).values())
+        os.kill(_pids(lines)["controller_node"], signal.SIGKILL)
+        assert spin_until(node, lambda: "from its warm standby" in "".join(lines), 60), "".join(lines)[-3000:]
+        assert _pids(lines)["controller_node"] == first["controller_node"]       # the standby took over
+        assert spin_until(node, lambda: _standbys(lines)["controller_node"] != first["controller_node"], 30)
+        behind = _standbys(lines)["controller_node"]
+        assert spin_until(node, lambda: p.poll() is not None, 300), "the run did not end"
+    finally:
+        stop_process(p, timeout=20)
+    assert p.returncode == 0, "".join(lines)[-3000:]
+    rec = json.loads((tmp_path / "out.json").read_text())
+    assert rec["episodes"] == 2
+    assert rec["graph"]["restarts"]["controller_node"] == 1
+    assert rec["graph"]["standby_restarts"]["controller_node"] == 1
+    time.sleep(1.0)
+    assert not [pid for pid in list(first.values()) + [behind] if _alive(pid)]
+
+
 @pytest.mark.slow
 def test_dead_node_is_restarted_and_controller_brakes_meanwhile(tmp_path, rclpy_node):
     node = rclpy_node

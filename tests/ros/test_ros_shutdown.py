@@ -102,3 +102,37 @@ def test_interrupted_launcher_writes_the_finished_episodes_marked_incomplete(tmp
     assert [d["seed"] for d in rec["episodes_detail"]] == list(range(11, 11 + rec["episodes"]))
     for log in (tmp_path / "logs").glob("*.log"):
         assert "Traceback" not in log.read_text(), log.name
+
+
+@pytest.mark.parametrize("how", ["sigint", "eof"])
+def test_a_warm_standby_stays_out_of_ros_until_told_and_stops_cleanly(rclpy_node, how):
+    """A warm standby (ros/node.py STANDBY_ENV) is not on the graph while it waits; SIGINT or its
+    supervisor closing stdin ends it with exit 0 and no traceback; "go" makes it the node."""
+    from stgat_hrl_ros.ros.node import STANDBY_ENV, STANDBY_GO
+
+    seen = set()
+    ds = codec.schema("/diagnostics")
+    sub = rclpy_node.create_subscription(ds.msg_class(), ds.topic, lambda m: seen.update(s.name for s in m.status),
+                                         ds.qos_profile())
+    env = dict(os.environ, **{STANDBY_ENV: "1"})
+    try:
+        waiting = subprocess.Popen(node_cmd("risk_node"), env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                   stderr=subprocess.STDOUT, start_new_session=True)
+        told = subprocess.Popen(node_cmd("planner_node"), env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, start_new_session=True)
+        told.stdin.write(f"{STANDBY_GO}\n".encode())
+        told.stdin.close()
+        assert spin_until(rclpy_node, lambda: "planner_node" in seen, 120), "the told standby did not join"
+        assert "risk_node" not in seen and waiting.poll() is None          # the other one still waits
+        if how == "sigint":
+            os.killpg(waiting.pid, signal.SIGINT)
+        else:
+            waiting.stdin.close()
+        assert waiting.wait(timeout=60) == 0
+        out = waiting.stdout.read().decode(errors="replace")
+        assert "Traceback" not in out, out
+        assert "risk_node" not in seen
+    finally:
+        rclpy_node.destroy_subscription(sub)
+        for p in (waiting, told):
+            stop_process(p)
