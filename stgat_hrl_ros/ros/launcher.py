@@ -301,8 +301,9 @@ class GraphLauncher:
         """The run's parameters over the parameter files; resume: for a bridge started again after a
         fault (it continues the run's record)."""
         node_params = self.node_params()
-        # what supervising adds to the graph's table (the launch file's too): the bridge exits after a
-        # fault and is started again, resuming the run's record (the user's overrides win)
+        # what supervising adds on top of the graph's table (not part of it: the launch file has no
+        # supervisor): the bridge exits after a fault and is started again, resuming the run's
+        # record (the user's overrides win)
         sup = {"fault_exit": True, "run_id": self.run_id, "results_json": self.record_path, "resume": resume}
         mine = self.overrides.get(BRIDGE_NODE, {})
         node_params[BRIDGE_NODE].update({k: v for k, v in sup.items() if k not in mine})
