@@ -348,3 +348,49 @@ def test_stall_breaker_ends_a_standoff_of_the_shipped_stack(vehicles):
     assert _longest_unreleased_standoff(on, breaker) <= stall_frames + 1
     assert max(r["v"] for r in on[first:]) > breaker.STALL_V
     assert on_info["route_s"] > off_info["route_s"] + 1.0
+
+
+def test_the_aeb_hold_keeps_a_flickering_conflict_braked():
+    """WCSACControllerParams.aeb_hold_s (the risk-constrained response): after the AEB acted, the
+    throttle stays cut and at least AEB_HOLD_BRAKE applied until the AEB has been quiet for the
+    hold; a conflict that flickers every other frame (noisy detections) holds the car, where
+    without the hold the policy's throttle comes through on every quiet frame."""
+    from stgat_hrl_ros.core.control.wcsac_controller import AEB_HOLD_BRAKE, WCSACControllerParams
+
+    p = SACPlanner(lambda o: np.array([0.0, 1.0]), context="none", scenario="roundabout")
+    p.reset(_route())
+    ego = _ego(x=10.0, y=0.0, v=0.5)
+    plan = p.step(0.0, ego, np.zeros(0))
+    lat = np.zeros(MLP_K * MLP_OBJ_FEATS)
+
+    def drive(hold, conflicts):
+        c = WCSACController(lambda o: np.array([0.0, 0.8, 0.0]), context="mlp",
+                            params=WCSACControllerParams(aeb_time=1.0, aeb_hold_s=hold))
+        c.reset(_route())
+        out = []
+        for k, mct in enumerate(conflicts):
+            risk = RiskAssessment(risk=0.0, first_conflict_time=np.inf, first_conflict_index=-1, min_distance=30.0,
+                                  motion_conflict_time=mct)
+            out.append(c.step(0.1 * k, ego, plan, lat, risk))
+        return out
+
+    flicker = [0.1, np.inf] * 10
+    assert all(cmd[CMD["throttle"]] == 0.0 and cmd[CMD["brake"]] >= AEB_HOLD_BRAKE for cmd in drive(1.0, flicker))
+    assert [cmd[CMD["throttle"]] for cmd in drive(0.0, flicker)][1::2] == [pytest.approx(0.8)] * 10
+    once = drive(1.0, [0.1] + [np.inf] * 14)          # quiet after one act: held for 1 s, then the policy's
+    assert all(cmd[CMD["throttle"]] == 0.0 for cmd in once[:10])
+    assert all(cmd[CMD["throttle"]] == pytest.approx(0.8) for cmd in once[10:])
+    with pytest.raises(ValueError, match="aeb_hold_s"):
+        WCSACControllerParams(aeb_hold_s=1.0)                        # the hold needs the AEB
+    with pytest.raises(ValueError, match="aeb_hold_s"):
+        WCSACControllerParams(aeb_time=1.0, aeb_hold_s=-1.0)
+
+
+def test_the_aeb_hold_reaches_controller_node_and_is_off_in_every_policy():
+    from stgat_hrl_ros.drivers.registry import AEB_TIME_S, STALL_S, make_driver
+    from stgat_hrl_ros.ros.policy_params import stage_params
+
+    held = GatHrlStack(scenario="fiveway", aeb_time=AEB_TIME_S, stall_s=STALL_S, aeb_hold_s=1.0)
+    assert stage_params(held, "fiveway")["controller_node"]["wcsac"]["aeb_hold_s"] == 1.0
+    for options in ({}, {"risk_response": True}):
+        assert make_driver("gat-hrl", scenario="fiveway", **options).controller.p.aeb_hold_s == 0.0

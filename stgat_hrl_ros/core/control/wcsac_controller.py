@@ -65,15 +65,27 @@ class WCSACControllerParams:
     aeb_time: float = 0.0         # [s] AEB shield: brake (stop short) when the ego's current motion
                                   #     meets a predicted box sooner than this; 0 = off
     aeb_margin: float = 1.0       # [m] stop this far short of that point
+    aeb_hold_s: float = 0.0       # [s] after the AEB acted, throttle cut and at least AEB_HOLD_BRAKE until it
+                                  #     has been quiet this long (hysteresis: a conflict that flickers with
+                                  #     noisy detections holds the car instead of letting the policy push on
+                                  #     every quiet frame); 0 = off, and off in every policy (FINDINGS §26)
     stall_s: float = 0.0          # [s] standoff release (core.control.shield.StallBreaker) after this long at
                                   #     rest; 0 = off. Needs the AEB (its motion check is the release test)
     breaker_reads_map: bool = True  # the StallBreaker keeps still in the last 30 m before a zone where
                                     #     the ego must yield (the route's map); False: the mapless stack
 
     def __post_init__(self):
+        if not (np.isfinite(self.aeb_hold_s) and self.aeb_hold_s >= 0.0):
+            raise ValueError(f"aeb_hold_s must be a finite value >= 0, got {self.aeb_hold_s!r}")
+        if self.aeb_hold_s > 0.0 and not self.aeb_time > 0.0:
+            raise ValueError(f"aeb_hold_s={self.aeb_hold_s} holds the AEB's brake: it needs the AEB (aeb_time > 0)")
         if self.stall_s > 0.0 and not self.aeb_time > 0.0:
             raise ValueError(f"stall_s={self.stall_s} needs the AEB (aeb_time > 0): the release is "
                              "tested on the AEB's motion check")
+
+
+# [x 8 m/s^2] the brake the AEB hold keeps at least (2 m/s^2: stops a creep, no hard stop at speed)
+AEB_HOLD_BRAKE = 0.25
 
 
 def plan_frame(plan: PlannedTrajectory, min_path: float = 12.0) -> FrenetFrame:
@@ -126,12 +138,15 @@ class WCSACController:
         self._plan_dv: Optional[np.ndarray] = None
         self.last_obs: Optional[np.ndarray] = None
         self.last_errors = None
+        self.aeb_active = self.aeb_held = False
+        self._aeb_last_t = -np.inf     # [s] when the AEB last acted (the hold's clock)
         self.breaker = StallBreaker(StallBreakerParams(stall_s=params.stall_s), dt)
 
     def reset(self, route: Optional[Route] = None) -> None:
         self._plan_id, self._frame, self._plan_dv = None, None, None
         self.last_obs, self.last_errors = None, None
-        self.aeb_active = False
+        self.aeb_active = self.aeb_held = False
+        self._aeb_last_t = -np.inf
         self.breaker.reset(None if route is None else route.centerline,
                            [] if route is None or not self.p.breaker_reads_map else yield_zones(route))
 
@@ -176,7 +191,15 @@ class WCSACController:
         cmd = action_to_command(action)
         self.aeb_active = aeb_override(cmd, float(ego[EGO["speed"]]), float(risk.motion_conflict_time),
                                        self.p.aeb_time, self.p.aeb_margin)
-        self.breaker.apply(cmd, t, ego, float(np.max(plan.v)), float(risk.motion_conflict_time), self.aeb_active)
+        self.aeb_held = False
+        if self.aeb_active:
+            self._aeb_last_t = t
+        elif t - self._aeb_last_t < self.p.aeb_hold_s - 1e-9:
+            cmd[CMD["throttle"]] = 0.0
+            cmd[CMD["brake"]] = max(float(cmd[CMD["brake"]]), AEB_HOLD_BRAKE)
+            self.aeb_held = True
+        self.breaker.apply(cmd, t, ego, float(np.max(plan.v)), float(risk.motion_conflict_time),
+                           self.aeb_active or self.aeb_held)
         return cmd
 
     def brake(self) -> np.ndarray:
