@@ -682,9 +682,8 @@ RESUMED_COUNTERS = {"sync_timeouts": "sync_timeouts", "late_commands": "late_com
 def resumed_run(path: str, run_id: str, **same) -> tuple:
     """The finished part of an incomplete graph record to continue: (episode details, command
     digests per seed, graph.episodes, {Diagnostics counter: value}, the run-clock stamp [ns] of the
-    next episode's t = 0). ValueError naming what is
-    wrong unless `path` is an incomplete record of run `run_id` with the values `same` gives
-    (scenario, policy, seed_start, episodes_planned)."""
+    next episode's t = 0). ValueError naming what is wrong unless `path` is an incomplete record of
+    run `run_id` with the values `same` gives (scenario, policy, seed_start, episodes_planned)."""
     import json
 
     if not run_id:
