@@ -129,13 +129,19 @@ class Observer:
         return True
 
     def spin(self, seconds: float) -> None:
+        self.spin_until(lambda: False, seconds)
+
+    def spin_until(self, until, timeout: float) -> bool:
+        """Take messages until until() is true (True) or `timeout` [s wall] has passed (False)."""
         import rclpy
 
-        end = time.monotonic() + seconds
+        end = time.monotonic() + timeout
         while True:
             rclpy.spin_once(self.node, timeout_sec=0.01)
+            if until():
+                return True
             if time.monotonic() >= end:
-                return
+                return False
 
     def close(self) -> None:
         for s in self.subs:

@@ -34,18 +34,7 @@ def _frames(obs, name: str) -> Optional[int]:
         return None
 
 
-def _wait(node, until, timeout: float) -> bool:
-    import rclpy
-
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        rclpy.spin_once(node, timeout_sec=0.02)
-        if until():
-            return True
-    return False
-
-
-def run_configuration(node, obs, scenario: str, policy: str, nodes: Sequence[str], kills: int, standby: bool,
+def run_configuration(obs, scenario: str, policy: str, nodes: Sequence[str], kills: int, standby: bool,
                       seed_start: int, log=print) -> List[Dict]:
     """One graph; every node in `nodes` killed `kills` times in turn. A row per kill."""
     rows: List[Dict] = []
@@ -60,20 +49,22 @@ def run_configuration(node, obs, scenario: str, policy: str, nodes: Sequence[str
                 "--max-restarts", str(kills + 2)] + (["--warm-standby"] if standby else [])
         p, lines = start_launcher(args)
         try:
-            if not _wait(node, lambda: all((_frames(obs, n) or 0) > 20 for n in nodes), 240):
+            if not obs.spin_until(lambda: all((_frames(obs, n) or 0) > 20 for n in nodes), 240):
                 raise RuntimeError("the graph did not start driving:\n" + "".join(lines)[-3000:])
             for k in range(kills):
                 for name in nodes:
-                    _wait(node, lambda: False, SETTLE_S)
+                    obs.spin(SETTLE_S)
                     before = _frames(obs, name) or 0
                     pid = node_pids(lines)[name]
                     t0 = time.time()
                     os.kill(pid, signal.SIGKILL)
-                    fresh = lambda: (obs.diag.get(name, (0,))[0] > t0 and  # noqa: E731
-                                     (_frames(obs, name) if _frames(obs, name) is not None else before) < before)
-                    back = _wait(node, fresh, GIVE_UP_S)
+                    def fresh():   # a report after the kill whose frame counter started again
+                        frames = _frames(obs, name)
+                        return obs.diag.get(name, (0,))[0] > t0 and (before if frames is None else frames) < before
+
+                    back = obs.spin_until(fresh, GIVE_UP_S)
                     t_back = time.time() - t0 if back else None
-                    working = back and _wait(node, lambda: fresh() and (_frames(obs, name) or 0) > 0, GIVE_UP_S)
+                    working = back and obs.spin_until(lambda: fresh() and (_frames(obs, name) or 0) > 0, GIVE_UP_S)
                     t_work = time.time() - t0 if working else None
                     rows.append({"standby": standby, "node": name, "kill": k, "back_s": _r(t_back),
                                  "working_s": _r(t_work),
@@ -107,7 +98,7 @@ def bench_restart(scenario: str, policy: str, kills: int, nodes: Sequence[str] =
         rows = []
         for standby in (False, True):
             obs.diag.clear()
-            rows += run_configuration(node, obs, scenario, policy, nodes, kills, standby, seed_start, log)
+            rows += run_configuration(obs, scenario, policy, nodes, kills, standby, seed_start, log)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
