@@ -612,7 +612,7 @@ class SimBridgeNode(LoopNode):
                          f"take-overs {self.graph_episodes[-1]['takeovers']}")
                 self.base_ns = end_stamp + NS_PER_S
                 if len(details) < self.episodes:
-                    self._write_record(details, digests, incomplete=True)    # the checkpoint
+                    self._write_record(details, digests, incomplete=True, latency=False)    # the checkpoint
                     if d["outcome"] == "fault" and self.fault_exit:
                         log.error(f"exiting with {FAULT_RESTART_EXIT} after the fault: a fresh bridge resumes "
                                   f"at episode {len(details) + 1}")
@@ -628,7 +628,10 @@ class SimBridgeNode(LoopNode):
         self._write_record(details, digests, incomplete=False)
         return 0
 
-    def _write_record(self, details: List[dict], digests: Dict[str, str], incomplete: bool) -> None:
+    def _write_record(self, details: List[dict], digests: Dict[str, str], incomplete: bool,
+                      latency: bool = True) -> None:
+        """The evaluation record (results_json) and, with `latency`, the latency log: a checkpoint
+        after each episode rewrites the record only (the log grows by every frame of the run)."""
         from ...core.files import atomic_write_json
         from ...evaluation.records import summarise
 
@@ -665,7 +668,7 @@ class SimBridgeNode(LoopNode):
             atomic_write_json(self.results_json, rec)
             if not incomplete:
                 self.get_logger().info(f"wrote {self.results_json}")
-        if self.latency_log:
+        if self.latency_log and latency:
             driver = getattr(self, "driver", None)
             atomic_write_json(self.latency_log, {"latency_ms": self.latencies_ms, "vehicles": self.vehicles,
                                                  "scenario": self.scenario,
