@@ -10,9 +10,10 @@ params/<scenario>.yaml --params-file <overrides>`), in its own session so that a
 Ctrl-C reaches only the launcher, which then stops the nodes: SIGINT to each process group,
 SIGKILL after a timeout, never by name. A stage node that dies is restarted (counted; more than
 `--max-restarts` per node is a failure). The run ends when the bridge has written the JSON. A
-bridge that ended an episode as `fault` (the graph did not recover) exits with FAULT_RESTART_EXIT
-and is started again, a fresh DDS participant that resumes the run's record at the next episode
-(counted as the bridge's restarts; a killed bridge -- the simulator -- ends the run).
+bridge that ended an episode as `fault` (the graph did not recover) exits with FAULT_RESTART_EXIT;
+the launcher then replaces every stage unit as well (one of them may be alive and silent) and starts
+a fresh bridge, a new DDS participant that resumes the run's record at the next episode (counted as
+restarts of each; a killed bridge -- the simulator -- ends the run).
 
 DDS stays on this machine by default: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless the user
 set it. The ROS domain is the user's ROS_DOMAIN_ID, or one derived from the pid (printed).
@@ -115,6 +116,28 @@ def stop_process(proc: subprocess.Popen, timeout: float = 5.0) -> Optional[int]:
         except ProcessLookupError:
             pass
         return proc.wait()
+
+
+def stop_processes(procs: Sequence[subprocess.Popen], timeout: float = 5.0) -> None:
+    """stop_process for several at once: SIGINT (and SIGCONT, so that a frozen one can take it) to
+    every process group, then SIGKILL to those still running `timeout` after that, together."""
+    live = [p for p in procs if p.poll() is None]
+    for p in live:
+        for sig in (signal.SIGINT, signal.SIGCONT):
+            try:
+                os.killpg(p.pid, sig)
+            except ProcessLookupError:
+                break
+    end = time.monotonic() + timeout
+    for p in live:
+        try:
+            p.wait(timeout=max(end - time.monotonic(), 0.0))
+        except subprocess.TimeoutExpired:
+            try:
+                os.killpg(p.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            p.wait()
 
 
 # ---------------------------------------------------------------- the node table (launcher and launch file)
@@ -353,6 +376,18 @@ class GraphLauncher:
             self._start(node, override, standby=True)
             self.say(f"warm standby {node} (pid {self.standbys[node].pid})")
 
+    def _replace_stage_units(self, override: str) -> None:
+        """After a `fault` episode every stage unit is replaced too, not the bridge alone: a unit
+        can be alive and silent (a hung process, or a reader that stopped taking data -- seen in the
+        fault campaigns: risk_node stopped at one frame while every process ran), and no check
+        from outside tells which one; the car is stopped and the episode over, so the whole graph
+        starts fresh (from the warm standbys where there are some). Counted as restarts."""
+        stop_processes([self.procs[n] for n in self.units], self.stop_timeout)
+        for n in self.units:
+            self.restarts[n] += 1
+            self.restart_log.append((n, time.time()))
+            self._restart(n, override)
+
     def run(self) -> int:
         """Start everything, supervise until the bridge exits; returns the exit status."""
         override = self._override_file()
@@ -379,6 +414,7 @@ class GraphLauncher:
                     self.say(f"{BRIDGE_NODE} ended an episode as fault; restart {self.restarts[BRIDGE_NODE]}/"
                              f"{self.max_restarts}: a fresh bridge resumes the run")
                     self.restart_log.append((BRIDGE_NODE, time.time()))
+                    self._replace_stage_units(override)
                     self._start(BRIDGE_NODE, self._override_file(resume=True))
                     self.say(f"restarted {BRIDGE_NODE} (pid {self.procs[BRIDGE_NODE].pid})")
                     continue

@@ -118,12 +118,13 @@ def test_a_frozen_bridge_resumes_at_its_pace_without_a_burst(tmp_path, rclpy_nod
 
 
 def test_a_take_over_that_lasts_ends_the_episode_as_fault(tmp_path, rclpy_node):
-    """The controller frozen (SIGSTOP) for longer than realtime_fault_s of sim time: the bridge ends
-    the episode with outcome `fault` instead of holding a stopped car until the time limit, and
-    exits for a fresh bridge (a new DDS participant) that the launcher starts and that resumes the
-    run; resumed, the controller drives the next episode, and the record is whole. Mutation checks:
+    """The controller hangs (SIGSTOP, never continued: alive and silent) for longer than
+    realtime_fault_s of sim time: the bridge ends the episode with outcome `fault` instead of
+    holding a stopped car until the time limit, and exits; the launcher replaces the whole graph
+    (the hung controller included, which no death check would catch) and a fresh bridge resumes
+    the run; the new controller drives the next episode, and the record is whole. Mutation checks:
     without the fault limit the first episode runs to its timeout; without fault_exit no bridge
-    restart."""
+    restart; a fresh bridge alone (stage units kept) faults the second episode too."""
     node = rclpy_node
     diags = []
     ds = codec.schema("/diagnostics")
@@ -137,20 +138,20 @@ def test_a_take_over_that_lasts_ends_the_episode_as_fault(tmp_path, rclpy_node):
                             f"    real_time_factor: {RTF}\n    diagnostics_period_s: 0.3\n"
                             f"    realtime_fault_s: 1.5\n", "--episodes", "2", "--seed-start", "760000",
                             "--mode", "real_time")
+    pid = None
     try:
         assert spin_until(node, lambda: _pids(lines) and states and states[-1].t > 1.0, 240), "".join(lines)[-3000:]
         pid = _pids(lines)["controller_node"]
         os.kill(pid, signal.SIGSTOP)
-        try:
-            # frozen until the bridge has ended the episode (its t goes back to 0, or a fresh bridge
-            # is started: it waits for the controller to report ready)
-            t_prev = states[-1].t
-            spin_until(node, lambda: states[-1].t < t_prev - 0.5 or "restarted sim_bridge_node" in "".join(lines)
-                       or p.poll() is not None, 60)
-        finally:
-            os.kill(pid, signal.SIGCONT)
-        assert spin_until(node, lambda: p.poll() is not None, 120), "the run did not end"
+        assert spin_until(node, lambda: p.poll() is not None, 180), "the run did not end"
+        with pytest.raises(ProcessLookupError):     # the launcher stopped the hung process
+            os.kill(pid, 0)
     finally:
+        if pid is not None:
+            try:
+                os.kill(pid, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
         stop_process(p, timeout=20)
     rec = json.loads((tmp_path / "out.json").read_text())
     first, second = rec["episodes_detail"]
@@ -158,6 +159,7 @@ def test_a_take_over_that_lasts_ends_the_episode_as_fault(tmp_path, rclpy_node):
     assert rec["graph"]["faults"] == 1, rec["graph"]
     assert second["outcome"] != "fault"
     assert rec["graph"]["restarts"]["sim_bridge_node"] == 1 and "incomplete" not in rec, rec["graph"]["restarts"]
+    assert rec["graph"]["restarts"]["controller_node"] == 1, rec["graph"]["restarts"]   # the graph replaced
     assert len(rec["graph"]["episodes"]) == 2
     ev = rec["graph"]["episodes"][1]
     assert ev["takeover_frames"] < 0.5 * second["steps"], ev       # driven again, not held
