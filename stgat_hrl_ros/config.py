@@ -18,6 +18,18 @@ STAGE_NODES = ("perception_node", "prediction_node", "planner_node", "risk_node"
 NODES = STAGE_NODES + (BRIDGE_NODE,)
 CONTAINER_NODE = "stage_container"   # the five stage nodes in one process (stgat-hrl-launch --container)
 
+# the ROS_DOMAIN_IDs the project picks for itself (the launcher's pid-derived one, the fault
+# bench's shards, the tests', CI's): 1..101. ROS 2's safe range on Linux is 0..101 (docs.ros.org,
+# "About Domain ID"): above it DDS's ports reach into the kernel's ephemeral ports; 0 is everyone's
+# default, so a private one never uses it
+PRIVATE_DOMAIN_IDS = 101
+
+
+def private_domain_id(n: int) -> int:
+    """A domain id in 1..PRIVATE_DOMAIN_IDS from any integer (a pid, a base id plus a shard index)."""
+    return 1 + int(n) % PRIVATE_DOMAIN_IDS
+
+
 # ---------------------------------------------------------------------------------- policies
 POLICIES = ("idm", "fsm-ttc", "classical", "gat-hrl", "flat-sac", "hrl-mlp", "gat-hrl-noaeb", "gat-hrl-mapless")
 DEFAULT_POLICY = "gat-hrl"           # the paper's system; `classical` is the rule-based stack

@@ -5,12 +5,14 @@ leftover processes never cross-talk (see docs / shared notes: the network rule).
 """
 import os
 
+from stgat_hrl_ros.config import private_domain_id  # standard library only: no rclpy yet
+
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_STATIC_PEERS", None)
 if "STGAT_HRL_TEST_DOMAIN_ID" in os.environ:  # a caller that wants a specific domain
     os.environ["ROS_DOMAIN_ID"] = os.environ["STGAT_HRL_TEST_DOMAIN_ID"]
 else:
-    os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 200)
+    os.environ["ROS_DOMAIN_ID"] = str(private_domain_id(os.getpid()))
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 

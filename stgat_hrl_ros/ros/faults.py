@@ -51,7 +51,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..config import BRIDGE_NODE, NODES, STAGE_NODES
+from ..config import BRIDGE_NODE, NODES, STAGE_NODES, private_domain_id
 from .launcher import interrupt_on_sigterm, node_pids, start_launcher, stop_process, use_graph_env
 
 KINDS = ("kill", "freeze")
@@ -564,7 +564,7 @@ def _run_shards(specs: Sequence[Dict], log=print) -> List[Dict]:
         try:
             for j, spec in enumerate(specs):
                 (tmp / f"spec{j}.json").write_text(json.dumps(spec))
-                env = dict(os.environ, ROS_DOMAIN_ID=str((base_domain + j) % 200 + 1))
+                env = dict(os.environ, ROS_DOMAIN_ID=str(private_domain_id(base_domain + j)))
                 with open(tmp / f"shard{j}.log", "w") as fh:
                     procs.append(subprocess.Popen([sys.executable, "-m", "stgat_hrl_ros.ros.faults",
                                                    str(tmp / f"spec{j}.json"), str(tmp / f"out{j}.json")], env=env,

@@ -45,6 +45,7 @@ from ..config import (
     SCENARIOS,
     SENSORS,
     STAGE_NODES,
+    private_domain_id,
     share_dir,
 )
 from .node import FAULT_RESTART_EXIT, STANDBY_ENV, STANDBY_GO
@@ -56,7 +57,7 @@ def graph_env(base: Optional[Dict[str, str]] = None) -> Dict[str, str]:
     env = dict(os.environ if base is None else base)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if not env.get("ROS_DOMAIN_ID"):
-        env["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 200)
+        env["ROS_DOMAIN_ID"] = str(private_domain_id(os.getpid()))
     env.setdefault("OMP_NUM_THREADS", "1")
     env.setdefault("PYTHONUNBUFFERED", "1")
     return env
