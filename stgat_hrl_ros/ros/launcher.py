@@ -102,26 +102,14 @@ def interrupt_on_sigterm() -> None:
 
 
 def stop_process(proc: subprocess.Popen, timeout: float = 5.0) -> Optional[int]:
-    """SIGINT to the process group, SIGKILL after `timeout`. Returns the exit code."""
-    if proc.poll() is not None:
-        return proc.returncode
-    try:
-        os.killpg(proc.pid, signal.SIGINT)
-    except ProcessLookupError:
-        return proc.wait()
-    try:
-        return proc.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        return proc.wait()
+    """stop_processes for one. Returns the exit code."""
+    stop_processes([proc], timeout)
+    return proc.returncode
 
 
 def stop_processes(procs: Sequence[subprocess.Popen], timeout: float = 5.0) -> None:
-    """stop_process for several at once: SIGINT (and SIGCONT, so that a frozen one can take it) to
-    every process group, then SIGKILL to those still running `timeout` after that, together."""
+    """SIGINT (and SIGCONT, so that a frozen one can take it) to each process group, then SIGKILL
+    to those still running `timeout` [s] later, all together; never by name."""
     live = [p for p in procs if p.poll() is None]
     for p in live:
         for sig in (signal.SIGINT, signal.SIGCONT):
