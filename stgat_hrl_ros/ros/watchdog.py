@@ -25,7 +25,9 @@ class WatchdogParams:
     fast_speed_mps: float = 8.0      # [m/s] ego faster than this: emergency rate
     conflict_gap_m: float = 12.0     # [m] another vehicle this close (centre to centre): emergency rate
     follow_lane: bool = True         # with the route: steer along its lane (Stanley), not straight on
-    clear_zones: bool = True         # with the route: a take-over inside a conflict zone rolls clear of it
+    clear_zones: bool = False        # with the route: a take-over inside a conflict zone rolls clear of it
+                                     #     first (off by default: it delays braking by seconds, and in the
+                                     #     outage bench it avoided no collision, docs/FINDINGS.md §21)
     clear_speed_mps: float = 2.0     # [m/s] the speed held while rolling clear
     clear_margin_m: float = 1.0      # [m] the ego's tail this far past the zone's end: clear
     enabled: bool = True             # False only for the mutation check of the tests

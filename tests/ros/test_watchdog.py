@@ -111,7 +111,7 @@ def _take_over(wd, ego, objs=None):
 
 
 def test_a_take_over_inside_a_conflict_zone_rolls_clear_before_it_stops():
-    wd = CommandWatchdog(WatchdogParams())
+    wd = CommandWatchdog(WatchdogParams(clear_zones=True))
     wd.reset(_route())
     c = _take_over(wd, _at(24.0, 5.0))                            # in the zone at 5 m/s
     assert wd.active and wd.clearing and c[CMD["brake"]] == 0.375 and c[CMD["throttle"]] == 0.0
@@ -125,26 +125,26 @@ def test_a_take_over_inside_a_conflict_zone_rolls_clear_before_it_stops():
 
 
 def test_a_take_over_that_can_stop_before_the_zone_stops_there():
-    wd = CommandWatchdog(WatchdogParams())
+    wd = CommandWatchdog(WatchdogParams(clear_zones=True))
     wd.reset(_route())
     _take_over(wd, _at(5.0, 4.0))                                 # 12.5 m to the zone, stops in 2.7 m
     assert wd.active and not wd.clearing
-    wd = CommandWatchdog(WatchdogParams())
+    wd = CommandWatchdog(WatchdogParams(clear_zones=True))
     wd.reset(_route())
     c = _take_over(wd, _at(12.0, 7.5))              # nose 5.5 m from it: 9.4 m to stop at 3 m/s^2, 3.5 m at 8
     assert not wd.clearing and wd.stop_short and c[CMD["brake"]] == 1.0          # stops short, hard
-    wd = CommandWatchdog(WatchdogParams())
+    wd = CommandWatchdog(WatchdogParams(clear_zones=True))
     wd.reset(_route())
     _take_over(wd, _at(15.0, 7.5))                                # nose 2.5 m from it: cannot stop before
     assert wd.clearing
-    wd = CommandWatchdog(WatchdogParams(clear_zones=False))       # the MRM before: stops in it
+    wd = CommandWatchdog(WatchdogParams())          # the default: it brakes at once, inside the zone too
     wd.reset(_route())
-    _take_over(wd, _at(24.0, 5.0))
-    assert not wd.clearing
+    c = _take_over(wd, _at(24.0, 5.0))
+    assert not wd.clearing and not wd.stop_short and c[CMD["brake"]] > 0.0
 
 
 def test_rolling_clear_stops_for_a_vehicle_ahead_not_for_one_behind():
-    wd = CommandWatchdog(WatchdogParams())
+    wd = CommandWatchdog(WatchdogParams(clear_zones=True))
     wd.reset(_route())
     c = _take_over(wd, _at(24.0, 2.0), _objs((16.0, 0.0)))        # 8 m behind: keeps rolling
     assert wd.clearing and c[CMD["brake"]] == 0.0

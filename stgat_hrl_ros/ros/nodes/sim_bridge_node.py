@@ -29,7 +29,8 @@ valid command is the sim time of the current frame minus the sim time of the fra
   (1.0 = 8 m/s^2) when the ego is faster than `mrm_fast_speed_mps` or another vehicle is within
   `mrm_conflict_gap_m` (centre to centre, from the frame's objects -- the bridge's stand-in for
   the radar a vehicle interface's AEB would read); once slower than 0.1 m/s the brake is held at
-  1.0 (standstill). Conflict zones of the route (`mrm_clear_zones`): a take-over too fast to stop
+  1.0 (standstill). Conflict zones of the route (`mrm_clear_zones`, off by default: rolling clear
+  delays braking by seconds and avoided no collision in `stgat-hrl bench outage`): a take-over too fast to stop
   before one at the comfortable rate stops short of it at the emergency rate if that suffices;
   one with the ego's body in a zone, or unable to stop before it even so, rolls clear of it first
   at `mrm_clear_speed_mps`, unless a vehicle within `mrm_conflict_gap_m` is ahead: then the
@@ -195,7 +196,7 @@ class SimBridgeNode(LoopNode):
                                     "brake", lo=0.0, hi=1000.0)
         self.mrm_follow_lane = p("mrm_follow_lane", True, "watchdog take-over: steer along the route's lane (false: "
                                  "straight on)")
-        self.mrm_clear_zones = p("mrm_clear_zones", True, "watchdog take-over where the ego would stop inside a "
+        self.mrm_clear_zones = p("mrm_clear_zones", False, "watchdog take-over where the ego would stop inside a "
                                  "conflict zone: roll clear of it at mrm_clear_speed_mps first")
         self.mrm_clear_speed_mps = p("mrm_clear_speed_mps", 2.0, "[m/s] watchdog take-over: speed while rolling clear "
                                      "of a conflict zone", lo=0.5, hi=10.0)
