@@ -88,12 +88,12 @@ def run_control(args) -> int:
 
     from ..core.files import atomic_write_json
     from ..ros.faults import control_faults
-    from ..ros.launcher import interrupt_on_sigterm
+    from ..ros.launcher import interrupt_on_stop_signals
 
     try:
         with open(args.record) as fh:
             rec = json.load(fh)
-        interrupt_on_sigterm()
+        interrupt_on_stop_signals()
         out = control_faults(rec)
     except (OSError, ValueError) as e:
         raise SystemExit(f"stgat-hrl bench faults-control: {args.record}: {e}")
@@ -107,12 +107,12 @@ def run_control(args) -> int:
 
 def run_restart(args) -> int:
     from ..core.files import atomic_write_json
-    from ..ros.launcher import interrupt_on_sigterm
+    from ..ros.launcher import interrupt_on_stop_signals
     from ..ros.restart_bench import bench_restart, format_restart
 
     if args.kills < 1:
         raise SystemExit("--kills must be >= 1")
-    interrupt_on_sigterm()
+    interrupt_on_stop_signals()
     rec = bench_restart(args.scenario, args.policy, args.kills)
     atomic_write_json(args.json, rec)
     print(format_restart(rec))
@@ -122,10 +122,10 @@ def run_restart(args) -> int:
 
 def run(args) -> int:
     from ..core.files import atomic_write_json
-    from ..ros.launcher import interrupt_on_sigterm
+    from ..ros.launcher import interrupt_on_stop_signals
     from ..ros.faults import bench_faults
 
-    interrupt_on_sigterm()      # SIGTERM stops the graphs this bench started, as Ctrl-C does
+    interrupt_on_stop_signals()      # SIGTERM stops the graphs this bench started, as Ctrl-C does
     rec = bench_faults(args.scenario, args.policy, args.faults_per_node, args.seed_start, args.time_limit_s,
                        first=args.first_fault, gap=args.fault_gap, rtf=args.real_time_factor, jobs=args.jobs,
                        bridge_kills=args.bridge_kills, warm_standby=args.warm_standby)

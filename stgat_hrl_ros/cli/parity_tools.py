@@ -31,9 +31,9 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
 def run(args) -> int:
     from ..core.files import atomic_write_json
     from ..evaluation.parity import compare, in_process
-    from ..ros.launcher import interrupt_on_sigterm
+    from ..ros.launcher import interrupt_on_stop_signals
 
-    interrupt_on_sigterm()      # SIGTERM stops the graph this bench started, as Ctrl-C does
+    interrupt_on_stop_signals()      # SIGTERM stops the graph this bench started, as Ctrl-C does
 
     if args.episodes < 1:
         raise SystemExit("--episodes must be >= 1")

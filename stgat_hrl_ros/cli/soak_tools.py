@@ -28,12 +28,12 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
 
 def run(args) -> int:
     from ..core.files import atomic_write_json
-    from ..ros.launcher import interrupt_on_sigterm
+    from ..ros.launcher import interrupt_on_stop_signals
     from ..ros.soak import bench_soak, plot_soak
 
     if not args.minutes > 0:
         raise SystemExit(f"--minutes must be > 0, got {args.minutes}")
-    interrupt_on_sigterm()      # SIGTERM stops the graphs this bench started, as Ctrl-C does
+    interrupt_on_stop_signals()      # SIGTERM stops the graphs this bench started, as Ctrl-C does
     rec = bench_soak(args.scenario, args.policy, args.minutes, seed_start=args.seed_start, sample_s=args.sample_s,
                      rtf=args.real_time_factor, growth_from=args.growth_from)
     atomic_write_json(args.json, rec)

@@ -52,7 +52,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from ..config import BRIDGE_NODE, NODES, STAGE_NODES, private_domain_id
-from .launcher import interrupt_on_sigterm, node_pids, start_launcher, stop_process, use_graph_env
+from .launcher import interrupt_on_stop_signals, node_pids, start_launcher, stop_process, use_graph_env
 
 KINDS = ("kill", "freeze")
 # one round of the rotation: every stage node killed, then every node frozen (the bridge twice,
@@ -495,7 +495,7 @@ def _shard_main(argv: Sequence[str]) -> int:
     from ..core.files import atomic_write_json
 
     spec = json.loads(Path(argv[0]).read_text())
-    interrupt_on_sigterm()                       # the bench stopped: stop this shard's launcher too
+    interrupt_on_stop_signals()                       # the bench stopped: stop this shard's launcher too
     if spec.get("control"):
         atomic_write_json(argv[1], run_control(spec["scenario"], spec["policy"], spec["seed_start"], spec["episodes"],
                                                spec["time_limit_s"], spec["rtf"], spec.get("warm_standby", False)))

@@ -93,12 +93,18 @@ def node_pids(lines: Sequence[str]) -> Dict[str, int]:
     return pids
 
 
-def interrupt_on_sigterm() -> None:
+def interrupt_on_stop_signals() -> None:
     """SIGTERM raises KeyboardInterrupt in the main thread, as Ctrl-C does, so that the `finally`
-    blocks of a tool stop what it started in process groups of their own (launchers, shards)."""
+    blocks of a tool stop what it started in process groups of their own (launchers, shards).
+    SIGINT is set to raise it too, explicitly: a process started in the background of a
+    non-interactive shell (`cmd &` in a script, nohup) inherits SIGINT ignored, Python then
+    installs no handler, and the SIGINT that stops a launcher or a node did nothing (a stopped
+    fault bench left its graphs driving). Its children inherit the handler's default, not the
+    ignore."""
     def _raise(*_):
         raise KeyboardInterrupt()
     signal.signal(signal.SIGTERM, _raise)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def stop_process(proc: subprocess.Popen, timeout: float = 5.0) -> Optional[int]:
@@ -569,7 +575,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         ov[BRIDGE_NODE]["mode"] = args.mode
     if args.no_camera:
         ov[BRIDGE_NODE]["camera_enabled"] = False
-    interrupt_on_sigterm()
+    interrupt_on_stop_signals()
     try:
         lau = GraphLauncher(args.scenario, args.episodes, args.seed_start, args.json or None, policy=args.policy,
                             params_files=args.params_file, vehicles=args.vehicles, sensor=args.sensor, overrides=ov,

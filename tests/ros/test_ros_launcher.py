@@ -247,27 +247,35 @@ def test_fov_option_reaches_perception_and_the_record(tmp_path):
         params(fov_deg=0.0)
 
 
-def test_sigterm_to_a_tool_stops_the_process_groups_it_started(tmp_path):
-    """A bench killed with SIGTERM runs its `finally` blocks: the child in a session of its own
-    (a shard, a launcher) is stopped, not left driving."""
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_sigterm_to_a_tool_stops_the_process_groups_it_started(tmp_path, sig):
+    """A bench killed with SIGTERM (or interrupted with SIGINT) runs its `finally` blocks: the child
+    in a session of its own (a shard, a launcher) is stopped, not left driving. The tool is started
+    with SIGINT ignored, as a `cmd &` job of a script inherits it: it must take SIGINT all the same
+    (mutation: without interrupt_on_stop_signals' SIGINT handler the SIGINT case hangs)."""
     pidfile = tmp_path / "child.pid"
     script = (
         "import subprocess, sys, time\n"
-        "from stgat_hrl_ros.ros.launcher import interrupt_on_sigterm, stop_process\n"
-        "interrupt_on_sigterm()\n"
+        "from stgat_hrl_ros.ros.launcher import interrupt_on_stop_signals, stop_process\n"
+        "interrupt_on_stop_signals()\n"
         "c = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(120)'], start_new_session=True)\n"
         f"open({str(pidfile)!r}, 'w').write(str(c.pid))\n"
         "try:\n"
         "    c.wait()\n"
         "finally:\n"
         "    stop_process(c, timeout=5)\n")
-    tool = subprocess.Popen([sys.executable, "-c", script])
+    tool = subprocess.Popen([sys.executable, "-c", script],
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     deadline = time.monotonic() + 30
     while not (pidfile.is_file() and pidfile.read_text()) and time.monotonic() < deadline:
         time.sleep(0.05)
     child = int(pidfile.read_text())
-    tool.send_signal(signal.SIGTERM)
-    assert tool.wait(timeout=20) != 0
+    tool.send_signal(getattr(signal, sig))
+    try:
+        assert tool.wait(timeout=20) != 0
+    finally:
+        if tool.poll() is None:
+            tool.kill()
     deadline = time.monotonic() + 10
     while time.monotonic() < deadline:
         try:
