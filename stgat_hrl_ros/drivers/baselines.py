@@ -121,7 +121,8 @@ class IDMDriver:
 
     def _perceive(self, obs: Observation):
         ego = obs.ego
-        objs = self.memory.update(obs.t, self.detector.detect(ego, obs.objects))
+        det = self.detector.detect(ego, obs.objects, obs.t)
+        objs = self.memory.update(obs.t, det, self.detector.stamp)
         s_ego, _ = self.frame.to_frenet(ego[[EGO["x"], EGO["y"]]], s_hint=self.s)
         self.s = float(s_ego)
         if len(objs):

@@ -85,6 +85,44 @@ def test_latency_delays_by_k_frames():
         assert len(d.detect(_ego(), frames[0])) == 0
 
 
+def test_delayed_detections_carry_their_capture_time():
+    d = Detector(SensorRig("surround"), SensingStress(latency=2))
+    d.reset(0)
+    stamps = []
+    for i in range(5):
+        d.detect(_ego(), ROW, 0.1 * i)
+        stamps.append(d.stamp)
+    assert stamps[2:] == [0.0, 0.1, 0.2]                       # two frames old
+    plain = Detector(SensorRig("surround"))
+    plain.detect(_ego(), ROW, 0.7)
+    assert plain.stamp == 0.7
+
+
+def test_perception_advances_delayed_detections_to_the_frame_time():
+    """Latency compensation: a car at constant speed, detected 3 frames late, is placed where it
+    is now (its delayed position plus 0.3 s of its motion), not where it was."""
+    def car(t):
+        return _objs([(1, 12.0 + 8.0 * t, 1.0, 0.0, 8.0)])
+
+    st = PerceptionStage(sensor="surround", memory_s=0.0, sensing=SensingStress(latency=3))
+    st.reset(0)
+    for i in range(8):
+        t = 0.1 * i
+        g = st.step(Observation(t=t, ego=_ego(), objects=car(t)))
+    ids, feats, mask, _ = g
+    from stgat_hrl_ros.core.perception.features import FEAT
+    car_row = list(ids).index(1)
+    assert mask[-1, car_row] and feats[-1, car_row, FEAT["x"]] == pytest.approx(12.0 + 8.0 * 0.7)
+    # the frame before it too (the history holds compensated positions), and the speed unchanged
+    assert feats[-2, car_row, FEAT["x"]] == pytest.approx(12.0 + 8.0 * 0.6)
+    assert feats[-1, car_row, FEAT["vx"]] == pytest.approx(8.0)
+    # with the memory on, the same: compensated first, then kept
+    from stgat_hrl_ros.core.perception.sensor import TrackMemory
+    m = TrackMemory(2.0)
+    assert m.update(0.7, car(0.4), stamp=0.4)[0, OBJ["x"]] == pytest.approx(12.0 + 8.0 * 0.7)
+    assert np.array_equal(TrackMemory(0.0).update(0.7, car(0.7), stamp=0.7), car(0.7))   # fresh: untouched
+
+
 def test_an_occluded_vehicle_is_not_detected():
     rig = SensorRig("front")
     st = SensingStress(occlusion=True)

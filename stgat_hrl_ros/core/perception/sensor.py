@@ -21,6 +21,7 @@ its last seen speed and turn rate (`coast_objects`). Only the ego's own past det
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -140,7 +141,11 @@ def make_sensor(kind: str = "front", fov_deg: float = FRONT_FOV_DEG, range_m: fl
 class TrackMemory:
     """Coasts lost tracks: update(t, detected) returns the detected rows plus, for every vehicle
     seen within the last memory_s [s] but not now, its last detection advanced to t at constant
-    speed and yaw rate. memory_s = 0 returns the detections unchanged."""
+    speed and yaw rate. memory_s = 0 returns the detections unchanged.
+
+    update(t, detected, stamp): detections made at `stamp` < t (a delayed detector,
+    stress.Detector.stamp) are first advanced to t the same way (latency compensation; their
+    accelerations kept), with or without memory."""
 
     def __init__(self, memory_s: float = TRACK_MEMORY_S):
         if not (np.isfinite(memory_s) and memory_s >= 0.0):
@@ -151,7 +156,9 @@ class TrackMemory:
     def reset(self) -> None:
         self._tracks.clear()
 
-    def update(self, t: float, detected: np.ndarray) -> np.ndarray:
+    def update(self, t: float, detected: np.ndarray, stamp: Optional[float] = None) -> np.ndarray:
+        if stamp is not None and t - stamp > 1e-9 and len(detected):
+            detected = coast_objects(detected, np.full(len(detected), t - stamp), keep_accel=True)
         if self.memory_s <= 0.0:
             return detected
         det = np.asarray(detected, dtype=np.float64).reshape(-1, len(OBJ_FIELDS))
@@ -169,9 +176,9 @@ class TrackMemory:
         return np.concatenate([det, coast_objects(np.stack([row for _, row in lost]), age)], axis=0)
 
 
-def coast_objects(rows: np.ndarray, age: np.ndarray) -> np.ndarray:
+def coast_objects(rows: np.ndarray, age: np.ndarray, keep_accel: bool = False) -> np.ndarray:
     """OBJ_FIELDS rows advanced by age [s] (per row) at constant speed and yaw rate, accelerations
-    zeroed: where a lost track is now if it kept its motion."""
+    zeroed (keep_accel: left as measured): where a lost track is now if it kept its motion."""
     out = np.array(rows, dtype=np.float64, copy=True)
     age = np.asarray(age, dtype=np.float64)
     w = out[:, OBJ["yaw_rate"]]
@@ -181,6 +188,7 @@ def coast_objects(rows: np.ndarray, age: np.ndarray) -> np.ndarray:
     out[:, OBJ["y"]] += dy
     out[:, OBJ["yaw"]] = (out[:, OBJ["yaw"]] + w * age + np.pi) % (2.0 * np.pi) - np.pi
     out[:, OBJ["vx"]], out[:, OBJ["vy"]] = v * np.cos(th), v * np.sin(th)
-    out[:, OBJ["ax"]] = 0.0
-    out[:, OBJ["ay"]] = 0.0
+    if not keep_accel:
+        out[:, OBJ["ax"]] = 0.0
+        out[:, OBJ["ay"]] = 0.0
     return out

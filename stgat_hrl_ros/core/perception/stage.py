@@ -36,6 +36,7 @@ class PerceptionStage:
         self.detector.reset(seed)
 
     def step(self, obs: Observation) -> Graph:
-        objs = self.memory.update(obs.t, self.detector.detect(obs.ego, obs.objects))
+        det = self.detector.detect(obs.ego, obs.objects, obs.t)
+        objs = self.memory.update(obs.t, det, self.detector.stamp)
         self.history.push(obs.t, obs.ego, objs)
         return self.history.graph()

@@ -17,7 +17,10 @@ Applied in this order, per frame:
   differenced from two positions 1 s apart: sigma = 1 m -> 1.4 m/s), clamped >= 0, the velocity
   turned with the heading error. Accelerations, yaw rate and size are left as they are.
 - `latency=k` (whole frames >= 0): the detections a driver gets at frame t are those made at
-  frame t - k (none in an episode's first k frames); the ego's own state is not delayed.
+  frame t - k (none in an episode's first k frames); the ego's own state is not delayed. They
+  carry their capture time (`Detector.stamp`), as a real detector's header stamp does, and the
+  track memory advances them to the frame's time (sensor.TrackMemory.update: latency
+  compensation), so what the delay costs is what that extrapolation misses.
 
 Determinism: misses and noise draw from their own generators, seeded from (SENSING_STREAM, the
 episode seed) by `Detector.reset(seed)`; the simulator's and the traffic stresses' streams are
@@ -92,9 +95,13 @@ class Detector:
         self._rng_miss = np.random.default_rng(np.random.SeedSequence(entropy + [0]))
         self._rng_noise = np.random.default_rng(np.random.SeedSequence(entropy + [1]))
         self._queue: deque = deque()
+        self.stamp: Optional[float] = None
 
-    def detect(self, ego: np.ndarray, objects: np.ndarray) -> np.ndarray:
+    def detect(self, ego: np.ndarray, objects: np.ndarray, t: Optional[float] = None) -> np.ndarray:
+        """The detections returned at the frame of time t [s]; `self.stamp` is then when they were
+        made (t itself unless `latency` delays them; None where t is not given)."""
         st = self.stress
+        self.stamp = t
         if st is None:
             return self.rig.filter(ego, objects)
         obj = np.asarray(objects, dtype=np.float64)
@@ -110,10 +117,10 @@ class Detector:
         if st.noise > 0.0:
             det = add_noise(det, st.noise, self._rng_noise)
         if st.latency > 0:
-            self._queue.append(det)
+            self._queue.append((t, det))
             if len(self._queue) <= st.latency:
                 return np.zeros((0, len(OBJ_FIELDS)))
-            return self._queue.popleft()
+            self.stamp, det = self._queue.popleft()
         return det
 
 
