@@ -52,6 +52,8 @@ from .node import FAULT_RESTART_EXIT, STANDBY_ENV, STANDBY_GO
 from .policy_params import policy_params
 from .transport import EXECUTORS
 
+RECORDER = "recorder"    # the bag recorder's key among a launcher's processes (its node: bag.RECORDER_NODE)
+
 
 def graph_env(base: Optional[Dict[str, str]] = None) -> Dict[str, str]:
     env = dict(os.environ if base is None else base)
@@ -379,9 +381,15 @@ class GraphLauncher:
         starts fresh (from the warm standbys where there are some). Counted as restarts."""
         stop_processes([self.procs[n] for n in self.units], self.stop_timeout)
         for n in self.units:
-            self.restarts[n] += 1
-            self.restart_log.append((n, time.time()))
+            self._count_restart(n)
             self._restart(n, override)
+
+    def _count_restart(self, node: str) -> int:
+        """One restart of `node` counted (per node, and with its wall time for the per-episode
+        counts of the record); returns how many it has had."""
+        self.restarts[node] += 1
+        self.restart_log.append((node, time.time()))
+        return self.restarts[node]
 
     def run(self) -> int:
         """Start everything, supervise until the bridge exits; returns the exit status."""
@@ -392,7 +400,7 @@ class GraphLauncher:
         rc = 1
         try:
             if self.record_dir:   # first: the bridge waits for it (require_nodes), it stops last
-                self.procs["recorder"] = subprocess.Popen(recorder_command(self.record_dir, self.namespace), env=self.env,
+                self.procs[RECORDER] = subprocess.Popen(recorder_command(self.record_dir, self.namespace), env=self.env,
                                                           start_new_session=True)
             for spec in self.table():   # the stage nodes (or their container), then the bridge
                 self._start(spec.name, override)
@@ -405,10 +413,9 @@ class GraphLauncher:
                 time.sleep(0.2)
                 b = self.procs[BRIDGE_NODE].poll()
                 if b == FAULT_RESTART_EXIT and self.restarts[BRIDGE_NODE] < self.max_restarts:
-                    self.restarts[BRIDGE_NODE] += 1
-                    self.say(f"{BRIDGE_NODE} ended an episode as fault; restart {self.restarts[BRIDGE_NODE]}/"
+                    k = self._count_restart(BRIDGE_NODE)
+                    self.say(f"{BRIDGE_NODE} ended an episode as fault; restart {k}/"
                              f"{self.max_restarts}: a fresh bridge resumes the run")
-                    self.restart_log.append((BRIDGE_NODE, time.time()))
                     self._replace_stage_units(override)
                     self._start(BRIDGE_NODE, self._override_file(resume=True))
                     self.say(f"restarted {BRIDGE_NODE} (pid {self.procs[BRIDGE_NODE].pid})")
@@ -429,13 +436,12 @@ class GraphLauncher:
                         self.say(f"{n} refused its parameters (exit 2): failure")
                         failed = True
                         break
-                    self.restarts[n] += 1
-                    if self.restarts[n] > self.max_restarts:
+                    k = self._count_restart(n)
+                    if k > self.max_restarts:
                         self.say(f"{n} died (exit {c}) more than {self.max_restarts} times: failure")
                         failed = True
                         break
-                    self.say(f"{n} died (exit {c}); restart {self.restarts[n]}/{self.max_restarts}")
-                    self.restart_log.append((n, time.time()))
+                    self.say(f"{n} died (exit {c}); restart {k}/{self.max_restarts}")
                     self._restart(n, override)
                 if failed:
                     rc = 1
@@ -473,14 +479,20 @@ class GraphLauncher:
         atomic_write_json(self.json_path, rec)
 
     def shutdown(self) -> None:
-        for n in reversed(list(self.procs)):  # bridge first: it stops producing frames
-            stop_process(self.procs[n], self.stop_timeout)
+        """The bridge first (it stops producing frames), then the stage nodes and the standbys
+        together (one stop timeout for all of them, not one each), the bag recorder last (it takes
+        what they publish to the end)."""
+        if BRIDGE_NODE in self.procs:
+            stop_process(self.procs[BRIDGE_NODE], self.stop_timeout)
         for sb in self.standbys.values():     # never joined: stdin closed, they exit 0
             try:
                 sb.stdin.close()
             except OSError:
                 pass
-            stop_process(sb, self.stop_timeout)
+        stop_processes([p for n, p in self.procs.items() if n not in (BRIDGE_NODE, RECORDER)]
+                       + list(self.standbys.values()), self.stop_timeout)
+        if RECORDER in self.procs:
+            stop_process(self.procs[RECORDER], self.stop_timeout)
         self.standbys.clear()
         for f in self._logs:
             f.close()

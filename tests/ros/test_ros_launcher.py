@@ -286,3 +286,31 @@ def test_sigterm_to_a_tool_stops_the_process_groups_it_started(tmp_path, sig):
     else:
         os.killpg(child, signal.SIGKILL)
         raise AssertionError("the tool's child outlived the SIGTERM")
+
+
+def test_shutdown_stops_the_bridge_first_the_stage_nodes_together_and_the_recorder_last(monkeypatch):
+    """One stop timeout for all stage nodes and standbys, not one each; the bridge stops producing
+    frames before them, the bag recorder takes what they publish until they are gone."""
+    from stgat_hrl_ros.config import BRIDGE_NODE, STAGE_NODES
+    from stgat_hrl_ros.ros import launcher
+
+    class _Standby:
+        class stdin:                       # noqa: N801 -- stands in for a pipe
+            closed = False
+
+            @classmethod
+            def close(cls):
+                cls.closed = True
+
+    calls = []
+    monkeypatch.setattr(launcher, "stop_process", lambda p, timeout=5.0: calls.append([p]))
+    monkeypatch.setattr(launcher, "stop_processes", lambda ps, timeout=5.0: calls.append(list(ps)))
+    lau = launcher.GraphLauncher("roundabout", 1, 0, None, verbose=False, warm_standby=True)
+    lau.procs = {launcher.RECORDER: "recorder", **{n: n for n in STAGE_NODES}, BRIDGE_NODE: "bridge"}
+    sb = _Standby()
+    lau.standbys = {STAGE_NODES[0]: sb}
+    lau.shutdown()
+    assert calls[0] == ["bridge"]
+    assert len(calls) == 3 and set(calls[1]) == set(STAGE_NODES) | {sb}
+    assert calls[2] == ["recorder"]
+    assert sb.stdin.closed and lau.standbys == {}
