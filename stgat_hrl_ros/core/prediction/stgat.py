@@ -18,7 +18,7 @@ Pipeline (one forward pass for every node of every frame in the batch, no Python
      present at that frame (observed nodes attend to observed nodes, an unobserved node only to
      itself), with a learned per-head distance bias. An unobserved node is never a key and its
      inputs are zeroed before anything else, so it has no influence on any other node
-     (tests/core/test_stgat.py).
+     (tests/core/prediction/test_stgat.py).
   3. f_enc (eq. 3): GRU over the T_h frames per node -> c_t.
   4. f_dec (eq. 4): GRU decoder run from h0 = c_t over T_f / dec_chunk steps, each step emitting
      `dec_chunk` (dx, dy, dyaw) increments in the node's reference frame; the cumulative sum is a
@@ -344,7 +344,7 @@ class FastSTGAT:
       * GRU: input projections for all T_h frames in two matmuls (r|z and n gates), the r|z
         hidden bias folded in; each step is addmm, sigmoid, addmm, addcmul, tanh, lerp;
       * decoder inputs are learned constants, so their gate projections are precomputed.
-    Agrees with STGAT.forward to float32 rounding (tests/core/test_stgat.py)."""
+    Agrees with STGAT.forward to float32 rounding (tests/core/prediction/test_stgat.py)."""
 
     def __init__(self, model: STGAT):
         with torch.no_grad():

@@ -16,7 +16,7 @@ from stgat_hrl_ros.core.rl.rewards import (
     path_reward,
 )
 
-PARAMS = Path(__file__).resolve().parents[2] / "params" / "rewards.yaml"
+PARAMS = Path(__file__).resolve().parents[3] / "params" / "rewards.yaml"
 
 
 def test_term_names_match_the_paper_and_total_is_the_sum():
