@@ -24,10 +24,8 @@ after the fault and the gap to the last valid command. Per fault: sim / wall tim
 speed at the fault and its peak while the fault lasts -- until the bridge handed control back
 (without a take-over: until the controller's inputs can be fresh again after the fault ended; a
 frozen bridge froze the world too: the frame in flight), at most `PEAK_WINDOW_S` -- restarts and
-take-overs. The fault's moment is the bench's (the newest ego frame it had when it struck) unless
-the bridge's record says the commands stopped later -- the bench lags the simulator when many graphs
-share the CPU -- then it is the last valid command's sim time, and the speed at the fault the ego's
-then (`align_to_vehicle`; the bench's stamp stays in the row as `bench_t`). A fault whose episode ended (its outcome reached) before braking was due is counted
+take-overs. The fault is stamped with the newest ego frame after the observer has taken every
+message waiting in its queue (`Observer.drain`; how many, per fault: `drained`). A fault whose episode ended (its outcome reached) before braking was due is counted
 apart. Since the bridge re-anchors its real-time clock after a stall, a frozen bridge resumes at
 its pace instead of bursting the missed frames. Per episode: its
 outcome against the same seed driven in-process without faults (which the synchronous graph
@@ -98,6 +96,7 @@ class Observer:
 
         self.node = node
         self.states: List[tuple] = []
+        self.received = 0           # messages taken, ego frames and diagnostics
         self.episode = -1
         self.diag: Dict[str, Tuple[float, Dict[str, str]]] = {}
         ss = codec.schema("/sim/ego/state")
@@ -106,8 +105,26 @@ class Observer:
                      node.create_subscription(ds.msg_class(), ds.topic, self._on_diag, ds.qos_profile())]
         self._decode = codec.decode_ego_state
 
+    def drain(self, max_s: float = 1.0) -> int:
+        """Take every message already waiting (at most `max_s` of wall time); returns how many. The
+        bench stamps a fault with the newest ego frame it has taken: when its process gets little of
+        the CPU that six graphs share, frames wait in its queue and that stamp lags the simulator
+        (a fault stamped at standstill in a car already driving off), so it drains them first."""
+        import rclpy
+
+        taken, end = 0, time.monotonic() + max_s
+        while time.monotonic() < end:
+            before = self.received
+            rclpy.spin_once(self.node, timeout_sec=0.0)
+            if self.received == before:
+                break
+            taken += self.received - before
+        return taken
+
     def _on_state(self, m) -> None:
         from ..core.types import EGO
+
+        self.received += 1
 
         s = self._decode(m)
         t = float(s.t)
@@ -116,6 +133,7 @@ class Observer:
         self.states.append((time.time(), t, float(s.ego[EGO["speed"]]), self.episode))
 
     def _on_diag(self, m) -> None:
+        self.received += 1
         now = time.time()
         for st in m.status:
             self.diag[st.name] = (now, {kv.key: kv.value for kv in st.values})
@@ -248,8 +266,13 @@ def run_shard(node, scenario: str, policy: str, seed_start: int, n_faults: int, 
                 pid = node_pids(lines).get(name)
                 if pid is None:
                     continue
+                drained = obs.drain()            # the newest frame, not one from the queue
+                wall, t, speed, e2 = obs.states[-1]
+                if e2 != e:
+                    continue                     # the episode ended meanwhile: the next one's moments
                 f = {"k": k, "node": name, "kind": kind, "episode": e, "seed": seed_start + e, "pid": pid,
-                     "planned_t": next_t, "wall": time.time(), "t": t, "speed": speed, "index": len(obs.states)}
+                     "planned_t": next_t, "wall": time.time(), "t": t, "speed": speed, "index": len(obs.states),
+                     "drained": drained}
                 k += 1
                 if kind == "kill":
                     os.kill(pid, signal.SIGKILL)
@@ -276,16 +299,13 @@ def run_shard(node, scenario: str, policy: str, seed_start: int, n_faults: int, 
     g_eps = g.get("episodes", [])
     rows = []
     for f in faults:
-        r = {key: f[key] for key in ("k", "node", "kind", "episode", "seed", "planned_t") if key in f}
+        r = {key: f[key] for key in ("k", "node", "kind", "episode", "seed", "planned_t", "drained") if key in f}
         r.update({key: f[key] for key in ("freeze_s", "recover_wall_s", "recovery_timeout",
                                           "episode_ended_before_recovery") if key in f})
-        ge = g_eps[f["episode"]] if f["episode"] < len(g_eps) else {}
-        ev = own_takeovers(ge.get("takeover_events", []), f)
-        align_to_vehicle(f, ev, obs.states)
-        if "bench_t" in f:
-            r["bench_t"] = round(f["bench_t"], 3)      # the bench's own stamp, before the bridge's record
         if f.get("recovered_t") is not None:
             r["recovered_after_sim_s"] = round(f["recovered_t"] - f["t"], 3)
+        ge = g_eps[f["episode"]] if f["episode"] < len(g_eps) else {}
+        ev = own_takeovers(ge.get("takeover_events", []), f)
         # the fault's response (the window of its peak speed) lasts until the bridge hands control
         # back; without a take-over, until the controller's inputs can be fresh again after the
         # fault ended; a frozen bridge froze the world with it
@@ -330,34 +350,6 @@ def own_takeovers(events: Sequence[Dict], fault: Dict) -> List[Dict]:
     the episode comes only after that; a fault whose episode ended first owns the rest of it)."""
     end = fault.get("recovered_t")
     return [x for x in events if x["t"] >= fault["t"] - 1e-6 and (end is None or x["t"] <= end + 1e-6)]
-
-
-def align_to_vehicle(fault: Dict, takeovers: Sequence[Dict], states: List[tuple]) -> Dict:
-    """The fault's moment as the vehicle saw it. The bench stamps a fault with the newest ego state
-    it has received, which lags the simulator when many graphs share the CPU; the bridge's own
-    take-over record says when the commands stopped (`last_valid_t`, sim time). Where that is later
-    than the bench's stamp, the fault is re-stamped there, its speed the ego's at that sim time (the
-    ego frames carry sim stamps, so the lag does not enter): driving before the last valid command
-    is the stack's, not the fault's response. Returns the fault, changed in place (`bench_t` keeps
-    the bench's stamp) or as it was."""
-    if fault["node"] == BRIDGE_NODE or not takeovers or takeovers[0].get("last_valid_t") is None:
-        return fault
-    t_v = float(takeovers[0]["last_valid_t"])
-    if t_v <= fault["t"] + 1e-9:
-        return fault
-    j0 = max(fault["index"] - 1, 0)
-    if j0 >= len(states):
-        return fault
-    episode, idx = states[j0][3], None   # the observer's episode count, as _measure reads it
-    for j in range(j0, len(states)):
-        if states[j][3] != episode or states[j][1] > t_v + 1e-9:
-            break
-        idx = j
-    if idx is None:
-        return fault
-    fault["bench_t"] = fault["t"]
-    fault["t"], fault["speed"], fault["index"] = states[idx][1], states[idx][2], idx + 1
-    return fault
 
 
 def bridge_kill(node, scenario: str, policy: str, seed: int, t_kill: float, time_limit_s: float, rtf: float) -> Dict:

@@ -26,7 +26,7 @@ def test_fault_moments_are_seeded_first_then_gaps():
 
 class _Obs(faults.Observer):
     def __init__(self):           # no ROS: only the bookkeeping
-        self.states, self.episode, self.diag = [], -1, {}
+        self.node, self.states, self.received, self.episode, self.diag = None, [], 0, -1, {}
 
 
 def test_recovered_needs_a_fresh_report_from_every_node_with_all_watchdogs_ok():
@@ -167,28 +167,31 @@ def test_control_refuses_another_record_and_seeds_it_cannot_replay():
         faults.control_faults(rec, log=lambda s: None)
 
 
-def test_a_fault_the_bench_stamped_late_is_measured_from_the_last_valid_command():
-    """The case the roundabout campaign recorded: the bench saw the ego at rest, the bridge's record
-    says the commands stopped 0.9 s later, by when the stack had driven off. Measured from the
-    bench's stamp the stack's own start reads as a 2 m/s rise; from the vehicle's, it does not."""
-    from stgat_hrl_ros.ros.faults import align_to_vehicle
+def test_the_observer_takes_every_waiting_frame_before_a_fault_is_stamped(monkeypatch):
+    """Frames queued behind a busy bench are all taken by drain(), so the stamp is the newest frame
+    (the roundabout campaign stamped a planner freeze at standstill in a car already driving off)."""
+    import rclpy
+    from types import SimpleNamespace
 
-    # at rest until 0.5 s, the stack pulls away at 2 m/s^2 until the commands stop at 1.4 s; the
-    # bridge's take-over brakes from 1.6 s
-    sp = [0.0] * 6 + [round(0.2 * k, 3) for k in range(1, 10)] + [1.8, 1.8, 1.5, 1.0, 0.5, 0.0]
-    states = [(100.0 + 0.1 * i, round(0.1 * i, 3), v, 0) for i, v in enumerate(sp)]
-    late = {"node": "planner_node", "wall": 100.5, "t": 0.5, "speed": 0.0, "index": 6}
-    assert _measure(states, dict(late), 0.1)["peak_speed_after"] - 0.0 > 1.0     # what the bench had said
-    ev = [{"t": 1.6, "last_valid_t": 1.4, "brake": 1.0}]
-    f = align_to_vehicle(dict(late), ev, states)
-    assert f["bench_t"] == 0.5 and f["t"] == 1.4 and f["speed"] == 1.8 and states[f["index"] - 1][1] == 1.4
-    m = _measure(states, f, 0.1)
-    assert m["speed_at_fault"] == 1.8 and m["peak_speed_after"] == 1.8 and m["brake_sim_s"] == 0.2
-    # stamped on time (the commands stopped before the bench's stamp), a bridge fault, no take-over
-    # record: the bench's stamp stands
-    for fault, evs in ((dict(late, t=1.5, index=16), ev), (dict(late, node="sim_bridge_node"), ev), (dict(late), [])):
-        assert "bench_t" not in align_to_vehicle(fault, evs, states)
-    # the take-over record is never followed into the next episode
-    other = states[:8] + [(101.0, 0.0, 0.0, 1), (101.1, 0.1, 3.0, 1)]
-    f2 = align_to_vehicle(dict(late), ev, other)
-    assert f2["t"] == 0.7 and f2["index"] == 8
+    import numpy as np
+
+    from stgat_hrl_ros.core.types import EGO
+
+    o = _Obs()
+    o._decode = lambda m: m
+    queue = []
+    for i in range(12):                       # 1.2 s of frames waiting, the car pulling away
+        ego = np.zeros(len(EGO))
+        ego[EGO["speed"]] = 0.2 * i
+        queue.append(SimpleNamespace(t=round(0.1 * i, 3), ego=ego))
+
+    def spin_once(node, timeout_sec=None):    # one waiting callback per call, as rclpy's executor
+        if queue:
+            o._on_state(queue.pop(0))
+
+    monkeypatch.setattr(rclpy, "spin_once", spin_once)
+    spin_once(None)
+    assert o.states[-1][1] == 0.0             # what the bench would have stamped
+    assert o.drain() == 11 and not queue
+    assert o.states[-1][1] == 1.1 and abs(o.states[-1][2] - 2.2) < 1e-9
+    assert o.drain() == 0                     # nothing waiting: returns at once
