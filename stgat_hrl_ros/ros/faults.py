@@ -25,11 +25,12 @@ speed at the fault and its peak while the fault lasts -- until the bridge handed
 (without a take-over: until the controller's inputs can be fresh again after the fault ended; a
 frozen bridge froze the world too: the frame in flight), at most `PEAK_WINDOW_S` -- restarts and
 take-overs. The fault is stamped with the newest ego frame after the observer has taken every
-message waiting in its queue (`Observer.drain`; how many, per fault: `drained`). A fault whose episode ended (its outcome reached) before braking was due is counted
-apart. Since the bridge re-anchors its real-time clock after a stall, a frozen bridge resumes at
-its pace instead of bursting the missed frames. Per episode: its
-outcome against the same seed driven in-process without faults (which the synchronous graph
-reproduces seed for seed), and for a collision the sim time since the last fault's recovery.
+message waiting in its queue (`Observer.drain`; how many, per fault: `drained`). A fault whose
+episode ended (its outcome reached) before braking was due is counted apart. Since the bridge
+re-anchors its real-time clock after a stall, a frozen bridge resumes at its pace instead of
+bursting the missed frames. Per episode: its outcome against the same seed driven in-process
+without faults (which the synchronous graph reproduces seed for seed), and for a collision the
+sim time since the last fault's recovery.
 
 The real-time graph is not deterministic (its frames wait on the scheduler), so an outcome that
 differs from the in-process run is not by itself the fault's. `control_faults` (`stgat-hrl bench
@@ -125,7 +126,6 @@ class Observer:
         from ..core.types import EGO
 
         self.received += 1
-
         s = self._decode(m)
         t = float(s.t)
         if not self.states or t < self.states[-1][1] - 1e-6:
