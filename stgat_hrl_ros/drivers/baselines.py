@@ -14,6 +14,7 @@ import numpy as np
 
 from ..core.control.tracker import SpeedController, SpeedParams, StanleyParams, make_command, stanley_steer
 from ..core.frenet import FrenetFrame
+from ..core.perception.stage import detect_and_track
 from ..core.perception.sensor import TRACK_MEMORY_S, SensorRig, TrackMemory
 from ..core.perception.stress import Detector, SensingStress
 from ..core.prediction.kinematic import ctrv_offset
@@ -121,8 +122,7 @@ class IDMDriver:
 
     def _perceive(self, obs: Observation):
         ego = obs.ego
-        det = self.detector.detect(ego, obs.objects, obs.t)
-        objs = self.memory.update(obs.t, det, self.detector.stamp)
+        objs = detect_and_track(self.detector, self.memory, obs)
         s_ego, _ = self.frame.to_frenet(ego[[EGO["x"], EGO["y"]]], s_hint=self.s)
         self.s = float(s_ego)
         if len(objs):

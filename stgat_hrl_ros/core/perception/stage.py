@@ -12,6 +12,14 @@ from .stress import Detector, SensingStress
 
 
 # ---------------------------------------------------------------------------------- perception
+def detect_and_track(detector: Detector, memory: TrackMemory, obs: Observation) -> np.ndarray:
+    """The frame's objects as every driver perceives them: the rig's detections under the sensing
+    stresses, advanced from their capture time to the frame's (latency compensation), with the
+    lost tracks coasted (OBJ_FIELDS rows)."""
+    det = detector.detect(obs.ego, obs.objects, obs.t)
+    return memory.update(obs.t, det, detector.stamp)
+
+
 class PerceptionStage:
     """Objects + ego odometry -> the spatial-temporal graph G_{t-T_h:t} (eq. 1), sensor-filtered.
 
@@ -36,7 +44,5 @@ class PerceptionStage:
         self.detector.reset(seed)
 
     def step(self, obs: Observation) -> Graph:
-        det = self.detector.detect(obs.ego, obs.objects, obs.t)
-        objs = self.memory.update(obs.t, det, self.detector.stamp)
-        self.history.push(obs.t, obs.ego, objs)
+        self.history.push(obs.t, obs.ego, detect_and_track(self.detector, self.memory, obs))
         return self.history.graph()
