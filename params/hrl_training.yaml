@@ -160,16 +160,16 @@ configs:
     eval_every: 50000
     eval_episodes: 10
   controller_v2_bc0_dens:      # controller_v2_bc0 over a range of densities: 16-40 background vehicles, drawn
-    vehicles: [16, 40]         # per training episode from its seed (the learned stack trained at 28 alone lost
-    demo_steps: 8000           # 4 points to classical at 16 and 5 at 40 in the roundabout)
+    vehicles: [16, 40]         # per training episode from its seed (trained at 28 alone, gat-hrl is 4.0 / 5.3
+    demo_steps: 8000           # points behind classical at 40 vehicles, roundabout / five-way)
     bc_updates: 4000
     critic_warmup_updates: 1000
     bc_weight: 1.0
     bc_weight_final: 0.0
     eval_every: 6000
     eval_episodes: 6
-  planner_v3_dens:             # planner_v3 over the same range of densities, against controller_v2_bc0_dens
-    vehicles: [16, 40]
+  planner_v3_dens:             # planner_v3 over the same range of densities (trained against the shipped controller,
+    vehicles: [16, 40]         # so that the two density recipes are validated one stage at a time)
     demo_steps: 1500
     bc_updates: 3000
     critic_warmup_updates: 1000
