@@ -176,11 +176,12 @@ class PlannerEnv(gym.Env):
                  controller_policy=None, controller_context: str = "none",
                  period: int = 5, stgat_weights=None, seed: int = 0, terminal: Optional[Dict[str, float]] = None,
                  lat_acc_max: float = 4.0, path_reward_overrides: Optional[Dict[str, float]] = None,
-                 state_fields: Sequence[str] = PLANNER_FIELDS):
+                 state_fields: Sequence[str] = PLANNER_FIELDS, time_cost: float = 0.0):
         self.world = _World(scenarios, prediction, sensor, vehicles, time_limit_s, stgat_weights)
         self.context, self.controller_context, self.period = context, controller_context, period
         self.terminal_w = terminal or {"success": 10.0, "collision": 20.0, "timeout": 5.0}
         self.lat_acc_max = float(lat_acc_max)
+        self.time_cost = float(time_cost)     # [1/s] reward_terms.planner_reward's r_time
         self.path_w = R.path_weights(path_reward_overrides)
         self.controller_policy = controller_policy
         self.world.stages.planner_context, self.world.stages.controller_context = context, controller_context
@@ -259,7 +260,8 @@ class PlannerEnv(gym.Env):
             plan_collides=risk0.conflict, plan_infeasible=R.plan_lateral_accel(plan0) > self.lat_acc_max,
             route_deviation=abs(float(plan0.d[-1])) if plan0.d is not None else 0.0,
             time_since_lane_change=self._t_since_change if not lane_changed else self._t_prev_change,
-            tracking_error=sum_D / max(n, 1), path_w=self.path_w)
+            tracking_error=sum_D / max(n, 1), path_w=self.path_w, elapsed_s=n * w.env.dt,
+            time_cost=self.time_cost)
         if lane_changed:
             self._t_prev_change = 0.0
         self._state = state

@@ -203,7 +203,7 @@ def make_stage_env(stage: str, cfg: Dict, scenarios, controller_weights=None):
         return PlannerEnv(context=cfg["context"], prediction=cfg["prediction"], terminal=cfg["planner_terminal"],
                           lat_acc_max=cfg["lat_acc_max"], path_reward_overrides=cfg.get("path_reward_overrides"),
                           controller_policy=policy, controller_context=cctx, state_fields=state_fields(stage, cfg),
-                          **common)
+                          time_cost=cfg.get("planner_time_cost", 0.0), **common)
     if stage == "flat":
         return FlatEnv(**common)
     raise ValueError(f"stage must be one of {STAGES}, got {stage!r}")

@@ -4,7 +4,9 @@ The terms themselves (one named function each) and their weights (params/rewards
 core/rl/rewards.py; this module only decides how the env fills `ControlRewardInputs` /
 `PathRewardInputs`, and adds the planner's episode-terminal term (documented addition: R_path
 has no term for reaching the goal or crashing; the weights are in params/hrl_training.yaml
-`rewards.planner_terminal`).
+`rewards.planner_terminal`), and the planner's time cost (documented addition: r_lane1 pays per
+metre travelled whatever the speed, so without it nothing but the discount prefers a quicker
+route; `planner_time_cost` in params/hrl_training.yaml, 0 = eq. 11 as written).
 
 Interpretations (stgat_hrl_ros/training/README.md):
   controller  reached_plan_end: the frame that ends a held plan (every `period` frames) with
@@ -72,8 +74,12 @@ def path_weights(overrides: Optional[Dict[str, float]] = None) -> CR.PathRewardW
 def planner_reward(terminal_w: Dict[str, float], *, outcome: Optional[str], lane_changed: bool, kept_lane: bool,
                    speed: float, heading_error: float, speed_gain: float, plan_collides: bool,
                    plan_infeasible: bool, route_deviation: float, time_since_lane_change: float,
-                   tracking_error: float, path_w: Optional[CR.PathRewardWeights] = None
-                   ) -> Tuple[float, Dict[str, float]]:
+                   tracking_error: float, path_w: Optional[CR.PathRewardWeights] = None,
+                   elapsed_s: float = 0.0, time_cost: float = 0.0) -> Tuple[float, Dict[str, float]]:
+    """R_path (eq. 11) of one decision, plus the episode-terminal term and -time_cost [1/s] x
+    elapsed_s [s of sim time the decision lasted]; returns (total, the terms by name)."""
+    if time_cost < 0.0:
+        raise ValueError(f"planner_time_cost must be >= 0 (a cost per second), got {time_cost}")
     x = CR.PathRewardInputs(lane_changed=bool(lane_changed), kept_lane=bool(kept_lane), speed=float(speed),
                             heading_error=float(heading_error), speed_gain=float(speed_gain),
                             plan_collides=bool(plan_collides), plan_infeasible=bool(plan_infeasible),
@@ -90,7 +96,8 @@ def planner_reward(terminal_w: Dict[str, float], *, outcome: Optional[str], lane
     elif outcome == "timeout":
         r_t = -terminal_w["timeout"]
     terms["r_terminal"] = r_t
-    return float(total + r_t), terms
+    terms["r_time"] = r_time = -float(time_cost) * float(elapsed_s)
+    return float(total + r_t + r_time), terms
 
 
 def body_lateral_velocity(ego) -> float:
