@@ -1,8 +1,9 @@
-"""`stgat-hrl collisions` and `stgat-hrl outcomes-by-entry` (argparse and printing; the replay and
-the classification are evaluation/failures.py):
+"""`stgat-hrl collisions`, `stgat-hrl outcomes-by-entry` and `stgat-hrl time-budget` (argparse and
+printing; the replays and the classification are evaluation/failures.py and evaluation/time_budget.py):
 
     stgat-hrl collisions --record results/eval-fiveway-gat-hrl.json [--json out.json]
     stgat-hrl outcomes-by-entry --record results/eval-fiveway-gat-hrl.json [--record ...] [--json out.json]
+    stgat-hrl time-budget --record results/eval-roundabout-gat-hrl-120s.json [--episodes 60] [--json out.json]
 """
 from __future__ import annotations
 
@@ -54,6 +55,36 @@ def _run_by_entry(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_time_budget(args: argparse.Namespace) -> int:
+    from ..evaluation.time_budget import time_budget
+
+    rec = json.load(open(args.record))
+
+    def on_row(r):
+        if args.verbose:
+            print(f"{r['seed']}  {r['outcome']:9s} {r['sim_time_s']:6.1f} s  stopped {r['stopped_s']:5.1f} s  "
+                  f"crawl {r['crawl_s']:5.1f} s  moving {r['moving_speed'] or 0:4.1f} m/s  brake "
+                  f"{100 * r['braking_share']:4.1f} %  AEB {100 * r['aeb_share']:4.1f} %")
+
+    res = time_budget(rec, args.episodes, on_row)
+    m = res["summary"]
+
+    def f(x, fmt):
+        return "-" if x is None else fmt.format(x)
+
+    print(f"{rec['scenario']} {rec['policy']}: {m['succeeded']} of {m['replayed']} replays succeeded; t50 "
+          f"{f(m['t50_s'], '{:.1f} s')}, mean {f(m['sim_time_s'], '{:.1f} s')}: stopped {f(m['stopped_s'], '{:.1f} s')}, "
+          f"crawling (< 3 m/s) {f(m['crawl_s'], '{:.1f} s')}, {f(m['moving_speed'], '{:.2f} m/s')} when moving; "
+          f"braking on {f(m['braking_share'] and 100 * m['braking_share'], '{:.1f} %')} of frames, AEB on "
+          f"{f(m['aeb_share'] and 100 * m['aeb_share'], '{:.1f} %')}; the plan asks for "
+          f"{f(m['plan_end_speed'], '{:.2f} m/s')}")
+    if args.json:
+        from ..core.files import atomic_write_json
+
+        atomic_write_json(args.json, {"record": args.record, **res})
+    return 0
+
+
 def register(sub) -> None:
     p = sub.add_parser("collisions", help="replay and classify the collisions of an evaluation record",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -65,3 +96,10 @@ def register(sub) -> None:
     q.add_argument("--record", required=True, action="append", help="results/eval-*.json (repeatable, one scenario)")
     q.add_argument("--json", help="write the table here")
     q.set_defaults(func=_run_by_entry)
+    t = sub.add_parser("time-budget", help="replay the successes of an evaluation record: time stopped, crawling "
+                                           "and moving, braking and AEB shares, the plans' speed")
+    t.add_argument("--record", required=True, help="a results/eval-*.json written by stgat-hrl evaluate")
+    t.add_argument("--episodes", type=int, help="the first N successes (default: all)")
+    t.add_argument("--json", help="write the rows and the summary here")
+    t.add_argument("--verbose", action="store_true", help="one line per episode")
+    t.set_defaults(func=_run_time_budget)

@@ -1,0 +1,85 @@
+"""Where a policy's time goes (behind `stgat-hrl time-budget`): the successful episodes of an
+evaluation record driven again (runner.spec_from_record, as `stgat-hrl collisions` does) and each
+one's time split by the ego's speed:
+
+    stopped_s     speed < 0.3 m/s
+    crawl_s       0.3 <= speed < 3 m/s
+    moving_speed  mean speed [m/s] over the frames at >= 3 m/s
+
+with the share of frames that brake (command brake > 0), the share on which the AEB shield acted
+(drivers whose controller has one) and the mean speed the plan asks for at its end (plan.v[-1],
+every frame; the rule planner's is the route's curve-limited speed). t50 / the paper's measures
+stay with the record (evaluation.records); this says why a t50 is what it is.
+A replay on another CPU can end differently from the record (torch's floats differ): each row
+reports the outcome it drove, and only the replays that succeeded are summarised.
+"""
+from __future__ import annotations
+
+from typing import Callable, Dict, List, Optional
+
+import numpy as np
+
+STOPPED = 0.3   # [m/s]
+CRAWL = 3.0     # [m/s]
+
+
+def episode_budget(rec: Dict, seed: int) -> Dict:
+    """Episode `seed` of record `rec` driven again, its time split by speed (module docstring)."""
+    from ..core.types import CMD, EGO
+    from .runner import build_driver, build_env, spec_from_record
+
+    spec = spec_from_record(rec, seed)
+    env, drv = build_env(spec), build_driver(spec)
+    obs, info = env.reset(seed=seed)
+    drv.reset(info["route"], seed)
+    staged = hasattr(drv, "step")          # a core.pipeline.Pipeline: its Frame has the plan
+    controller = getattr(drv, "controller", None)
+    speeds, brakes, aeb, plan_v = [], [], [], []
+    while True:
+        if staged:
+            fr = drv.step(obs)
+            cmd = fr.command
+            plan_v.append(float(fr.plan.v[-1]))
+        else:
+            cmd = drv.act(obs)
+        speeds.append(float(obs.ego[EGO["speed"]]))
+        brakes.append(float(cmd[CMD["brake"]]) > 0.0)
+        aeb.append(bool(getattr(controller, "aeb_active", False)))
+        obs, _, terminated, truncated, info = env.step(cmd)
+        if terminated or truncated:
+            break
+    env.close()
+    v = np.asarray(speeds)
+    dt = float(env.dt)
+    moving = v >= CRAWL
+    return {"seed": int(seed), "outcome": info["outcome"], "sim_time_s": round(float(info["sim_time_s"]), 3),
+            "stopped_s": round(float((v < STOPPED).sum() * dt), 2),
+            "crawl_s": round(float(((v >= STOPPED) & (v < CRAWL)).sum() * dt), 2),
+            "moving_speed": round(float(v[moving].mean()), 3) if moving.any() else None,
+            "braking_share": round(float(np.mean(brakes)), 4), "aeb_share": round(float(np.mean(aeb)), 4),
+            "plan_end_speed": round(float(np.mean(plan_v)), 3) if plan_v else None}
+
+
+def summarise(rows: List[Dict]) -> Dict:
+    """Means over the replays that succeeded (None where none did or a driver has no plan)."""
+    ok = [r for r in rows if r["outcome"] == "success"]
+
+    def mean(key: str) -> Optional[float]:
+        xs = [r[key] for r in ok if r[key] is not None]
+        return round(float(np.mean(xs)), 3) if xs and len(xs) == len(ok) else None
+
+    return {"replayed": len(rows), "succeeded": len(ok),
+            "t50_s": round(float(np.median([r["sim_time_s"] for r in ok])), 2) if ok else None,
+            **{k: mean(k) for k in ("sim_time_s", "stopped_s", "crawl_s", "moving_speed", "braking_share",
+                                     "aeb_share", "plan_end_speed")}}
+
+
+def time_budget(rec: Dict, episodes: Optional[int] = None, on_row: Optional[Callable[[Dict], None]] = None) -> Dict:
+    """The first `episodes` successes of record `rec` (all if None) replayed; {rows, summary}."""
+    seeds = [d["seed"] for d in rec["episodes_detail"] if d["outcome"] == "success"]
+    rows = []
+    for seed in seeds[:episodes]:
+        rows.append(episode_budget(rec, seed))
+        if on_row is not None:
+            on_row(rows[-1])
+    return {"scenario": rec["scenario"], "policy": rec["policy"], "rows": rows, "summary": summarise(rows)}
