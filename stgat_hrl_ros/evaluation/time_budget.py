@@ -26,8 +26,10 @@ CRAWL = 3.0     # [m/s]
 def episode_budget(rec: Dict, seed: int) -> Dict:
     """Episode `seed` of record `rec` driven again, its time split by speed (module docstring)."""
     from ..core.types import CMD, EGO
+    from ..scaleout import one_thread
     from .runner import build_driver, build_env, spec_from_record
 
+    one_thread()       # as runner.run_episode: one torch thread per episode
     spec = spec_from_record(rec, seed)
     env, drv = build_env(spec), build_driver(spec)
     obs, info = env.reset(seed=seed)
