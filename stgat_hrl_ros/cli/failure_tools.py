@@ -72,7 +72,7 @@ def _run_time_budget(args: argparse.Namespace) -> int:
     def f(x, fmt):
         return "-" if x is None else fmt.format(x)
 
-    print(f"{rec['scenario']} {rec['policy']}: {m['succeeded']} of {m['replayed']} replays succeeded; t50 "
+    print(f"{rec['scenario']} {rec['policy']} ({rec.get('sensor', 'front')}): {m['succeeded']} of {m['replayed']} replays succeeded; t50 "
           f"{f(m['t50_s'], '{:.1f} s')}, mean {f(m['sim_time_s'], '{:.1f} s')}: stopped {f(m['stopped_s'], '{:.1f} s')}, "
           f"crawling (< 3 m/s) {f(m['crawl_s'], '{:.1f} s')}, {f(m['moving_speed'], '{:.2f} m/s')} when moving; "
           f"braking on {f(m['braking_share'] and 100 * m['braking_share'], '{:.1f} %')} of frames, AEB on "
