@@ -52,6 +52,8 @@ common:
     collision: 20.0
     timeout: 5.0
   lat_acc_max: 4.0             # [m/s^2] plan_infeasible threshold of r_lane3
+  planner_yield_range: 50.0    # [m] scale of the planner's yield-zone distance input (the feature is 1 beyond it);
+                               # recorded in the planner's weights, which load_sac_planner reads back
   planner_time_cost: 0.0       # [1/s] R_path addition: minus this per second of sim time a decision lasts (eq. 11's
                                # r_lane1 pays per metre whatever the speed: only the discount favours a quick route)
 configs:
@@ -185,6 +187,18 @@ configs:
   planner_v3_time:             # planner_v3 with a time cost: the shipped planner crawls at 2-4 m/s over the 50 m
     planner_time_cost: 0.2     # before a ring exit it must yield at (risk 0; the rule plans 6.7 m/s), t50 1.6x
     demo_steps: 1500           # classical's in the roundabout; 0.2 per second = 1.8 for the 9 s that crawl costs
+    bc_updates: 3000
+    critic_warmup_updates: 1000
+    update_every: 2
+    eval_every: 2000
+    eval_episodes: 6
+    bc_weight: 1.0
+    bc_weight_final: 0.5
+    planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
+    path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}
+  planner_v3_near:             # planner_v3 that sees a yield zone from 20 m instead of 50 m: enough to stop from
+    planner_yield_range: 20.0  # 10 m/s at the plans' 2.5 m/s^2, and the shipped planner's crawl toward the ring
+    demo_steps: 1500           # exit's zone (FINDINGS 27) spans the whole 50 m
     bc_updates: 3000
     critic_warmup_updates: 1000
     update_every: 2

@@ -25,7 +25,7 @@ from ..core.perception.stress import SensingStress
 from ..core.pipeline import Pipeline
 from ..core.planning.blocked import BlockedLanePass
 from ..core.planning.rule import PlannerStage
-from ..core.planning.sac_planner import MAPLESS_PLANNER_FIELDS, PLANNER_FIELDS, SACPlanner
+from ..core.planning.sac_planner import MAPLESS_PLANNER_FIELDS, PLANNER_FIELDS, SACPlanner, SACPlannerParams
 from ..core.prediction.context import CONTEXTS
 from ..core.prediction.stage import PredictionStage
 from ..core.risk import RiskStage, aeb_conflict_time
@@ -118,7 +118,9 @@ def load_sac_planner(scenario: str, context: str = "stgat", weights=None, period
     net = PolicyNet(weights or default_weights("planner", context, scenario),
                     expect={"stage": "planner", "context": context})
     fields = tuple(net.meta.get("state_fields") or PLANNER_FIELDS)   # files without the key: map-aware
-    planner = SACPlanner(net, context=context, scenario=scenario, period=period, fields=fields,
+    # the yield-zone distance scale it was trained with (files without the key: the default 50 m)
+    params = SACPlannerParams(yield_range=float(net.meta.get("yield_range", SACPlannerParams.yield_range)))
+    planner = SACPlanner(net, context=context, scenario=scenario, period=period, fields=fields, params=params,
                          latent_dim=_latent_dim(net, fields, context))
     if net.obs_dim != planner.obs_dim:
         raise HRLWeightsError(f"planner weights expect obs {net.obs_dim}, this planner builds {planner.obs_dim}")

@@ -37,7 +37,7 @@ from ..core.perception.stage import PerceptionStage
 from ..core.pipeline import Pipeline
 from ..core.planning.lanes import lane_speed_gain
 from ..core.planning.rule import PlannerStage
-from ..core.planning.sac_planner import PLANNER_ACT_DIM, PLANNER_FIELDS, SACPlanner
+from ..core.planning.sac_planner import PLANNER_ACT_DIM, PLANNER_FIELDS, SACPlanner, SACPlannerParams
 from ..core.prediction.stage import PredictionStage
 from ..core.risk import RiskStage
 from ..core.types import EGO
@@ -176,7 +176,8 @@ class PlannerEnv(gym.Env):
                  controller_policy=None, controller_context: str = "none",
                  period: int = 5, stgat_weights=None, seed: int = 0, terminal: Optional[Dict[str, float]] = None,
                  lat_acc_max: float = 4.0, path_reward_overrides: Optional[Dict[str, float]] = None,
-                 state_fields: Sequence[str] = PLANNER_FIELDS, time_cost: float = 0.0):
+                 state_fields: Sequence[str] = PLANNER_FIELDS, time_cost: float = 0.0,
+                 yield_range: float = SACPlannerParams.yield_range):
         self.world = _World(scenarios, prediction, sensor, vehicles, time_limit_s, stgat_weights)
         self.context, self.controller_context, self.period = context, controller_context, period
         self.terminal_w = terminal or {"success": 10.0, "collision": 20.0, "timeout": 5.0}
@@ -187,7 +188,7 @@ class PlannerEnv(gym.Env):
         self.world.stages.planner_context, self.world.stages.controller_context = context, controller_context
         ld = self.world.latent_dim
         self.planner = SACPlanner(None, context=context, scenario=self.world.scenarios[0], period=period, latent_dim=ld,
-                                  fields=state_fields)
+                                  fields=state_fields, params=SACPlannerParams(yield_range=float(yield_range)))
         self._field = {f: i for i, f in enumerate(self.planner.fields)}
         self.obs_dim = self.planner.obs_dim
         if controller_policy is not None:

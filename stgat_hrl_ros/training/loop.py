@@ -35,6 +35,7 @@ import numpy as np
 import torch
 
 from ..core.files import atomic_write_bytes, atomic_write_json
+from ..core.planning.sac_planner import SACPlannerParams
 from ..core.rl.replay import ReplayBuffer
 from ..core.rl.sac import SAC, SACConfig, load_checkpoint
 from ..core.rl.wcsac import WCSAC, WCSACConfig
@@ -185,6 +186,14 @@ def state_fields(stage: str, cfg: Dict):
     return states[name]
 
 
+def planner_yield_range(cfg: Dict) -> float:
+    """[m] the planner's yield-zone distance scale (SACPlannerParams.yield_range), recorded in its weights."""
+    r = float(cfg.get("planner_yield_range", SACPlannerParams.yield_range))
+    if r <= 0.0:
+        raise ValueError(f"planner_yield_range must be > 0 m, got {r}")
+    return r
+
+
 def make_stage_env(stage: str, cfg: Dict, scenarios, controller_weights=None):
     common = dict(scenarios=scenarios, sensor=cfg["sensor"], vehicles=cfg["vehicles"],
                   time_limit_s=cfg["time_limit_s"], seed=cfg["seed"])
@@ -203,7 +212,7 @@ def make_stage_env(stage: str, cfg: Dict, scenarios, controller_weights=None):
         return PlannerEnv(context=cfg["context"], prediction=cfg["prediction"], terminal=cfg["planner_terminal"],
                           lat_acc_max=cfg["lat_acc_max"], path_reward_overrides=cfg.get("path_reward_overrides"),
                           controller_policy=policy, controller_context=cctx, state_fields=state_fields(stage, cfg),
-                          time_cost=cfg.get("planner_time_cost", 0.0), **common)
+                          time_cost=cfg.get("planner_time_cost", 0.0), yield_range=planner_yield_range(cfg), **common)
     if stage == "flat":
         return FlatEnv(**common)
     raise ValueError(f"stage must be one of {STAGES}, got {stage!r}")
@@ -347,6 +356,7 @@ class _Run:
         if stage == "planner":
             meta["controller_context"] = getattr(env, "controller_context", "none")
             meta["controller_weights_sha256"] = (env.controller_policy.sha256 if env.controller_policy else None)
+            meta["yield_range"] = planner_yield_range(cfg)
         self.meta = meta
         tb = _tensorboard(out)
         self.train_csv = _CSV(out / "train.csv", ["env_step", "episode", "phase", "scenario", "seed", "outcome",

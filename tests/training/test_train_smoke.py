@@ -82,3 +82,5 @@ def test_planner_and_flat_smoke(tmp_path, stage):
     assert [r["phase"] for r in rows] == ["bc", "final"]
     net = PolicyNet(w, expect={"stage": stage})
     assert net.act_dim == (2 if stage == "planner" else 3)
+    if stage == "planner":      # the yield-zone range it was trained with, for load_sac_planner
+        assert net.meta["yield_range"] == 50.0
