@@ -69,15 +69,15 @@ def _run_time_budget(args: argparse.Namespace) -> int:
     res = time_budget(rec, args.episodes, on_row)
     m = res["summary"]
 
-    def f(x, fmt):
-        return "-" if x is None else fmt.format(x)
+    def f(x, fmt, scale=1.0):
+        return "-" if x is None else fmt.format(scale * x)
 
-    print(f"{rec['scenario']} {rec['policy']} ({rec.get('sensor', 'front')}): {m['succeeded']} of {m['replayed']} replays succeeded; t50 "
-          f"{f(m['t50_s'], '{:.1f} s')}, mean {f(m['sim_time_s'], '{:.1f} s')}: stopped {f(m['stopped_s'], '{:.1f} s')}, "
-          f"crawling (< 3 m/s) {f(m['crawl_s'], '{:.1f} s')}, {f(m['moving_speed'], '{:.2f} m/s')} when moving; "
-          f"braking on {f(m['braking_share'] and 100 * m['braking_share'], '{:.1f} %')} of frames, AEB on "
-          f"{f(m['aeb_share'] and 100 * m['aeb_share'], '{:.1f} %')}; the plan asks for "
-          f"{f(m['plan_end_speed'], '{:.2f} m/s')}")
+    print(f"{rec['scenario']} {rec['policy']} ({rec.get('sensor', 'front')}): {m['succeeded']} of "
+          f"{m['replayed']} replays succeeded; t50 {f(m['t50_s'], '{:.1f} s')}, mean "
+          f"{f(m['sim_time_s'], '{:.1f} s')}: stopped {f(m['stopped_s'], '{:.1f} s')}, crawling (< 3 m/s) "
+          f"{f(m['crawl_s'], '{:.1f} s')}, {f(m['moving_speed'], '{:.2f} m/s')} when moving; braking on "
+          f"{f(m['braking_share'], '{:.1f} %', 100)} of frames, AEB on {f(m['aeb_share'], '{:.1f} %', 100)}; "
+          f"the plan asks for {f(m['plan_end_speed'], '{:.2f} m/s')}")
     if args.json:
         from ..core.files import atomic_write_json
 

@@ -23,43 +23,54 @@ STOPPED = 0.3   # [m/s]
 CRAWL = 3.0     # [m/s]
 
 
+class _Recorder:
+    """A driver wrapped so that runner.drive_episode's loop also records, per frame, the ego's speed,
+    whether the command brakes, whether the AEB acted and the plan's end speed."""
+
+    def __init__(self, driver):
+        from ..core.types import CMD, EGO
+
+        self.driver, self._brake, self._speed = driver, CMD["brake"], EGO["speed"]
+        self.staged = hasattr(driver, "step")     # a core.pipeline.Pipeline: its Frame has the plan
+        self.speeds, self.brakes, self.aeb, self.plan_v = [], [], [], []
+
+    def reset(self, route, seed: int = 0) -> None:
+        self.driver.reset(route, seed)
+
+    def act(self, obs):
+        if self.staged:
+            fr = self.driver.step(obs)
+            cmd = fr.command
+            self.plan_v.append(float(fr.plan.v[-1]))
+        else:
+            cmd = self.driver.act(obs)
+        self.speeds.append(float(obs.ego[self._speed]))
+        self.brakes.append(float(cmd[self._brake]) > 0.0)
+        self.aeb.append(bool(getattr(getattr(self.driver, "controller", None), "aeb_active", False)))
+        return cmd
+
+
 def episode_budget(rec: Dict, seed: int) -> Dict:
     """Episode `seed` of record `rec` driven again, its time split by speed (module docstring)."""
-    from ..core.types import CMD, EGO
     from ..scaleout import one_thread
-    from .runner import build_driver, build_env, spec_from_record
+    from .runner import build_driver, build_env, drive_episode, spec_from_record
 
     one_thread()       # as runner.run_episode: one torch thread per episode
     spec = spec_from_record(rec, seed)
-    env, drv = build_env(spec), build_driver(spec)
-    obs, info = env.reset(seed=seed)
-    drv.reset(info["route"], seed)
-    staged = hasattr(drv, "step")          # a core.pipeline.Pipeline: its Frame has the plan
-    controller = getattr(drv, "controller", None)
-    speeds, brakes, aeb, plan_v = [], [], [], []
-    while True:
-        if staged:
-            fr = drv.step(obs)
-            cmd = fr.command
-            plan_v.append(float(fr.plan.v[-1]))
-        else:
-            cmd = drv.act(obs)
-        speeds.append(float(obs.ego[EGO["speed"]]))
-        brakes.append(float(cmd[CMD["brake"]]) > 0.0)
-        aeb.append(bool(getattr(controller, "aeb_active", False)))
-        obs, _, terminated, truncated, info = env.step(cmd)
-        if terminated or truncated:
-            break
+    env = build_env(spec)
+    rec_drv = _Recorder(build_driver(spec))
+    out = drive_episode(env, rec_drv, seed)
     env.close()
-    v = np.asarray(speeds)
+    v = np.asarray(rec_drv.speeds)
     dt = float(env.dt)
     moving = v >= CRAWL
-    return {"seed": int(seed), "outcome": info["outcome"], "sim_time_s": round(float(info["sim_time_s"]), 3),
+    return {"seed": int(seed), "outcome": out["outcome"], "sim_time_s": out["sim_time_s"],
             "stopped_s": round(float((v < STOPPED).sum() * dt), 2),
             "crawl_s": round(float(((v >= STOPPED) & (v < CRAWL)).sum() * dt), 2),
             "moving_speed": round(float(v[moving].mean()), 3) if moving.any() else None,
-            "braking_share": round(float(np.mean(brakes)), 4), "aeb_share": round(float(np.mean(aeb)), 4),
-            "plan_end_speed": round(float(np.mean(plan_v)), 3) if plan_v else None}
+            "braking_share": round(float(np.mean(rec_drv.brakes)), 4),
+            "aeb_share": round(float(np.mean(rec_drv.aeb)), 4),
+            "plan_end_speed": round(float(np.mean(rec_drv.plan_v)), 3) if rec_drv.plan_v else None}
 
 
 def summarise(rows: List[Dict]) -> Dict:
