@@ -220,3 +220,12 @@ configs:
     replay_share: 0.5
     planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
     path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}
+  controller_v2_bc0_nodist:    # controller_v2_bc0 without min_dist in its state (risk and time to conflict stay):
+    state: nodist              # the shipped controller brakes to a standstill for a car in the other ring lane
+    demo_steps: 8000           # (min_dist 5.7 m, risk 0) and drives 5.8 m/s where its plans ask 6.8-7.0
+    bc_updates: 4000           # (docs/FINDINGS.md 27)
+    critic_warmup_updates: 1000
+    bc_weight: 1.0
+    bc_weight_final: 0.0
+    eval_every: 6000
+    eval_episodes: 6

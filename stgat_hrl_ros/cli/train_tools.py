@@ -46,6 +46,9 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def register(sub) -> None:
+    from stgat_hrl_ros.core.control.wcsac_controller import CONTROLLER_STATES
+    from stgat_hrl_ros.core.planning.sac_planner import PLANNER_STATES
+
     p = sub.add_parser("train", help="train the SAC planner / WCSAC controller / flat-sac ablation",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--stage", required=True, choices=("controller", "planner", "flat"))
@@ -59,8 +62,8 @@ def register(sub) -> None:
     p.add_argument("--controller-weights", help="planner stage: the frozen controller (default: Stanley)")
     p.add_argument("--stgat-weights", help="ST-GAT .pt (with its .json) for prediction/c_t (default: committed)")
     p.add_argument("--seed", type=int)
-    p.add_argument("--state", choices=("map", "mapless", "norisk"),
-                   help="learned state fields (config default: map; norisk: controller only)")
+    p.add_argument("--state", choices=sorted(set(PLANNER_STATES) | set(CONTROLLER_STATES)),
+                   help="learned state fields (config default: map; norisk, nodist: controller only)")
     p.add_argument("--max-wall-s", type=float, help="stop (checkpointed, resumable) after this wall time")
     p.add_argument("--workers", type=int, default=0,
                    help="rollout workers on Ray (training/rollouts.py; 0 = the learner steps one environment itself)")

@@ -175,7 +175,7 @@ def _scenarios(arg: str):
 
 
 def state_fields(stage: str, cfg: Dict):
-    """The stage's state field set named by cfg["state"] (map | mapless | norisk; default map)."""
+    """The stage's state field set named by cfg["state"] (PLANNER_STATES / CONTROLLER_STATES; default map)."""
     from ..core.control.wcsac_controller import CONTROLLER_STATES
     from ..core.planning.sac_planner import PLANNER_STATES
 

@@ -49,7 +49,12 @@ CONTROLLER_FIELDS = (
 # the safety-critic ablation: eq. 6 + the plan's references + c_t, without the risk module's
 # outputs, so that the eq. 10 safety critic (trained on the risk cost) must keep the car safe
 NO_RISK_CONTROLLER_FIELDS = tuple(f for f in CONTROLLER_FIELDS if f not in ("risk", "ttc", "min_dist"))
-CONTROLLER_STATES = {"map": CONTROLLER_FIELDS, "mapless": CONTROLLER_FIELDS, "norisk": NO_RISK_CONTROLLER_FIELDS}
+# the risk module's conflicts without the closest predicted distance: min_dist also falls for cars that
+# share no conflict with the plan (a neighbour in the other ring lane), and a controller that reads it
+# brakes for them (docs/FINDINGS.md 27)
+NO_DIST_CONTROLLER_FIELDS = tuple(f for f in CONTROLLER_FIELDS if f != "min_dist")
+CONTROLLER_STATES = {"map": CONTROLLER_FIELDS, "mapless": CONTROLLER_FIELDS, "norisk": NO_RISK_CONTROLLER_FIELDS,
+                     "nodist": NO_DIST_CONTROLLER_FIELDS}
 # (the controller never read the map: "mapless" is the same state; its StallBreaker does, see shield)
 
 CONTROLLER_ACT_DIM = 3

@@ -5,7 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from stgat_hrl_ros.core.control.wcsac_controller import (CONTROLLER_FIELDS, NO_RISK_CONTROLLER_FIELDS,
+from stgat_hrl_ros.core.control.wcsac_controller import (CONTROLLER_FIELDS, NO_DIST_CONTROLLER_FIELDS,
+                                                          NO_RISK_CONTROLLER_FIELDS,
                                                          WCSACController, WCSACControllerParams)
 from stgat_hrl_ros.core.planning.rule import PlannerStage
 from stgat_hrl_ros.core.planning.sac_planner import MAPLESS_PLANNER_FIELDS, PLANNER_FIELDS, SACPlanner
@@ -74,6 +75,24 @@ def test_no_risk_controller_state_ignores_the_risk_module(world):
         b = c.state(obs.t, obs.ego, plan, np.zeros(0), alarm)
         assert a.shape == (len(fields),)
         assert (not np.array_equal(a, b)) == reads_risk
+
+
+def test_no_dist_controller_state_reads_conflicts_but_not_the_closest_distance(world):
+    obs, route = world
+    rule = PlannerStage("rule")
+    rule.reset(route)
+    plan = rule.step(obs.t, obs.ego, np.zeros(0))
+    c = WCSACController(None, context="none", fields=NO_DIST_CONTROLLER_FIELDS)
+    c.reset(route)
+    far, near = _risk(0.0, np.inf, 25.0), _risk(0.0, np.inf, 4.0)     # a neighbour closing in, no conflict
+    assert np.array_equal(c.state(obs.t, obs.ego, plan, np.zeros(0), far),
+                          c.state(obs.t, obs.ego, plan, np.zeros(0), near))
+    assert not np.array_equal(c.state(obs.t, obs.ego, plan, np.zeros(0), far),
+                              c.state(obs.t, obs.ego, plan, np.zeros(0), _risk(0.6, 1.0, 25.0)))
+    full = WCSACController(None, context="none", fields=CONTROLLER_FIELDS)
+    full.reset(route)
+    assert not np.array_equal(full.state(obs.t, obs.ego, plan, np.zeros(0), far),
+                              full.state(obs.t, obs.ego, plan, np.zeros(0), near))
 
 
 def test_mapless_stall_breaker_has_no_yield_lines(world):
