@@ -97,135 +97,46 @@ configs:
     eval_every: 6000
     eval_episodes: 6
   planner_v3:                  # planner against the controller_v2 controller: planner_v2's
-    demo_steps: 1500           # rewards with 2.5x the demonstrations, twice the RL decisions and a
-    bc_updates: 3000           # larger validation set (12 episodes) for model selection
+    extends: planner_v2        # rewards with 2.5x the demonstrations, twice the RL decisions and a
+    demo_steps: 1500           # larger validation set (12 episodes) for model selection
+    bc_updates: 3000
     critic_warmup_updates: 1000
-    update_every: 2
     eval_every: 2000
     eval_episodes: 6
-    bc_weight: 1.0
-    bc_weight_final: 0.5
-    planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
-    path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}
   flat_v2:                     # flat-sac ablation with controller_v2's recipe
-    demo_steps: 8000
-    bc_updates: 4000
-    critic_warmup_updates: 1000
-    bc_weight: 1.0
-    bc_weight_final: 0.3
-    eval_every: 6000
-    eval_episodes: 6
+    extends: controller_v2
   controller_v2_surround:      # controller_v2 with the 360 deg sensor: does a stack trained
-    sensor: surround           # with no blind spots beat the front-camera weights run zero-shot on it?
-    demo_steps: 8000
-    bc_updates: 4000
-    critic_warmup_updates: 1000
-    bc_weight: 1.0
-    bc_weight_final: 0.3
-    eval_every: 6000
-    eval_episodes: 6
-  planner_v3_surround:         # planner_v3 with the 360 deg sensor, against controller_v2_surround
+    extends: controller_v2     # with no blind spots beat the front-camera weights run zero-shot on it?
     sensor: surround
-    demo_steps: 1500
-    bc_updates: 3000
-    critic_warmup_updates: 1000
-    update_every: 2
-    eval_every: 2000
-    eval_episodes: 6
-    bc_weight: 1.0
-    bc_weight_final: 0.5
-    planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
-    path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}
+  planner_v3_surround:         # planner_v3 with the 360 deg sensor, against controller_v2_surround
+    extends: planner_v3
+    sensor: surround
   planner_v3_bc0:              # planner_v3 with the BC pull annealed to zero by the end of the RL phase
-    demo_steps: 1500           # (issue: does the planner need the expert to the end? chosen on validation)
-    bc_updates: 3000
-    critic_warmup_updates: 1000
-    update_every: 2
-    eval_every: 2000
-    eval_episodes: 6
-    bc_weight: 1.0
+    extends: planner_v3        # (issue: does the planner need the expert to the end? chosen on validation)
     bc_weight_final: 0.0
-    planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
-    path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}
   controller_v2_bc0:           # controller_v2 with the BC pull annealed to zero by the end of the RL phase
-    demo_steps: 8000           # (is the expert needed to the end? chosen on validation)
-    bc_updates: 4000
-    critic_warmup_updates: 1000
-    bc_weight: 1.0
+    extends: controller_v2     # (is the expert needed to the end? chosen on validation)
     bc_weight_final: 0.0
-    eval_every: 6000
-    eval_episodes: 6
   controller_v2_bc0_long:      # controller_v2_bc0 at a budget that can learn (500k+ RL frames, rollouts on Ray):
-    demo_steps: 8000           # evaluation every 50k frames on 10 validation episodes per scenario
-    bc_updates: 4000
-    critic_warmup_updates: 1000
-    bc_weight: 1.0
-    bc_weight_final: 0.0
+    extends: controller_v2_bc0 # evaluation every 50k frames on 10 validation episodes per scenario
     eval_every: 50000
     eval_episodes: 10
   controller_v2_bc0_dens:      # controller_v2_bc0 over a range of densities: 16-40 background vehicles, drawn
-    vehicles: [16, 40]         # per training episode from its seed (trained at 28 alone, gat-hrl is 4.0 / 5.3
-    demo_steps: 8000           # points behind classical at 40 vehicles, roundabout / five-way)
-    bc_updates: 4000
-    critic_warmup_updates: 1000
-    bc_weight: 1.0
-    bc_weight_final: 0.0
-    eval_every: 6000
-    eval_episodes: 6
+    extends: controller_v2_bc0 # per training episode from its seed (trained at 28 alone, gat-hrl is 4.0 / 5.3
+    vehicles: [16, 40]         # points behind classical at 40 vehicles, roundabout / five-way)
   planner_v3_dens:             # planner_v3 over the same range of densities (trained against the shipped controller,
-    vehicles: [16, 40]         # so that the two density recipes are validated one stage at a time)
-    demo_steps: 1500
-    bc_updates: 3000
-    critic_warmup_updates: 1000
-    update_every: 2
-    eval_every: 2000
-    eval_episodes: 6
-    bc_weight: 1.0
-    bc_weight_final: 0.5
-    planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
-    path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}
+    extends: planner_v3        # so that the two density recipes are validated one stage at a time)
+    vehicles: [16, 40]
   planner_v3_time:             # planner_v3 with a time cost: the shipped planner crawls at 2-4 m/s over the 50 m
-    planner_time_cost: 0.2     # before a ring exit it must yield at (risk 0; the rule plans 6.7 m/s), t50 1.6x
-    demo_steps: 1500           # classical's in the roundabout; 0.2 per second = 1.8 for the 9 s that crawl costs
-    bc_updates: 3000
-    critic_warmup_updates: 1000
-    update_every: 2
-    eval_every: 2000
-    eval_episodes: 6
-    bc_weight: 1.0
-    bc_weight_final: 0.5
-    planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
-    path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}
+    extends: planner_v3        # before a ring exit it must yield at (risk 0; the rule plans 6.7 m/s), t50 1.6x
+    planner_time_cost: 0.2     # classical's in the roundabout; 0.2 per second = 1.8 for the 9 s that crawl costs
   planner_v3_near:             # planner_v3 that sees a yield zone from 20 m instead of 50 m: enough to stop from
-    planner_yield_range: 20.0  # 10 m/s at the plans' 2.5 m/s^2, and the shipped planner's crawl toward the ring
-    demo_steps: 1500           # exit's zone (FINDINGS 27) spans the whole 50 m
-    bc_updates: 3000
-    critic_warmup_updates: 1000
-    update_every: 2
-    eval_every: 2000
-    eval_episodes: 6
-    bc_weight: 1.0
-    bc_weight_final: 0.5
-    planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
-    path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}
+    extends: planner_v3        # 10 m/s at the plans' 2.5 m/s^2, and the shipped planner's crawl toward the ring
+    planner_yield_range: 20.0  # exit's zone (FINDINGS 27) spans the whole 50 m
   planner_v3_replay:           # planner_v3 with prioritised scenarios: half of the training episodes replay
-    demo_steps: 1500           # a training (seed, scenario) that failed, until it succeeds twice in a row
-    bc_updates: 3000           # (training/scenario_replay.py); compared with planner_v3 at the same budget
-    critic_warmup_updates: 1000
-    update_every: 2
-    eval_every: 2000
-    eval_episodes: 6
-    bc_weight: 1.0
-    bc_weight_final: 0.5
-    replay_share: 0.5
-    planner_terminal: {success: 10.0, collision: 20.0, timeout: 20.0}
-    path_reward_overrides: {unsafe: 5.0, lane_keep: 1.0}
+    extends: planner_v3        # a training (seed, scenario) that failed, until it succeeds twice in a row
+    replay_share: 0.5          # (training/scenario_replay.py); compared with planner_v3 at the same budget
   controller_v2_bc0_nodist:    # controller_v2_bc0 without min_dist in its state (risk and time to conflict stay):
-    state: nodist              # the shipped controller brakes to a standstill for a car in the other ring lane
-    demo_steps: 8000           # (min_dist 5.7 m, risk 0) and drives 5.8 m/s where its plans ask 6.8-7.0
-    bc_updates: 4000           # (docs/FINDINGS.md 27)
-    critic_warmup_updates: 1000
-    bc_weight: 1.0
-    bc_weight_final: 0.0
-    eval_every: 6000
-    eval_episodes: 6
+    extends: controller_v2_bc0 # the shipped controller brakes to a standstill for a car in the other ring lane
+    state: nodist              # (min_dist 5.7 m, risk 0) and drives 5.8 m/s where its plans ask 6.8-7.0
+                               # (docs/FINDINGS.md 27)
