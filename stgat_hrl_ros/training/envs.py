@@ -90,9 +90,11 @@ class ControllerEnv(gym.Env):
     def __init__(self, scenarios: Sequence[str] = ("roundabout",), context: str = "none", prediction: str = "cv",
                  sensor: str = "front", vehicles: Optional[int] = None, time_limit_s: Optional[float] = None,
                  perturb_plans: float = 0.0, stgat_weights=None,
-                 seed: int = 0, state_fields: Sequence[str] = CONTROLLER_FIELDS):
+                 seed: int = 0, state_fields: Sequence[str] = CONTROLLER_FIELDS,
+                 control_reward_overrides: Optional[Dict[str, float]] = None):
         self.world = _World(scenarios, prediction, sensor, vehicles, time_limit_s, stgat_weights)
         self.context = context
+        self.control_w = R.control_weights(control_reward_overrides)
         self.perturb_plans = float(perturb_plans)
         self.controller = WCSACController(None, context=context, latent_dim=self.world.latent_dim,
                                           fields=state_fields)
@@ -154,7 +156,7 @@ class ControllerEnv(gym.Env):
         reward, terms = R.controller_reward(
             outcome=outcome, v=v, v_ref=v_ref, heading_error=phi, heading_error_pre=phi_pre, steer=steer,
             steer_prev=self._prev["steer"], lateral_velocity=R.body_lateral_velocity(obs.ego), D=D,
-            D_prev=self._prev["D"], plan_end=self._plan is not plan)
+            D_prev=self._prev["D"], plan_end=self._plan is not plan, control_w=self.control_w)
         self._prev = dict(steer=steer, D=D)
         cost = 1.0 if outcome == "collision" else min(float(self._risk.risk), 1.0)
         self._obs = obs

@@ -201,7 +201,8 @@ def make_stage_env(stage: str, cfg: Dict, scenarios, controller_weights=None):
         common["stgat_weights"] = cfg.get("stgat_weights")
     if stage == "controller":
         return ControllerEnv(context=cfg["context"], prediction=cfg["prediction"],
-                             perturb_plans=cfg["perturb_plans"], state_fields=state_fields(stage, cfg), **common)
+                             perturb_plans=cfg["perturb_plans"], state_fields=state_fields(stage, cfg),
+                             control_reward_overrides=cfg.get("control_reward_overrides"), **common)
     if stage == "planner":
         policy, cctx = None, cfg.get("controller_context", cfg["context"])
         if controller_weights:

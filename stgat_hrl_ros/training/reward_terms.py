@@ -40,14 +40,15 @@ def weights() -> CR.RewardWeights:
 
 def controller_reward(*, outcome: Optional[str], v: float, v_ref: float, heading_error: float,
                       heading_error_pre: float, steer: float, steer_prev: float, lateral_velocity: float,
-                      D: float, D_prev: float, plan_end: bool, dt: float = 0.1) -> Tuple[float, Dict[str, float]]:
+                      D: float, D_prev: float, plan_end: bool, dt: float = 0.1,
+                      control_w: Optional[CR.ControlRewardWeights] = None) -> Tuple[float, Dict[str, float]]:
     x = CR.ControlRewardInputs(
         reached_plan_end=bool(outcome == "success" or (plan_end and abs(D) < 0.5)),
         collision=outcome == "collision", impact_speed=float(v) if outcome == "collision" else 0.0,
         offroad=outcome == "offroad", speed=float(v), speed_ref=float(v_ref), heading_error=float(heading_error),
         heading_error_pre=float(heading_error_pre), steer=float(steer), steer_prev=float(steer_prev),
         lateral_velocity=float(lateral_velocity), lateral_error=float(D), lateral_error_prev=float(D_prev), dt=dt)
-    terms = CR.control_reward(x, weights().control)
+    terms = CR.control_reward(x, control_w or weights().control)
     total = terms.pop("total")
     return float(total), terms
 
@@ -60,15 +61,25 @@ def plan_lateral_accel(plan) -> float:
     return float(np.max(np.abs(plan.v[1:] * dyaw)))
 
 
-def path_weights(overrides: Optional[Dict[str, float]] = None) -> CR.PathRewardWeights:
-    """params/rewards.yaml's eq. 11 weights, with training-config overrides (hrl_training.yaml
-    `path_reward_overrides`, validated by core.rl.rewards)."""
-    base = weights().path
+def _overridden(part: str, overrides: Optional[Dict[str, float]]):
+    base = getattr(weights(), part)
     if not overrides:
         return base
     from dataclasses import asdict
 
-    return CR.RewardWeights.from_dict({"path": {**asdict(base), **overrides}}).path
+    return getattr(CR.RewardWeights.from_dict({part: {**asdict(base), **overrides}}), part)
+
+
+def path_weights(overrides: Optional[Dict[str, float]] = None) -> CR.PathRewardWeights:
+    """params/rewards.yaml's eq. 11 weights, with training-config overrides (hrl_training.yaml
+    `path_reward_overrides`, validated by core.rl.rewards)."""
+    return _overridden("path", overrides)
+
+
+def control_weights(overrides: Optional[Dict[str, float]] = None) -> CR.ControlRewardWeights:
+    """params/rewards.yaml's eq. 12 weights, with training-config overrides (hrl_training.yaml
+    `control_reward_overrides`, validated by core.rl.rewards)."""
+    return _overridden("control", overrides)
 
 
 def planner_reward(terminal_w: Dict[str, float], *, outcome: Optional[str], lane_changed: bool, kept_lane: bool,

@@ -1,4 +1,5 @@
-"""The planner's additions to eq. 11 (training/reward_terms.py): the terminal term and the time cost."""
+"""training/reward_terms.py: the planner's additions to eq. 11 (the terminal term, the time cost) and
+the recipes' weight overrides of eq. 12."""
 import numpy as np
 import pytest
 
@@ -54,5 +55,34 @@ def test_the_planner_env_charges_the_configured_cost():
         _, _, _, _, info = env.step(np.zeros(2))
         assert info["frames"] > 0
         assert info["terms"]["r_time"] == pytest.approx(-0.3 * 0.1 * info["frames"])
+    finally:
+        env.close()
+
+
+def _control(**kw):
+    base = dict(outcome=None, v=6.0, v_ref=7.0, heading_error=0.0, heading_error_pre=0.0, steer=0.0,
+                steer_prev=0.0, lateral_velocity=0.0, D=0.0, D_prev=0.0, plan_end=False)
+    return R.controller_reward(**{**base, **kw})
+
+
+def test_control_reward_overrides_reweight_eq12_terms():
+    w = R.control_weights(load_config("controller_v2_bc0_track")["control_reward_overrides"])
+    assert w.speed == 1.5 and w.collision == R.weights().control.collision     # only what the recipe names
+    _, base = _control()
+    _, track = _control(control_w=w)
+    assert track["r_v"] == pytest.approx(3.0 * base["r_v"])
+    assert {k: v for k, v in track.items() if k != "r_v"} == {k: v for k, v in base.items() if k != "r_v"}
+    assert R.control_weights(None) is R.weights().control
+    with pytest.raises(ValueError, match="bogus"):
+        R.control_weights({"bogus": 1.0})
+
+
+def test_the_controller_env_trains_on_the_recipes_weights():
+    from stgat_hrl_ros.training.loop import make_stage_env
+
+    cfg = load_config("controller_v2_bc0_track", overrides={"context": "none", "prediction": "cv"})
+    env = make_stage_env("controller", cfg, ("roundabout",))
+    try:
+        assert env.control_w.speed == 1.5
     finally:
         env.close()
