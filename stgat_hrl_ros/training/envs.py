@@ -284,8 +284,9 @@ class FlatEnv(gym.Env):
 
     def __init__(self, scenarios: Sequence[str] = ("roundabout",), sensor: str = "front",
                  vehicles: Optional[int] = None, time_limit_s: Optional[float] = None,
-                 seed: int = 0, **_):
+                 seed: int = 0, control_reward_overrides: Optional[Dict[str, float]] = None, **_):
         self.scenarios = tuple(scenarios)
+        self.control_w = R.control_weights(control_reward_overrides)
         self.envs = {sc: make_env(sc, vehicles=vehicles, time_limit_s=time_limit_s) for sc in self.scenarios}
         self.sensor = sensor
         self.perception = PerceptionStage(sensor=sensor)
@@ -333,7 +334,7 @@ class FlatEnv(gym.Env):
         reward, terms = R.controller_reward(
             outcome=outcome, v=v, v_ref=v_ref, heading_error=phi, heading_error_pre=phi_pre, steer=float(cmd[0]),
             steer_prev=self._prev["steer"], lateral_velocity=R.body_lateral_velocity(obs.ego), D=D,
-            D_prev=self._prev["D"], plan_end=self._k % 5 == 0)
+            D_prev=self._prev["D"], plan_end=self._k % 5 == 0, control_w=self.control_w)
         self._prev = dict(steer=float(cmd[0]), D=D)
         return state, reward, terminated, truncated, {
             "outcome": outcome, "cost": 1.0 if outcome == "collision" else 0.0, "expert_action": expert,

@@ -215,7 +215,7 @@ def make_stage_env(stage: str, cfg: Dict, scenarios, controller_weights=None):
                           controller_policy=policy, controller_context=cctx, state_fields=state_fields(stage, cfg),
                           time_cost=cfg.get("planner_time_cost", 0.0), yield_range=planner_yield_range(cfg), **common)
     if stage == "flat":
-        return FlatEnv(**common)
+        return FlatEnv(control_reward_overrides=cfg.get("control_reward_overrides"), **common)
     raise ValueError(f"stage must be one of {STAGES}, got {stage!r}")
 
 

@@ -77,11 +77,12 @@ def test_control_reward_overrides_reweight_eq12_terms():
         R.control_weights({"bogus": 1.0})
 
 
-def test_the_controller_env_trains_on_the_recipes_weights():
+@pytest.mark.parametrize("stage", ["controller", "flat"])
+def test_the_eq12_envs_train_on_the_recipes_weights(stage):
     from stgat_hrl_ros.training.loop import make_stage_env
 
     cfg = load_config("controller_v2_bc0_track", overrides={"context": "none", "prediction": "cv"})
-    env = make_stage_env("controller", cfg, ("roundabout",))
+    env = make_stage_env(stage, cfg, ("roundabout",))
     try:
         assert env.control_w.speed == 1.5
     finally:
