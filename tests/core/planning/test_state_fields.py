@@ -62,37 +62,33 @@ def _risk(r, ttc, md):
                           motion_conflict_time=np.inf)
 
 
-def test_no_risk_controller_state_ignores_the_risk_module(world):
+def _controller_state(world, fields):
+    """state(risk) of a WCSAC controller with `fields` on the world's frame and a rule plan."""
     obs, route = world
     rule = PlannerStage("rule")
     rule.reset(route)
     plan = rule.step(obs.t, obs.ego, np.zeros(0))
+    c = WCSACController(None, context="none", fields=fields)
+    c.reset(route)
+    return lambda risk: c.state(obs.t, obs.ego, plan, np.zeros(0), risk)
+
+
+def test_no_risk_controller_state_ignores_the_risk_module(world):
     calm, alarm = _risk(0.0, np.inf, np.inf), _risk(0.9, 0.4, 3.0)
     for fields, reads_risk in ((CONTROLLER_FIELDS, True), (NO_RISK_CONTROLLER_FIELDS, False)):
-        c = WCSACController(None, context="none", fields=fields)
-        c.reset(route)
-        a = c.state(obs.t, obs.ego, plan, np.zeros(0), calm)
-        b = c.state(obs.t, obs.ego, plan, np.zeros(0), alarm)
+        state = _controller_state(world, fields)
+        a, b = state(calm), state(alarm)
         assert a.shape == (len(fields),)
         assert (not np.array_equal(a, b)) == reads_risk
 
 
 def test_no_dist_controller_state_reads_conflicts_but_not_the_closest_distance(world):
-    obs, route = world
-    rule = PlannerStage("rule")
-    rule.reset(route)
-    plan = rule.step(obs.t, obs.ego, np.zeros(0))
-    c = WCSACController(None, context="none", fields=NO_DIST_CONTROLLER_FIELDS)
-    c.reset(route)
+    state = _controller_state(world, NO_DIST_CONTROLLER_FIELDS)
     far, near = _risk(0.0, np.inf, 25.0), _risk(0.0, np.inf, 4.0)     # a neighbour closing in, no conflict
-    assert np.array_equal(c.state(obs.t, obs.ego, plan, np.zeros(0), far),
-                          c.state(obs.t, obs.ego, plan, np.zeros(0), near))
-    assert not np.array_equal(c.state(obs.t, obs.ego, plan, np.zeros(0), far),
-                              c.state(obs.t, obs.ego, plan, np.zeros(0), _risk(0.6, 1.0, 25.0)))
-    full = WCSACController(None, context="none", fields=CONTROLLER_FIELDS)
-    full.reset(route)
-    assert not np.array_equal(full.state(obs.t, obs.ego, plan, np.zeros(0), far),
-                              full.state(obs.t, obs.ego, plan, np.zeros(0), near))
+    assert np.array_equal(state(far), state(near))
+    assert not np.array_equal(state(far), state(_risk(0.6, 1.0, 25.0)))
+    full = _controller_state(world, CONTROLLER_FIELDS)
+    assert not np.array_equal(full(far), full(near))
 
 
 def test_mapless_stall_breaker_has_no_yield_lines(world):
