@@ -141,5 +141,5 @@ configs:
     state: nodist              # (min_dist 5.7 m, risk 0) and drives 5.8 m/s where its plans ask 6.8-7.0
                                # (docs/FINDINGS.md 27)
   controller_v2_bc0_track:     # controller_v2_bc0 with three times eq. 12's speed-tracking weight r_v (0.5 -> 1.5):
-    extends: controller_v2_bc0 # 1 m/s below a 7 m/s plan costs 0.035 per frame at 0.5, less than the steering
-    control_reward_overrides: {speed: 1.5}   # terms; the shipped controller tracks 1 m/s below its plans
+    extends: controller_v2_bc0 # 1 m/s below a 7 m/s plan costs 0.035 per frame at 0.5, about what 0.1 m of
+    control_reward_overrides: {speed: 1.5}   # lateral error costs (r_lat2); the shipped controller tracks 1 m/s below its plans
