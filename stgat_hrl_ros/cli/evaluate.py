@@ -57,6 +57,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="in-process episodes in local processes (--workers) or as Ray tasks")
     p.add_argument("--ray-address", default=None, help="an existing Ray cluster (default: a local one)")
     p.add_argument("--json", required=True, help="output path (written atomically)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (in-process runs)")
     p.set_defaults(func=run)
     t = sub.add_parser("table", help="print evaluation records as one table (rates re-checked against "
                                      "their episodes; no-coll. = the paper's success definition)")
@@ -119,7 +120,8 @@ def run(args: argparse.Namespace) -> int:
             rec = evaluate(args.scenario, args.policy, args.episodes, args.seed_start, workers=args.workers,
                            vehicles=args.vehicles, sensor=args.sensor, memory_s=memory_s,
                            time_limit_s=args.time_limit_s, fov_deg=args.fov_deg, backend=args.backend,
-                           ray_address=args.ray_address, intent=args.intent, stress=stress, **options)
+                           ray_address=args.ray_address, intent=args.intent, stress=stress,
+                           progress=not args.no_progress, **options)
         except (ValueError, OSError, RuntimeError) as e:
             if not options:
                 raise

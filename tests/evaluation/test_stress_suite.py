@@ -106,7 +106,7 @@ def test_a_sweep_series_runs_a_policy_with_the_response():
     assert [r["policy"] for r in rec["rows"]] == ["gat-hrl", "gat-hrl+response"]
 
 
-def test_cli_stress_sweep_and_evaluate(tmp_path):
+def test_cli_stress_sweep_and_evaluate(tmp_path, capsys):
     out, png = tmp_path / "s.json", tmp_path / "s.png"
     assert main(["stress-sweep", "--scenario", "fiveway", "--policy", "idm", "--policy", "fsm-ttc", "--stress",
                  "stalled", "--levels", "0,1", "--episodes", "2", "--time-limit-s", "6", "--json", str(out),
@@ -118,6 +118,10 @@ def test_cli_stress_sweep_and_evaluate(tmp_path):
     assert main(["evaluate", "--scenario", "fiveway", "--policy", "idm", "--episodes", "1", "--time-limit-s", "5",
                  "--stress", "violators=0.1", "--stress", "occlusion", "--json", str(ev)]) == 0
     assert load_record(ev)["stress"] == {"violators": 0.1, "occlusion": 1}
+    assert "idm@fiveway" in capsys.readouterr().err            # the progress bar, by default
+    assert main(["evaluate", "--scenario", "fiveway", "--policy", "idm", "--episodes", "1", "--time-limit-s", "5",
+                 "--no-progress", "--json", str(ev)]) == 0
+    assert "idm@fiveway" not in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["evaluate", "--scenario", "fiveway", "--policy", "idm", "--stress", "bogus", "--json", str(ev)])
     with pytest.raises(SystemExit):
