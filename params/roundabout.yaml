@@ -80,4 +80,5 @@
       aeb_time: 1.0                # [s] AEB shield (0 = off; drivers.registry.AEB_TIME_S)
       stall_s: 4.0                 # [s] standoff release (0 = off; needs aeb_time; drivers.registry.STALL_S)
       aeb_hold_s: 0.0              # [s] AEB hold after the AEB acted (0 = off; off in every policy, FINDINGS §26)
+      aeb_hold_queue: false        # the hold only after stops behind a vehicle standing in the ego's lane ahead
       breaker_reads_map: true      # StallBreaker keeps still before yield zones (false: gat-hrl-mapless)

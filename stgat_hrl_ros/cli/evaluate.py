@@ -8,7 +8,7 @@ import argparse
 from ..config import POLICIES, SCENARIOS, SENSORS
 from ..core.files import atomic_write_json
 from ..core.prediction.context import CONTEXTS
-from ..drivers.registry import OPTION_POLICIES, RISK_PREDICTIONS
+from ..drivers.registry import AEB_HOLD_S, AEB_HOLDS, OPTION_POLICIES, RISK_PREDICTIONS
 from ..ros.policy_params import GRAPH_OPTIONS
 
 
@@ -48,6 +48,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--risk-response", choices=("on", "off"), default=None,
                    help="the hierarchical stacks: also check the constant-velocity boxes of vehicles that do not "
                         "move as ST-GAT predicted (core.anomaly; default off)")
+    p.add_argument("--aeb-hold", choices=AEB_HOLDS, default=None,
+                   help="gat-hrl / gat-hrl-mapless / hrl-mlp: hold the AEB's brake until it has been quiet "
+                        f"{AEB_HOLD_S:g} s, after every act (always) or after stops behind a vehicle standing "
+                        "in the ego's lane (queue); default off")
     p.add_argument("--stress", action="append", metavar="NAME[=LEVEL]",
                    help="a seeded stress (repeatable; evaluation/stress.py): traffic violators=p, hard_brake=p "
                         "[1/min], stalled=p, speeders=p; sensing noise=sigma [m], misses=p, latency=k [frames], "

@@ -26,13 +26,13 @@ Boxes are (x, y, yaw, length, width) [m, m, rad, m, m] with (x, y) the box centr
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Optional, Tuple
 
 import numpy as np
 
 from .anomaly import AnomalyGuard, AnomalyParams
 from .geometry import wrap_angle
-from .perception.features import Graph
+from .perception.features import FEAT, Graph
 from .planning.trajectory import PlannedTrajectory
 from .prediction import kinematic as predictors
 from .prediction.stage import Prediction
@@ -76,6 +76,8 @@ class RiskAssessment:
     motion_conflict_time: [s] first overlap of the ego *as it moves now* (current yaw rate, speed
     and positive acceleration, core.risk.motion_poses) with the predicted boxes or their
     constant-velocity extrapolation (inf if none): what an AEB checks, whatever the plan intends.
+    motion_conflict_queued: that overlap's vehicle stands in the ego's lane ahead (standing_ahead:
+    a queue, not traffic crossing or merging at a yield line); False when there is none.
     """
     t: float = 0.0
     risk: float = 0.0
@@ -88,6 +90,7 @@ class RiskAssessment:
     min_distance: float = float("inf")
     min_gap: float = float("inf")
     motion_conflict_time: float = float("inf")
+    motion_conflict_queued: bool = False
 
     @property
     def conflict(self) -> bool:
@@ -343,21 +346,59 @@ class RiskStage:
         out = assess_risk(ego_plan, ego[[EGO["length"], EGO["width"]]], pred.traj, pred.sizes, params=self.params,
                           ids=pred.ids, t=pred.t)
         if self.motion_check:
-            out.motion_conflict_time = aeb_conflict_time(ego, graph, pred, self.params, self.T_f, self.dt)
+            out.motion_conflict_time, oid = aeb_conflict(ego, graph, pred, self.params, self.T_f, self.dt)
+            out.motion_conflict_queued = standing_ahead(ego, graph, oid)
         return out
+
+
+def aeb_conflict(ego: np.ndarray, graph: Optional[Graph], pred: Optional[Prediction] = None,
+                 params: RiskParams = RiskParams(), T_f: int = T_F, dt: float = DT) -> Tuple[float, int]:
+    """([s] time, id) of the first overlap of the ego's current motion (motion_poses) with the
+    predicted boxes and, given the graph, with the constant-velocity boxes of the graph's objects;
+    (inf, -1) if none (the predicted boxes win a tie)."""
+    motion = motion_poses(ego, T_f, dt)
+    size = ego[[EGO["length"], EGO["width"]]]
+    t_hit, oid = float("inf"), -1
+    if pred is not None and len(pred.ids):
+        r = assess_risk(motion, size, pred.traj, pred.sizes, params=params, ids=pred.ids)
+        t_hit, oid = float(r.first_conflict_time), int(r.first_conflict_id)
+    if graph is not None and graph.feats.shape[1] > 1:
+        cv = predictors.PREDICTORS["cv"](graph.feats, graph.mask, T_f=T_f, dt=dt)[1:]
+        r = assess_risk(motion, size, cv, graph.sizes[1:].astype(np.float64), params=params, ids=graph.ids[1:])
+        if r.first_conflict_time < t_hit:
+            t_hit, oid = float(r.first_conflict_time), int(r.first_conflict_id)
+    return t_hit, oid
 
 
 def aeb_conflict_time(ego: np.ndarray, graph: Optional[Graph], pred: Optional[Prediction] = None,
                       params: RiskParams = RiskParams(), T_f: int = T_F, dt: float = DT) -> float:
-    """[s] first overlap of the ego's current motion (motion_poses) with the predicted boxes and,
-    given the graph, with the constant-velocity boxes of the graph's objects; inf if none."""
-    motion = motion_poses(ego, T_f, dt)
-    size = ego[[EGO["length"], EGO["width"]]]
-    t_hit = float("inf")
-    if pred is not None and len(pred.ids):
-        t_hit = assess_risk(motion, size, pred.traj, pred.sizes, params=params).first_conflict_time
-    if graph is not None and graph.feats.shape[1] > 1:
-        cv = predictors.PREDICTORS["cv"](graph.feats, graph.mask, T_f=T_f, dt=dt)[1:]
-        t_hit = min(t_hit, assess_risk(motion, size, cv, graph.sizes[1:].astype(np.float64),
-                                       params=params).first_conflict_time)
-    return float(t_hit)
+    """[s] aeb_conflict's time alone."""
+    return aeb_conflict(ego, graph, pred, params, T_f, dt)[0]
+
+
+QUEUE_LATERAL_M = 2.0                 # [m] standing_ahead: centre within this of the ego's heading line
+QUEUE_HEADING_RAD = np.radians(35.0)  # [rad] heading within this of the ego's
+QUEUE_SPEED_MPS = 1.5                 # [m/s] slower than this (noisy speeds of a standing car stay below)
+
+
+def standing_ahead(ego: np.ndarray, graph: Optional[Graph], oid: int) -> bool:
+    """Whether object `oid` of the graph (its newest observed frame) stands in the ego's lane ahead:
+    in front of the ego, within QUEUE_LATERAL_M of its heading line, heading the same way
+    (QUEUE_HEADING_RAD) and slower than QUEUE_SPEED_MPS -- the car ahead in a queue, as opposed to
+    a car crossing or merging at a yield line. Reads the sensor's graph only (no map)."""
+    if graph is None or oid < 0:
+        return False
+    rows = np.flatnonzero(graph.ids == oid)
+    if len(rows) == 0:
+        return False
+    seen = np.flatnonzero(graph.mask[:, rows[0]])
+    if len(seen) == 0:
+        return False
+    f = graph.feats[seen[-1], rows[0]]
+    x, y, yaw = (float(ego[EGO[k]]) for k in ("x", "y", "yaw"))
+    dx, dy = float(f[FEAT["x"]]) - x, float(f[FEAT["y"]]) - y
+    ahead = dx * np.cos(yaw) + dy * np.sin(yaw)
+    lateral = -dx * np.sin(yaw) + dy * np.cos(yaw)
+    return bool(ahead > 0.0 and abs(lateral) < QUEUE_LATERAL_M
+                and abs(float(wrap_angle(float(f[FEAT["yaw"]]) - yaw))) < QUEUE_HEADING_RAD
+                and float(np.hypot(f[FEAT["vx"]], f[FEAT["vy"]])) < QUEUE_SPEED_MPS)

@@ -155,7 +155,8 @@ class GatHrlStack(ClassicalStack):
     so nothing from the map but the route's Frenet frame reaches the stack.
     anomaly: the risk-constrained response (core.anomaly; None = off): the risk module also checks the
     constant-velocity boxes of vehicles that do not move as predicted.
-    aeb_hold_s [s]: the AEB hold (WCSACControllerParams.aeb_hold_s; 0 = off, needs the AEB; in no policy).
+    aeb_hold_s [s]: the AEB hold (WCSACControllerParams.aeb_hold_s; 0 = off, needs the AEB; in no policy);
+    aeb_hold_queue: only after stops behind a vehicle standing in the ego's lane (aeb_hold_queue there).
     """
 
     def __init__(self, scenario: str = "roundabout", sensor: str = "front", context: str = "stgat",
@@ -164,7 +165,7 @@ class GatHrlStack(ClassicalStack):
                  risk_prediction: Optional[str] = None, aeb_time: float = 0.0,
                  memory_s: float = TRACK_MEMORY_S, stall_s: float = 0.0, fov_deg: float = FRONT_FOV_DEG,
                  sensing: Optional[SensingStress] = None, mapless: bool = False, pass_blocked: bool = False,
-                 anomaly: Optional[AnomalyParams] = None, aeb_hold_s: float = 0.0):
+                 anomaly: Optional[AnomalyParams] = None, aeb_hold_s: float = 0.0, aeb_hold_queue: bool = False):
         prediction = prediction or ("stgat" if context == "stgat" else "cv")
         self.name = {"stgat": "gat-hrl", "mlp": "hrl-mlp"}.get(context, f"hrl-{context}")
         self.scenario = scenario
@@ -195,7 +196,7 @@ class GatHrlStack(ClassicalStack):
             RiskStage(motion_check=aeb_time > 0, anomaly=anomaly),
             load_wcsac_controller(cfg.controller_context, cfg.controller_weights, scenario,
                                   WCSACControllerParams(aeb_time=aeb_time, stall_s=stall_s, aeb_hold_s=aeb_hold_s,
-                                                        breaker_reads_map=not mapless)),
+                                                        aeb_hold_queue=aeb_hold_queue, breaker_reads_map=not mapless)),
             planner_context=context, controller_context=cfg.controller_context,
             risk_prediction=(None if self.risk_prediction_kind == prediction
                              else PredictionStage(self.risk_prediction_kind, weights=cfg.stgat_weights)))

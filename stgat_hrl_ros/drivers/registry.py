@@ -21,6 +21,11 @@ AEB_TIME_S = 1.0
 # after this long at rest with the plan asking to move, the AEB quiet and no yield line ahead, creep.
 STALL_S = 4.0
 
+# the AEB hold (core.control.wcsac_controller, aeb_hold_s / aeb_hold_queue; in no policy by default):
+# "always" after every AEB act, "queue" only after stops behind a vehicle standing in the ego's lane
+AEB_HOLDS = ("off", "always", "queue")
+AEB_HOLD_S = 1.0   # [s] how long the AEB must have been quiet before the policy has the pedals again
+
 
 # the options that only some policies take: option -> the policies it applies to
 OPTION_POLICIES: Dict[str, Tuple[str, ...]] = {
@@ -32,6 +37,7 @@ OPTION_POLICIES: Dict[str, Tuple[str, ...]] = {
     "flat_weights": ("flat-sac",),
     "pass_blocked": ("classical", "gat-hrl", "hrl-mlp"),
     "risk_response": HIERARCHICAL,
+    "aeb_hold": ("gat-hrl", "gat-hrl-mapless", "hrl-mlp"),     # the learned stacks with the AEB shield
 }
 RISK_PREDICTIONS = ("cv", "ctrv", "stgat")
 
@@ -64,6 +70,8 @@ def check_options(name: str, **options) -> Dict[str, object]:
     if given.get("risk_prediction") is not None and given["risk_prediction"] not in RISK_PREDICTIONS:
         raise ValueError(f"risk_prediction must be one of {', '.join(RISK_PREDICTIONS)}, "
                          f"got {given['risk_prediction']!r}")
+    if given.get("aeb_hold") is not None and given["aeb_hold"] not in AEB_HOLDS:
+        raise ValueError(f"aeb_hold must be one of {', '.join(AEB_HOLDS)}, got {given['aeb_hold']!r}")
     return given
 
 
@@ -72,7 +80,8 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
                 fov_deg: float = FRONT_FOV_DEG, sensing: Optional[SensingStress] = None,
                 context: Optional[str] = None, risk_prediction: Optional[str] = None,
                 stgat_weights: Optional[str] = None, flat_weights: Optional[str] = None,
-                pass_blocked: Optional[bool] = None, risk_response: Optional[bool] = None):
+                pass_blocked: Optional[bool] = None, risk_response: Optional[bool] = None,
+                aeb_hold: Optional[str] = None):
     """Build the driver called `name` for `scenario` with a 'front' (fov_deg [deg] wide) or
     'surround' sensor rig and memory_s [s] of track coasting (core.perception.sensor.TrackMemory; 0 = the
     paper's memoryless camera).
@@ -91,16 +100,20 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
     for classical, gat-hrl and hrl-mlp, default: pass_blocked_on (gat-hrl-noaeb is the learned
     stack alone and gat-hrl-mapless reads no map, so neither has it);
     risk_response: the hierarchical stacks' response to vehicles that do not move as predicted
-    (core.anomaly; default off)."""
+    (core.anomaly; default off);
+    aeb_hold: the AEB hold of the learned stacks with the AEB (AEB_HOLDS; default off)."""
     if name not in POLICIES:
         raise ValueError(f"unknown policy {name!r}; known: {', '.join(POLICIES)}")
     opts = check_options(name, planner_weights=planner_weights, controller_weights=controller_weights,
                          risk_prediction=risk_prediction, context=context, stgat_weights=stgat_weights,
-                         flat_weights=flat_weights, pass_blocked=pass_blocked, risk_response=risk_response)
+                         flat_weights=flat_weights, pass_blocked=pass_blocked, risk_response=risk_response,
+                         aeb_hold=aeb_hold)
     rig = SensorRig(sensor, fov_deg=float(fov_deg))   # checks fov_deg for every policy
     m, f = float(memory_s), rig.fov_deg
     w = {k: opts.get(k) for k in ("planner_weights", "controller_weights", "risk_prediction", "stgat_weights")}
     w["anomaly"] = AnomalyParams() if opts.get("risk_response") else None
+    if opts.get("aeb_hold", "off") != "off":       # only the policies with the AEB get here (OPTION_POLICIES)
+        w.update(aeb_hold_s=AEB_HOLD_S, aeb_hold_queue=opts["aeb_hold"] == "queue")
     ctx = opts.get("context", "stgat")
     pb = bool(pass_blocked_on(name, sensor, f, opts.get("pass_blocked")))
     builders: Dict[str, Callable] = {

@@ -51,7 +51,7 @@ def _p95(rec: Dict) -> str:
 
 # what an evaluation records of the policy options it was given (drivers.registry.OPTION_POLICIES)
 OPTION_FILES = ("planner_weights", "controller_weights", "stgat_weights", "flat_weights")
-OPTION_VALUES = ("context", "risk_prediction", "risk_response")
+OPTION_VALUES = ("context", "risk_prediction", "risk_response", "aeb_hold")
 
 
 def policy_variant(rec: Dict) -> tuple:

@@ -160,7 +160,8 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
              intent: str = "signal", stress: Optional[Dict[str, float]] = None,
              context: Optional[str] = None, risk_prediction: Optional[str] = None,
              stgat_weights: Optional[str] = None, flat_weights: Optional[str] = None,
-             pass_blocked: Optional[bool] = None, risk_response: Optional[bool] = None) -> Dict:
+             pass_blocked: Optional[bool] = None, risk_response: Optional[bool] = None,
+             aeb_hold: Optional[str] = None) -> Dict:
     """Run `episodes` seeds starting at `seed_start`; `workers` > 1 uses separate processes.
     backend "ray": the episodes run as Ray tasks (scaleout.ray_map; a local cluster of `workers`
     cores, or the cluster at ray_address), the record identical to the local backend's.
@@ -169,7 +170,7 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
     intent: what the other vehicles' turn_signal carries (sim.make_env: "signal" = their indicators,
     "oracle" = their route's turn, "none" = 0; recorded when not "signal").
     planner_weights / controller_weights / stgat_weights / flat_weights, context, risk_prediction,
-    pass_blocked, risk_response:
+    pass_blocked, risk_response, aeb_hold:
     the policy options of drivers.registry.make_driver (refused for the policies they do not
     apply to); when given they are checked by building one driver before any episode runs and
     recorded (a file with its sha256).
@@ -183,7 +184,8 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
     extra = run_conditions(scenario, sensor, time_limit_s, fov_deg, intent)   # FOV / intent checked before any episode
     given = check_options(policy, planner_weights=planner_weights, controller_weights=controller_weights,
                           context=context, risk_prediction=risk_prediction, stgat_weights=stgat_weights,
-                          flat_weights=flat_weights, pass_blocked=pass_blocked, risk_response=risk_response)
+                          flat_weights=flat_weights, pass_blocked=pass_blocked, risk_response=risk_response,
+                          aeb_hold=aeb_hold)
     if given:
         from ..core.files import sha256_file
 

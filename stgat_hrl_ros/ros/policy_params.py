@@ -69,11 +69,12 @@ def stage_params(driver, scenario: str) -> NodeParams:
                                    else {"enabled": False})
 
     if isinstance(ctrl, WCSACController) and files is not None and ctrl.context == driver.controller_context \
-            and dataclasses.replace(ctrl.p, aeb_time=0.0, stall_s=0.0, aeb_hold_s=0.0,
+            and dataclasses.replace(ctrl.p, aeb_time=0.0, stall_s=0.0, aeb_hold_s=0.0, aeb_hold_queue=False,
                                     breaker_reads_map=True) == WCSACControllerParams():
         out["controller_node"].update(kind="wcsac", wcsac={"weights": str(files.controller_weights),
                                                            "context": ctrl.context, "aeb_time": ctrl.p.aeb_time,
                                                            "stall_s": ctrl.p.stall_s, "aeb_hold_s": ctrl.p.aeb_hold_s,
+                                                           "aeb_hold_queue": ctrl.p.aeb_hold_queue,
                                                            "breaker_reads_map": ctrl.p.breaker_reads_map})
     elif isinstance(ctrl, ControllerStage) and (ctrl.p, ctrl.stanley, ctrl.speed.p) == (
             TrackerParams(), StanleyParams(), SpeedParams()):

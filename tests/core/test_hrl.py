@@ -386,6 +386,51 @@ def test_the_aeb_hold_keeps_a_flickering_conflict_braked():
         WCSACControllerParams(aeb_time=1.0, aeb_hold_s=-1.0)
 
 
+def test_the_queue_hold_follows_only_stops_behind_a_standing_car():
+    """aeb_hold_queue: the hold starts only from an AEB act whose partner stands in the ego's lane
+    (RiskAssessment.motion_conflict_queued); after a stop for crossing traffic the policy has the
+    pedals back on the first quiet frame."""
+    from stgat_hrl_ros.core.control.wcsac_controller import WCSACControllerParams
+
+    p = SACPlanner(lambda o: np.array([0.0, 1.0]), context="none", scenario="roundabout")
+    p.reset(_route())
+    ego = _ego(x=10.0, y=0.0, v=0.5)
+    plan = p.step(0.0, ego, np.zeros(0))
+    lat = np.zeros(MLP_K * MLP_OBJ_FEATS)
+
+    def throttles(queued):
+        c = WCSACController(lambda o: np.array([0.0, 0.8, 0.0]), context="mlp",
+                            params=WCSACControllerParams(aeb_time=1.0, aeb_hold_s=1.0, aeb_hold_queue=True))
+        c.reset(_route())
+        out = []
+        for k, mct in enumerate([0.1] + [np.inf] * 5):
+            risk = RiskAssessment(min_distance=30.0, motion_conflict_time=mct, motion_conflict_queued=queued)
+            out.append(float(c.step(0.1 * k, ego, plan, lat, risk)[CMD["throttle"]]))
+        return out
+
+    assert throttles(True) == [0.0] * 6                                   # behind a queued car: held
+    assert throttles(False) == [0.0] + [pytest.approx(0.8)] * 5           # crossing traffic: released
+    with pytest.raises(ValueError, match="aeb_hold_s > 0"):
+        WCSACControllerParams(aeb_time=1.0, aeb_hold_queue=True)
+
+
+def test_the_aeb_hold_option_builds_the_hold_for_the_stacks_with_the_aeb():
+    from stgat_hrl_ros.drivers.registry import AEB_HOLD_S, make_driver
+    from stgat_hrl_ros.ros.policy_params import stage_params
+
+    d = make_driver("gat-hrl", scenario="fiveway", aeb_hold="queue", risk_response=True)
+    assert (d.controller.p.aeb_hold_s, d.controller.p.aeb_hold_queue) == (AEB_HOLD_S, True)
+    assert stage_params(d, "fiveway")["controller_node"]["wcsac"]["aeb_hold_queue"] is True
+    a = make_driver("gat-hrl", scenario="fiveway", aeb_hold="always").controller.p
+    assert (a.aeb_hold_s, a.aeb_hold_queue) == (AEB_HOLD_S, False)
+    assert make_driver("gat-hrl", scenario="fiveway", aeb_hold="off").controller.p.aeb_hold_s == 0.0
+    for name in ("gat-hrl-noaeb", "classical"):
+        with pytest.raises(ValueError, match="aeb_hold applies to"):
+            make_driver(name, scenario="fiveway", aeb_hold="queue")
+    with pytest.raises(ValueError, match="aeb_hold must be one of"):
+        make_driver("gat-hrl", scenario="fiveway", aeb_hold="sometimes")
+
+
 def test_the_aeb_hold_reaches_controller_node_and_is_off_in_every_policy():
     from stgat_hrl_ros.drivers.registry import AEB_TIME_S, STALL_S, make_driver
     from stgat_hrl_ros.ros.policy_params import stage_params

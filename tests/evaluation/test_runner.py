@@ -3,7 +3,7 @@ options (other weight files, c_t, the risk module's predictor) reach the drivers
 they do not apply (naming the option) and are recorded."""
 import pytest
 
-from stgat_hrl_ros.evaluation.records import format_table
+from stgat_hrl_ros.evaluation.records import format_table, policy_variant
 
 
 def test_time_limit_is_applied_and_recorded():
@@ -153,6 +153,9 @@ def test_evaluate_records_the_policy_options_and_the_cli_exposes_them(tmp_path):
     assert "flat-sac*" in format_table([rec])
     rec = evaluate("fiveway", "hrl-mlp", 1, 100047, progress=False, time_limit_s=1.0, risk_prediction="ctrv")
     assert rec["risk_prediction"] == "ctrv" and "hrl-mlp*" in format_table([rec])
+    rec = evaluate("fiveway", "gat-hrl", 1, 100047, progress=False, time_limit_s=1.0, aeb_hold="queue")
+    assert rec["aeb_hold"] == "queue" and "gat-hrl*" in format_table([rec])
+    assert policy_variant(rec) == (False, ["aeb_hold=queue"])
     base = [sys.executable, "-m", "stgat_hrl_ros", "evaluate", "--scenario", "fiveway", "--episodes", "1",
             "--time-limit-s", "1", "--json", str(tmp_path / "x.json")]
     r = subprocess.run(base + ["--policy", "idm", "--flat-weights", str(flat)], capture_output=True, text=True,

@@ -152,8 +152,12 @@ def test_prediction_plan_risk_command_round_trip_bit_exact():
                        first_conflict_step=12, min_distance=3.5, min_gap=-0.1)
     br = codec.decode_risk(codec.encode_risk(STAMP, r), t=1.5)
     assert br.conflict and (br.risk, br.first_conflict_time, br.first_conflict_id, br.min_gap) == (0.25, 1.2, 9, -0.1)
+    assert br.motion_conflict_queued is False
     free = codec.decode_risk(codec.encode_risk(STAMP, RiskAssessment(t=1.5)), t=1.5)
     assert free.first_conflict_time == math.inf and free.min_distance == math.inf and not free.conflict
+    queue = RiskAssessment(t=1.5, motion_conflict_time=0.4, motion_conflict_queued=True)
+    bq = codec.decode_risk(codec.encode_risk(STAMP, queue), t=1.5)
+    assert bq.motion_conflict_time == 0.4 and bq.motion_conflict_queued is True
 
     cmd = np.array([-0.3, 0.2, 0.0, -1.0])
     mc = codec.encode_command(STAMP, cmd)

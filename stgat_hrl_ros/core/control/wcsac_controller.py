@@ -74,6 +74,9 @@ class WCSACControllerParams:
                                   #     has been quiet this long (hysteresis: a conflict that flickers with
                                   #     noisy detections holds the car instead of letting the policy push on
                                   #     every quiet frame); 0 = off, and off in every policy (FINDINGS §26)
+    aeb_hold_queue: bool = False  # the hold only after the AEB stopped the ego for a vehicle standing in its
+                                  #     lane ahead (RiskAssessment.motion_conflict_queued: a queue), never
+                                  #     for traffic crossing or merging at a yield line
     stall_s: float = 0.0          # [s] standoff release (core.control.shield.StallBreaker) after this long at
                                   #     rest; 0 = off. Needs the AEB (its motion check is the release test)
     breaker_reads_map: bool = True  # the StallBreaker keeps still in the last 30 m before a zone where
@@ -84,6 +87,8 @@ class WCSACControllerParams:
             raise ValueError(f"aeb_hold_s must be a finite value >= 0, got {self.aeb_hold_s!r}")
         if self.aeb_hold_s > 0.0 and not self.aeb_time > 0.0:
             raise ValueError(f"aeb_hold_s={self.aeb_hold_s} holds the AEB's brake: it needs the AEB (aeb_time > 0)")
+        if self.aeb_hold_queue and not self.aeb_hold_s > 0.0:
+            raise ValueError("aeb_hold_queue limits the AEB hold: it needs aeb_hold_s > 0")
         if self.stall_s > 0.0 and not self.aeb_time > 0.0:
             raise ValueError(f"stall_s={self.stall_s} needs the AEB (aeb_time > 0): the release is "
                              "tested on the AEB's motion check")
@@ -197,9 +202,9 @@ class WCSACController:
         self.aeb_active = aeb_override(cmd, float(ego[EGO["speed"]]), float(risk.motion_conflict_time),
                                        self.p.aeb_time, self.p.aeb_margin)
         self.aeb_held = False
-        if self.aeb_active:
+        if self.aeb_active and (risk.motion_conflict_queued or not self.p.aeb_hold_queue):
             self._aeb_last_t = t
-        elif t - self._aeb_last_t < self.p.aeb_hold_s - 1e-9:
+        if not self.aeb_active and t - self._aeb_last_t < self.p.aeb_hold_s - 1e-9:
             cmd[CMD["throttle"]] = 0.0
             cmd[CMD["brake"]] = max(float(cmd[CMD["brake"]]), AEB_HOLD_BRAKE)
             self.aeb_held = True

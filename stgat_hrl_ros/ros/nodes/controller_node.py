@@ -58,6 +58,8 @@ class ControllerNode(RoutedPipelineNode):
                         "(core.control.shield.StallBreaker; 0 = off; needs wcsac.aeb_time > 0)", lo=0.0, hi=60.0)
         hold = declare(self, "wcsac.aeb_hold_s", 0.0, "[s] AEB hold: throttle cut "
                        "until the AEB has been quiet this long (0 = off; needs wcsac.aeb_time > 0)", lo=0.0, hi=10.0)
+        hold_queue = declare(self, "wcsac.aeb_hold_queue", False, "the AEB hold only after stops behind a "
+                             "vehicle standing in the ego's lane ahead (needs wcsac.aeb_hold_s > 0)")
         reads_map = declare(self, "wcsac.breaker_reads_map", True,
                             "the StallBreaker keeps still before a zone where the ego must yield (reads the "
                             "route's map); false: the mapless stack (gat-hrl-mapless)")
@@ -66,7 +68,8 @@ class ControllerNode(RoutedPipelineNode):
             from ...drivers.learned import load_wcsac_controller
 
             params = build_stage("wcsac.stall_s", lambda: WCSACControllerParams(
-                aeb_time=aeb, stall_s=stall, aeb_hold_s=hold, breaker_reads_map=bool(reads_map)))
+                aeb_time=aeb, stall_s=stall, aeb_hold_s=hold, aeb_hold_queue=bool(hold_queue),
+                breaker_reads_map=bool(reads_map)))
             self.stage = build_stage("wcsac.weights", lambda: load_wcsac_controller(
                 learned["context"], learned["weights"] or None, learned["scenario"], params))
         else:
