@@ -1,5 +1,4 @@
 """SAT overlap on hand-made box pairs, exact box distance, and the risk penalty."""
-import time
 
 import numpy as np
 import pytest
@@ -150,22 +149,20 @@ def test_shapes_refused_and_empty():
         RiskParams(d_floor_m=0)
 
 
-def test_speed_32_agents_30_steps():
+def test_32_agents_30_steps_at_once_equal_one_agent_at_a_time():
+    """The vectorised sweep over agents x horizon gives what each agent alone gives: the risk is
+    the largest single-agent risk and the first conflict the earliest one (its speed is measured by
+    benchmarks, not here)."""
     rng = np.random.default_rng(1)
     ego = straight(0, 10)
     pred = np.concatenate([rng.uniform(-30, 30, (32, 30, 2)), rng.uniform(-3, 3, (32, 30, 1))], -1)
     sizes = np.tile([4.5, 1.9], (32, 1))
-    assess_risk(ego, (4.5, 1.9), pred, sizes)
-    # CPU time of this process, best of 7 batches: robust to other processes sharing the CPU
-    # (measured ~0.3 ms idle; the margin path adds the exact distance on near pairs only)
     for margin in (0.0, 1.0):
-        batches = []
-        for _ in range(7):
-            t0 = time.process_time()
-            for _ in range(30):
-                assess_risk(ego, (4.5, 1.9), pred, sizes, margin=margin)
-            batches.append((time.process_time() - t0) / 30)
-        assert min(batches) < 1e-3, f"margin {margin}: {min(batches) * 1e6:.0f} us per call"
+        both = assess_risk(ego, (4.5, 1.9), pred, sizes, margin=margin)
+        one = [assess_risk(ego, (4.5, 1.9), pred[i:i + 1], sizes[i:i + 1], margin=margin) for i in range(32)]
+        assert both.conflict and both.risk == pytest.approx(max(r.risk for r in one))
+        assert both.first_conflict_time == min(r.first_conflict_time for r in one)
+        assert np.allclose(both.agent_risk, [r.risk for r in one])
 
 
 def test_margin_is_euclidean_not_square_corners():
@@ -179,3 +176,62 @@ def test_margin_is_euclidean_not_square_corners():
     # an inflated rectangle (1 m per side) would overlap here; the exact margin test does not
     assert not assess_risk(ego, ego_size, pred, sizes, margin=1.0).conflict
     assert assess_risk(ego, ego_size, pred, sizes, margin=1.25).conflict
+
+
+def _graph(objects):
+    """A one-frame Graph: row 0 the ego at the origin heading +x, then (id, x, y, yaw, speed) rows."""
+    from stgat_hrl_ros.core.perception.features import FEAT, N_FEATURES, Graph
+
+    feats = np.zeros((1, 1 + len(objects), N_FEATURES))
+    for k, (_, x, y, yaw, v) in enumerate(objects, start=1):
+        feats[0, k, [FEAT["x"], FEAT["y"], FEAT["yaw"], FEAT["vx"], FEAT["vy"]]] = \
+            x, y, yaw, v * np.cos(yaw), v * np.sin(yaw)
+    return Graph(t=0.0, ids=np.array([-1] + [o[0] for o in objects], dtype=np.int64), feats=feats,
+                 mask=np.ones((1, 1 + len(objects)), bool), sizes=np.tile([4.5, 1.9], (1 + len(objects), 1)))
+
+
+def _ego_state(v=2.0):
+    from stgat_hrl_ros.core.types import EGO, EGO_FIELDS
+
+    e = np.zeros(len(EGO_FIELDS))
+    e[EGO["speed"]], e[EGO["vx"]], e[EGO["length"]], e[EGO["width"]] = v, v, 4.5, 1.9
+    return e
+
+
+def test_standing_ahead_is_the_car_ahead_in_a_queue_not_crossing_or_moving_traffic():
+    from stgat_hrl_ros.core.risk import standing_ahead
+
+    g = _graph([(7, 8.0, 0.4, 0.1, 0.3),              # ahead in the lane, same heading, standing: a queue
+                (8, 8.0, 0.0, np.pi / 2, 0.0),        # ahead but across the lane (a crossing car, stopped)
+                (9, 8.0, 0.0, 0.0, 6.0),              # ahead, same heading, moving
+                (10, -8.0, 0.0, 0.0, 0.0),            # behind
+                (11, 8.0, 3.5, 0.0, 0.0)])            # standing in the lane beside
+    ego = _ego_state()
+    assert standing_ahead(ego, g, 7)
+    assert not any(standing_ahead(ego, g, i) for i in (8, 9, 10, 11))
+    assert not standing_ahead(ego, g, 12) and not standing_ahead(ego, g, -1) and not standing_ahead(ego, None, 7)
+
+
+def test_the_risk_stage_marks_an_aeb_conflict_with_a_queued_car():
+    """RiskStage (motion_check) names the AEB's partner (aeb_conflict) and sets
+    motion_conflict_queued when it stands in the ego's lane ahead; a car standing across the
+    ego's path (waiting in a junction) conflicts as much and is not a queue."""
+    from stgat_hrl_ros.core.planning.trajectory import PlannedTrajectory
+    from stgat_hrl_ros.core.prediction.stage import Prediction
+    from stgat_hrl_ros.core.risk import RiskStage, aeb_conflict
+
+    ego = _ego_state(v=2.0)
+    times = 0.1 * np.arange(31)
+    plan = PlannedTrajectory(t0=0.0, times=times, xy=np.stack([2.0 * times, 0.0 * times], -1),
+                             yaw=np.zeros(31), v=np.full(31, 2.0))
+    stage = RiskStage(motion_check=True)
+    for car, queued in (((7, 5.0, 0.0, 0.0, 0.0), True), ((8, 5.0, 0.0, np.pi / 2, 0.0), False)):
+        g = _graph([car])
+        t_hit, oid = aeb_conflict(ego, g)
+        assert t_hit < 1.0 and oid == car[0]
+        pred = Prediction(t=0.0, ids=g.ids[1:], traj=np.tile(np.array(car[1:4], float), (1, 30, 1)),
+                          sizes=g.sizes[1:].astype(float))
+        out = stage.step(plan, pred, ego, g)
+        assert out.motion_conflict_time < 1.0 and out.motion_conflict_queued is queued
+    assert aeb_conflict(ego, _graph([(9, -20.0, 0.0, 0.0, 0.0)])) == (np.inf, -1)     # nothing in the way
+    assert RiskStage().step(plan, pred, ego, g).motion_conflict_queued is False        # no motion check
