@@ -100,8 +100,10 @@ def run(args: argparse.Namespace) -> int:
             options[key] = options[key] == "on"
     in_process_only = [k for k in options if k not in GRAPH_OPTIONS]
     if args.graph and in_process_only:
-        raise SystemExit(f"{', '.join('--' + k.replace('_', '-') for k in in_process_only)}: in-process only (the graph runs "
-                         "the packaged files; copy a retrained pair into stgat_hrl_ros/weights/ to run it there)")
+        flag = lambda k: "--" + k.replace("_", "-")       # noqa: E731
+        raise SystemExit(f"{', '.join(flag(k) for k in in_process_only)}: in-process only (the graph takes "
+                         f"{', '.join(flag(k) for k in GRAPH_OPTIONS)} and runs the packaged files: copy a retrained "
+                         "pair into stgat_hrl_ros/weights/ to run it there)")
     try:
         stress = parse_stress(args.stress) if args.stress else None
     except ValueError as e:

@@ -164,6 +164,9 @@ def test_evaluate_records_the_policy_options_and_the_cli_exposes_them(tmp_path):
     r = subprocess.run(base + ["--policy", "gat-hrl", "--graph", "--context", "mlp"], capture_output=True,
                        text=True, timeout=120)
     assert r.returncode != 0 and "--context: in-process only" in r.stderr
+    r = subprocess.run(base + ["--policy", "gat-hrl", "--graph", "--aeb-hold", "queue"], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode != 0 and "--aeb-hold: in-process only (the graph takes --risk-response" in r.stderr
     r = subprocess.run(base + ["--policy", "gat-hrl-noaeb", "--risk-prediction", "cv"], capture_output=True,
                        text=True, timeout=120)
     assert r.returncode == 0, r.stderr
