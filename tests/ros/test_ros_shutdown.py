@@ -112,15 +112,6 @@ def _has_loaded(pid: int, lib: str) -> bool:
         return False
 
 
-def _until(cond, timeout_s: float) -> bool:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(0.05)
-    return False
-
-
 @pytest.mark.parametrize("how", ["sigint", "eof"])
 def test_a_warm_standby_stays_out_of_ros_until_told_and_stops_cleanly(rclpy_node, how):
     """A warm standby (ros/node.py STANDBY_ENV) is not on the graph while it waits; SIGINT or its
@@ -143,7 +134,7 @@ def test_a_warm_standby_stays_out_of_ros_until_told_and_stops_cleanly(rclpy_node
         assert "risk_node" not in seen and waiting.poll() is None          # the other one still waits
         # signal it only once it waits: torch is loaded inside wait_as_standby's try; a SIGINT while the
         # interpreter still imports the node's modules is Python's default KeyboardInterrupt (-2)
-        assert _until(lambda: _has_loaded(waiting.pid, "libtorch"), 120), "the standby never reached its wait"
+        assert spin_until(rclpy_node, lambda: _has_loaded(waiting.pid, "libtorch"), 120), "the standby never reached its wait"
         if how == "sigint":
             os.killpg(waiting.pid, signal.SIGINT)
         else:
