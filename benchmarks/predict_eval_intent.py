@@ -1,4 +1,4 @@
-"""ADE / FDE of ST-GAT weights under the three intent options of the simulator (issue 19):
+"""ADE / FDE of ST-GAT weights under the three intent options of the simulator:
 the other vehicles' eq. 1 p is their route's turn ("oracle"), the indicator they show
 ("signal", sim/signals.py) or 0 ("none"). The same held-out episodes for every option (the traffic
 drives the same; only the objects' turn_signal field differs), one `predict_eval` per

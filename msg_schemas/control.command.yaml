@@ -1,5 +1,5 @@
 # The low-level command for frame k (core.types.CMD_FIELDS), stamped with frame k's stamp.
-# A typed, header-stamped one-record cloud (no Ackermann message in common_interfaces; a
+# Named values in a header-stamped JointState (no Ackermann message in common_interfaces; a
 # TwistStamped has no brake or turn-signal slot). Out-of-range values are rejected, not clipped.
 # sensor_msgs/JointState as named values (codecs/named.py): name = [steer, throttle, brake,
 # turn_signal], position = their float64 values, so `ros2 topic echo` prints them by name

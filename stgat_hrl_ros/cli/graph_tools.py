@@ -8,7 +8,7 @@ In-process latency = `ClassicalStack.act(obs)` on the same frames (same seeds, s
 graph reproduces those episodes bit for bit, so both sides see identical inputs), measured twice:
 alone in this process before the graph runs, and interleaved -- the bridge calls its own
 in-process copy of the stack on every frame just before publishing it (`latency_baseline`), so
-both numbers of a ratio are sampled under the same machine load, frame by frame (this VM's speed
+both numbers of a ratio are sampled under the same machine load, frame by frame (the development machine's speed
 drifts by up to 1.7x between runs a minute apart). The ratios use the interleaved baseline; the
 bridge also counts frames where the in-process command differs from the graph's (must be 0).
 """

@@ -2,7 +2,7 @@
 in-process run of the same seeds in this process (the library: evaluation/parity.py).
 
     stgat-hrl bench parity --scenario fiveway --policy gat-hrl --episodes 50 --against graph \
-        --json results/parity/graph-fiveway-gat-hrl.json
+        --json results/parity/fiveway-gat-hrl-graph.json
 """
 from __future__ import annotations
 

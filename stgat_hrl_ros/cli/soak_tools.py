@@ -1,8 +1,8 @@
 """`stgat-hrl bench soak`: the real-time graph for M minutes, episodes back to back; RSS, CPU and
 cycle latency per minute, frame deadline misses (the library: ros/soak.py).
 
-    stgat-hrl bench soak --minutes 30 --policy gat-hrl --json results/soak/soak-gat-hrl.json \
-        --png docs/img/soak-gat-hrl.png
+    stgat-hrl bench soak --minutes 30 --policy gat-hrl --json results/soak/soak-roundabout-gat-hrl.json \
+        --png results/soak/soak-roundabout-gat-hrl.png
 """
 from __future__ import annotations
 

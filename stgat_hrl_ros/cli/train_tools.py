@@ -56,7 +56,7 @@ def register(sub) -> None:
     p.add_argument("--steps", type=int, required=True, help="RL env steps after the demonstration phase")
     p.add_argument("--out", required=True, help="run directory (logs, checkpoints, weights)")
     p.add_argument("--resume", action="store_true", help="continue from OUT/ckpt after a kill")
-    p.add_argument("--config", default="default", help="smoke | default (params/hrl_training.yaml)")
+    p.add_argument("--config", default="default", help="a recipe of params/hrl_training.yaml: smoke, default or any name under `configs`")
     p.add_argument("--context", choices=("none", "stgat", "mlp"), help="c_t of eq. 7 (config default: none)")
     p.add_argument("--prediction", choices=("cv", "ctrv", "stgat"), help="predictor for risk + c_t")
     p.add_argument("--controller-weights", help="planner stage: the frozen controller (default: Stanley)")

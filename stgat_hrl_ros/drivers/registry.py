@@ -121,7 +121,7 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
         "fsm-ttc": lambda: _baselines().FSMTTCDriver(sensor=rig, memory_s=m, sensing=sensing),
         "classical": lambda: _classical().ClassicalStack(scenario=scenario, sensor=sensor, memory_s=m, fov_deg=f,
                                                          sensing=sensing, pass_blocked=pb),
-        # the learned stacks (issue 5): SAC planner + WCSAC controller, and the two ablations
+        # the learned stacks: SAC planner + WCSAC controller, and the two ablations
         "gat-hrl": lambda: _learned().GatHrlStack(scenario=scenario, sensor=sensor, context=ctx, aeb_time=AEB_TIME_S,
                                               memory_s=m, stall_s=STALL_S, fov_deg=f, sensing=sensing,
                                               pass_blocked=pb, **w),

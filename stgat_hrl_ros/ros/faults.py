@@ -1,4 +1,4 @@
-"""Fault injection as a benchmark (`stgat-hrl bench faults`, issue 15).
+"""Fault injection as a benchmark (`stgat-hrl bench faults`).
 
 The graph (stgat-hrl-launch, real-time mode) drives its episodes back to back while this process
 injects faults into its nodes, one at a time, in a fixed rotation (`ROTATION`): every stage node is

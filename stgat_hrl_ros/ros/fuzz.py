@@ -1,4 +1,4 @@
-"""Malformed input as a benchmark (`stgat-hrl bench fuzz`, issue 15).
+"""Malformed input as a benchmark (`stgat-hrl bench fuzz`).
 
 The graph runs its episodes in synchronous mode (stgat-hrl-launch, seeds from seed_start) while
 this process, an outside publisher, sends `per_topic` malformed messages to every topic a node

@@ -1,4 +1,4 @@
-"""Soak as a benchmark (`stgat-hrl bench soak`, issue 15): the node graph in real-time mode for
+"""Soak as a benchmark (`stgat-hrl bench soak`): the node graph in real-time mode for
 `minutes` of wall time, episodes back to back (stgat-hrl-launch, seeds from seed_start), watched
 from outside like a user would (`ros2 topic echo`, `top`):
 

@@ -61,7 +61,7 @@ class EventLoop:
     def busy_poll(self, seconds: float) -> None:
         """Poll (zero-timeout waits) for up to `seconds` [s] before each blocking wait, the largest
         value any node of the process asked for. A process that blocks sleeps its CPU between
-        frames; on this VM, when the host was quiet, the wake-up and the cold caches after it cost
+        frames; on the development machine, when the host was quiet, the wake-up and the cold caches after it cost
         ~0.6 ms per frame in the container (bench graph); on a contended host polling gained
         nothing measurable, and six polling processes on two cores lost 1.3-1.9 ms. Off by default
         (`busy_poll_us` parameter, launcher option)."""

@@ -1,4 +1,4 @@
-"""Training of the hierarchical policies (issue 5): gymnasium wrappers for the controller level,
+"""Training of the hierarchical policies: gymnasium wrappers for the controller level,
 the planner level and the flat ablation, built on sim/ + the core.pipeline stages; the off-policy
 loop (demonstration-initialised SAC / WCSAC), fixed-seed evaluation, resumable checkpoints, CSV
 logs, learning-curve PNGs and exported weights + manifests."""

@@ -1,4 +1,4 @@
-"""Clean shutdown (issue 15): SIGINT / SIGTERM to a running graph's process group (what a launch
+"""Clean shutdown: SIGINT / SIGTERM to a running graph's process group (what a launch
 parent does), to each node alone, and to the container, exits with code 0 and no traceback; an
 interrupted stgat-hrl-launch leaves the record of the finished episodes, marked incomplete."""
 import json

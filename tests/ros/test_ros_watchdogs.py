@@ -1,4 +1,4 @@
-"""The watchdogs in real processes (issue 15): the controller_node is killed (SIGKILL) during a
+"""The watchdogs in real processes: the controller_node is killed (SIGKILL) during a
 real-time run; the bridge's command watchdog must apply braking at the vehicle within 0.3 s of
 sim time after the last valid command and report the take-over on /diagnostics. Mutation check:
 with the bridge watchdog disabled (command_watchdog:=false) this test fails (the stale command

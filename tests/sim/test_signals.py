@@ -1,4 +1,4 @@
-"""Turn signals of the traffic (sim/signals.py) and the observation's intent option (issue 19):
+"""Turn signals of the traffic (sim/signals.py) and the observation's intent option:
 the indicator is on from signal_distance_m before the junction entry through the turn and off
 elsewhere, the never / wrong shares hold on a seeded population, the observation carries the
 signal (not the route) unless intent="oracle", and the traffic drives the same under every

@@ -25,7 +25,7 @@ class RulePlannerParams:
 class PlannerStage:
     """Rule-based Frenet planner: lateral end point on the route lane centre, target speed from the
     speed limit and a curvature preview; replans every `period` frames and holds the plan between.
-    The SAC planner (issue 5) plugs in behind the same `step`."""
+    The SAC planner (core.planning.sac_planner) plugs in behind the same `step`."""
 
     def __init__(self, kind: str = "rule", period: int = 5, params: RulePlannerParams = RulePlannerParams(),
                  dt: float = DT):
