@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -111,6 +111,15 @@ def resolve_hrl(scenario: str, context: str = "stgat", prediction: Optional[str]
 
 def _latent_dim(net: PolicyNet, fields: Sequence[str], context: str) -> int:
     return net.obs_dim - len(fields) if context == "stgat" else 32
+
+
+def stage_weights(stage) -> Optional[Tuple[Path, str]]:
+    """(path, sha256) of the weights file a stage drives on: a SAC planner's or WCSAC controller's
+    policy file, a prediction stage's ST-GAT file; None for the rule-based and kinematic stages."""
+    net = getattr(stage, "policy", None)          # core.weights.PolicyNet
+    if getattr(net, "path", None) is not None:
+        return Path(net.path), net.sha256
+    return getattr(getattr(stage, "model", None), "weights_file", None)
 
 
 def load_sac_planner(scenario: str, context: str = "stgat", weights=None, period: int = 5) -> SACPlanner:

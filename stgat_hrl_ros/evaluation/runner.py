@@ -136,7 +136,6 @@ def driver_files(policy: str, scenario: str, sensor: str = "front", memory_s: fl
     """The weight files a learned policy drives on, {part: {path, sha256}} (paths relative to the
     package's weights/ where they lie there); {} for the rule-based ones. Builds the driver once,
     so a policy option that does not apply, or a missing file, fails before any episode."""
-    from ..config import WEIGHTS_DIR
     from ..core.files import sha256_file
     from ..drivers.registry import make_driver
 
@@ -144,12 +143,16 @@ def driver_files(policy: str, scenario: str, sensor: str = "front", memory_s: fl
     files = getattr(drv, "files", None)
     parts = ({"planner": files.planner_weights, "controller": files.controller_weights, "stgat": files.stgat_weights}
              if files is not None else {"flat": getattr(getattr(drv, "net", None), "path", None)})
+    return {k: {"path": weights_name(v), "sha256": sha256_file(v)} for k, v in parts.items() if v is not None}
 
-    def name(p: Path) -> str:
-        p = Path(p).resolve()
-        return str(p.relative_to(WEIGHTS_DIR.resolve())) if p.is_relative_to(WEIGHTS_DIR.resolve()) else str(p)
 
-    return {k: {"path": name(v), "sha256": sha256_file(v)} for k, v in parts.items() if v is not None}
+def weights_name(path) -> str:
+    """A weights file as records name it: relative to the package's weights/ where it lies there
+    (`hrl_planner_stgat_both.pt`, `surround/...`), else its absolute path."""
+    from ..config import WEIGHTS_DIR
+
+    p, root = Path(path).resolve(), WEIGHTS_DIR.resolve()
+    return str(p.relative_to(root)) if p.is_relative_to(root) else str(p)
 
 
 def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers: int = 1,

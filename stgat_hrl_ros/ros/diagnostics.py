@@ -106,3 +106,31 @@ class Diagnostics:
 def all_matched(subs: Sequence, pubs: Sequence) -> bool:
     """True when every subscription has a publisher and every publisher a subscriber."""
     return all(s.get_publisher_count() > 0 for s in subs) and all(p.get_subscription_count() > 0 for p in pubs)
+
+
+# A learned stage node's weights file on /diagnostics ("<sha256> <path>"), read back by the bridge
+# into its evaluation record's `weights` (what the nodes drove on, as `stgat-hrl evaluate` records it)
+WEIGHTS_KEY = "weights"
+WEIGHTS_PARTS = {"prediction_node": "stgat", "planner_node": "planner", "controller_node": "controller"}
+
+
+def report_weights(diag: Diagnostics, stage) -> None:
+    """Put the weights file `stage` drives on (drivers.learned.stage_weights) on /diagnostics."""
+    from ..drivers.learned import stage_weights
+
+    found = stage_weights(stage)
+    if found is not None:
+        diag.values[WEIGHTS_KEY] = f"{found[1]} {found[0]}"
+
+
+def reported_weights(peer_values: Dict[str, Dict[str, str]]) -> Dict[str, Dict[str, str]]:
+    """{part: {path, sha256}} of the weights the stage nodes report (report_weights), paths named
+    as evaluation.runner.weights_name names them; {} when no node drives on a weights file."""
+    from ..evaluation.runner import weights_name
+
+    out = {}
+    for node, vals in peer_values.items():
+        sha, _, path = vals.get(WEIGHTS_KEY, "").partition(" ")
+        if node in WEIGHTS_PARTS and sha and path:
+            out[WEIGHTS_PARTS[node]] = {"path": weights_name(path), "sha256": sha}
+    return out

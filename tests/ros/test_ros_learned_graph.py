@@ -33,9 +33,12 @@ def _in_process(scenario, seed, time_limit, sensor, fov_deg=None, controller_wei
     return command_digest(env, drv, seed) + (drv.controller.breaker.releases,)
 
 
-def _check_graph_record(rec, seed, fov_deg, ref, policy="gat-hrl"):
+def _check_graph_record(rec, seed, fov_deg, ref, policy="gat-hrl", weights=None):
+    """weights: the record's expected `weights` (the files the in-process run names)."""
     digest, outcome, _, steps, _ = ref
     assert rec["policy"] == policy and rec.get("fov_deg") == fov_deg
+    if weights is not None:
+        assert rec["weights"] == weights
     assert rec["graph"]["sync_timeouts"] == 0 and rec["graph"]["nodes"]["controller_node"]["stale_brakes"] == 0
     d = rec["episodes_detail"][0]
     assert (d["outcome"], d["steps"]) == (outcome, steps)
@@ -69,7 +72,9 @@ def test_gat_hrl_graph_reproduces_the_in_process_episode(tmp_path, scenario, see
     assert p.returncode == 0, (out[-3000:], logs)
     rec = json.loads((tmp_path / "g.json").read_text())
     ref = _in_process(scenario, seed, time_limit, sensor, fov_deg, policy=policy)
-    _check_graph_record(rec, seed, fov_deg, ref, policy)
+    from stgat_hrl_ros.evaluation.runner import driver_files
+
+    _check_graph_record(rec, seed, fov_deg, ref, policy, weights=driver_files(policy, scenario, sensor))
     if fov_deg is not None:
         assert ref[0] != _in_process(scenario, seed, time_limit, sensor, policy=policy)[0], \
             "the wider camera changed nothing in this episode: the digest cannot show that the graph applied it"
@@ -146,7 +151,11 @@ def test_gat_hrl_graph_reproduces_a_standoff_release(tmp_path):
     rec = run_graph(scenario, "gat-hrl", 1, seed, str(tmp_path / "g.json"), sensor=sensor, verbose=False,
                     log_dir=str(tmp_path / "logs"),
                     overrides={"sim_bridge_node": {"time_limit_s": time_limit}, "controller_node": {"wcsac": wcsac}})
-    _check_graph_record(rec, seed, None, ref)
+    from stgat_hrl_ros.evaluation.runner import driver_files
+
+    # the controller the override gave the node, not the policy's own: the record names what ran
+    _check_graph_record(rec, seed, None, ref, weights=driver_files("gat-hrl", scenario, sensor,
+                                                                  options={"controller_weights": str(weights)}))
 
 
 @pytest.mark.parametrize("node,kind,param", [("planner_node", "sac", "sac.weights"),

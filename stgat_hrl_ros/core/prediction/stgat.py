@@ -465,6 +465,7 @@ def load_weights(path=None, manifest=None, check_manifest: bool = True) -> STGAT
     except Exception as exc:
         raise WeightsError(f"{path}: weights do not match the ST-GAT architecture ({exc})") from exc
     model.eval()
+    model.weights_file = (path, wf.sha256)     # what it was loaded from (STGATPredictor.weights_file)
     return model
 
 
@@ -479,6 +480,8 @@ class STGATPredictor:
     def __init__(self, model: Optional[STGAT] = None, weights=None, fast: bool = True):
         self.model = model if model is not None else load_weights(weights)
         self.model.eval()
+        # (path, sha256) of the file the model was loaded from; None for a model built in memory
+        self.weights_file = getattr(self.model, "weights_file", None)
         self.cfg = self.model.cfg
         self.latent_dim = self.cfg.latent_dim
         self._net = FastSTGAT(self.model) if fast else self.model

@@ -24,6 +24,7 @@ from ..codecs.prediction import decode_latent
 from ..codecs.records import as_cdr
 from ..codecs.risk import decode_risk
 from ..codecs.sim import decode_ego_state
+from ..diagnostics import report_weights
 from ..framesync import FrameSync
 from ..node import RoutedPipelineNode, run_node
 from ..params import build_stage, declare, declare_dataclass, declare_learned
@@ -76,6 +77,7 @@ class ControllerNode(RoutedPipelineNode):
             self.stage = build_stage("kind", lambda: ControllerStage(kind, params=tracker, stanley=stanley,
                                                                            speed=speed))
         self.diag.counters["stale_brakes"] = 0
+        report_weights(self.diag, self.stage)
         self.episode = None
         self.pub = self.publisher("/control/command")
         self.sync = FrameSync(("ego", "plan", "latent", "risk"), self.on_frame,

@@ -17,6 +17,7 @@ from ..codecs.planning import encode_plan, encode_plan_path
 from ..codecs.prediction import decode_latent
 from ..codecs.records import as_cdr
 from ..codecs.sim import decode_ego_state
+from ..diagnostics import report_weights
 from ..framesync import FrameSync
 from ..node import RoutedPipelineNode, run_node
 from ..params import build_stage, declare, declare_dataclass, declare_learned
@@ -47,6 +48,7 @@ class PlannerNode(RoutedPipelineNode):
         else:
             self.stage = build_stage("kind", lambda: PlannerStage(kind, period=period, params=params))
         self.stage.passer = BlockedLanePass(pass_params) if pass_blocked else None
+        report_weights(self.diag, self.stage)
         self.episode = None
         self.path_cache: dict = {}
         self.pub_points = self.publisher("/planning/trajectory/points")

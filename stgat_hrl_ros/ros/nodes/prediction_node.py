@@ -9,6 +9,7 @@ import sys
 
 from ..codecs.perception import decode_graph
 from ..codecs.prediction import encode_markers, encode_prediction
+from ..diagnostics import report_weights
 from ..framesync import FrameSync
 from ..node import PipelineNode, run_node
 from ..params import build_stage, declare, weights_file
@@ -29,6 +30,7 @@ class PredictionNode(PipelineNode):
         self.marker_period = declare(self, "marker_period", 5, "[frames] markers every N frames (0 = off)",
                                      lo=0, hi=100000)
         self.stage = build_stage("kind", lambda: PredictionStage(kind, T_f=T_f, weights=weights))
+        report_weights(self.diag, self.stage)
         self.last_t = None
         self.k = 0
         self.pub_traj = self.publisher("/prediction/trajectories")

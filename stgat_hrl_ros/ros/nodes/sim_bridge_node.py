@@ -53,8 +53,8 @@ wall-clock span (the launcher adds the node restarts inside it).
 
 Runs `episodes` episodes with seeds seed_start, seed_start + 1, ... through the evaluation runner
 (evaluation.runner.drive_episode, with the graph as its driver: GraphDriver) and writes the same
-record as `stgat-hrl evaluate` (evaluation.records.summarise, run_conditions) atomically to
-`results_json`, plus `mode` and `graph` (per-seed command_sha256 among it), then exits 0.
+record as `stgat-hrl evaluate` (evaluation.records.summarise, run_conditions; `weights` from the files the
+learned stage nodes report on /diagnostics) atomically to `results_json`, plus `mode` and `graph` (per-seed command_sha256 among it), then exits 0.
 """
 from __future__ import annotations
 
@@ -82,7 +82,7 @@ from ..codecs.sim import (
     encode_route,
     encode_status,
 )
-from ..diagnostics import Diagnostics, all_matched
+from ..diagnostics import Diagnostics, all_matched, reported_weights
 from ..node import FAULT_RESTART_EXIT, declare_event_loop, run_node
 from ..params import ParameterError, declare
 from ..transport import LoopNode, create_publisher, event_loop
@@ -661,6 +661,9 @@ class SimBridgeNode(LoopNode):
                                    # sha256 of the float64 commands applied, per seed: equal digests =
                                    # bit-identical episodes (tests compare them with the in-process run)
                                    "command_sha256": digests})
+            weights = reported_weights(self.peer_values)   # what the stage nodes drive on
+            if weights:
+                rec["weights"] = weights
             if self.run_id:    # what a resumed bridge continues: this run, its clock
                 rec["graph"].update(run_id=self.run_id, run_clock_next_ns=int(self.base_ns))
             if incomplete:
