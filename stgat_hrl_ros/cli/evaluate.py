@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 
 from ..config import POLICIES, SCENARIOS, SENSORS
-from ..core.files import atomic_write_json
+from ..core.files import atomic_write_json, check_writable
 from ..core.prediction.context import CONTEXTS
 from ..drivers.registry import AEB_HOLD_S, AEB_HOLDS, OPTION_POLICIES, RISK_PREDICTIONS
 from ..ros.policy_params import GRAPH_OPTIONS
@@ -78,11 +78,19 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..core.perception.sensor import TRACK_MEMORY_S, check_front_fov
     from ..evaluation.records import format_table
-    from ..evaluation.runner import evaluate
+    from ..evaluation.runner import EvaluationInputError, evaluate
     from ..evaluation.stress import parse_stress
 
     if args.episodes < 1:
         raise SystemExit("--episodes must be >= 1")
+    if args.workers < 1:
+        raise SystemExit(f"--workers must be >= 1, got {args.workers}")
+    if args.vehicles is not None and args.vehicles < 0:
+        raise SystemExit(f"--vehicles must be >= 0, got {args.vehicles}")
+    try:      # the record is written at the end: a path it cannot go to would lose the whole run
+        check_writable(args.json)
+    except ValueError as e:
+        raise SystemExit(f"--json: {e}")
     memory_s = TRACK_MEMORY_S if args.memory_s is None else args.memory_s
     if not memory_s >= 0.0:
         raise SystemExit(f"--memory-s must be >= 0 s, got {args.memory_s}")
@@ -128,9 +136,7 @@ def run(args: argparse.Namespace) -> int:
                            time_limit_s=args.time_limit_s, fov_deg=args.fov_deg, backend=args.backend,
                            ray_address=args.ray_address, intent=args.intent, stress=stress,
                            progress=not args.no_progress, **options)
-        except (ValueError, OSError, RuntimeError) as e:
-            if not options:
-                raise
+        except EvaluationInputError as e:    # found before the first episode; a failure inside one is a bug
             raise SystemExit(f"stgat-hrl evaluate: {e}")
     atomic_write_json(args.json, rec)
     print(format_table([rec]))

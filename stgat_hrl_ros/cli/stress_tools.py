@@ -8,7 +8,7 @@ import json
 import os
 
 from ..config import SCENARIOS
-from ..core.files import atomic_write_json
+from ..core.files import atomic_write_json, check_writable
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -58,6 +58,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     if args.episodes < 1:
         raise SystemExit("--episodes must be >= 1")
+    for flag, path in (("--json", args.json), ("--png", args.png)):
+        try:
+            if path:
+                check_writable(path)
+        except ValueError as e:
+            raise SystemExit(f"{flag}: {e}")
     try:
         baseline = _load(args.baseline) if args.baseline else None
         resume = _load(args.json) if args.resume and os.path.exists(args.json) else None

@@ -33,6 +33,22 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
         raise
 
 
+def check_writable(path: str | os.PathLike) -> None:
+    """ValueError naming what is wrong unless atomic_write_bytes can write `path`: checked before a
+    long run, so that its result is not lost at the end (a directory at the path, a file where a
+    parent directory must be, a directory this user cannot write)."""
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{path} is a directory, not a file")
+    parent = path.parent
+    while not parent.exists():          # atomic_write_bytes creates the missing parents
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ValueError(f"cannot write {path}: {parent} is not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"cannot write {path}: no write permission in {parent}")
+
+
 def atomic_write_png(path: str | os.PathLike, fig, dpi: int = 120) -> None:
     """A matplotlib figure as PNG, written atomically (the figure is left open)."""
     import io

@@ -155,6 +155,11 @@ def weights_name(path) -> str:
     return str(p.relative_to(root)) if p.is_relative_to(root) else str(p)
 
 
+class EvaluationInputError(ValueError):
+    """What an evaluation was given is wrong (an option, a stress, a weights file, a count): raised
+    by `evaluate` before its first episode, with the reason."""
+
+
 def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers: int = 1,
              vehicles: Optional[int] = None, sensor: str = "front", progress: bool = True,
              memory_s: float = TRACK_MEMORY_S, time_limit_s: Optional[float] = None,
@@ -184,26 +189,35 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
     from ..drivers.registry import check_options, pass_blocked_on
     from .stress import check_stress, stall_counts
 
-    extra = run_conditions(scenario, sensor, time_limit_s, fov_deg, intent)   # FOV / intent checked before any episode
-    given = check_options(policy, planner_weights=planner_weights, controller_weights=controller_weights,
-                          context=context, risk_prediction=risk_prediction, stgat_weights=stgat_weights,
-                          flat_weights=flat_weights, pass_blocked=pass_blocked, risk_response=risk_response,
-                          aeb_hold=aeb_hold)
-    if given:
-        from ..core.files import sha256_file
+    try:    # what the run is given, checked before its first episode
+        if backend not in ("local", "ray"):
+            raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}")
+        if vehicles is not None and int(vehicles) < 0:
+            raise ValueError(f"vehicles must be >= 0, got {vehicles}")
+        if workers < 1:
+            raise ValueError(f"workers must be >= 1, got {workers}")
+        extra = run_conditions(scenario, sensor, time_limit_s, fov_deg, intent)   # FOV / intent checked before any episode
+        given = check_options(policy, planner_weights=planner_weights, controller_weights=controller_weights,
+                              context=context, risk_prediction=risk_prediction, stgat_weights=stgat_weights,
+                              flat_weights=flat_weights, pass_blocked=pass_blocked, risk_response=risk_response,
+                              aeb_hold=aeb_hold)
+        if given:
+            from ..core.files import sha256_file
 
-        for key, val in given.items():
-            extra[key] = {"path": str(val), "sha256": sha256_file(val)} if key.endswith("_weights") else val
-    pb = pass_blocked_on(policy, sensor, extra.get("fov_deg", FRONT_FOV_DEG), given.get("pass_blocked"))
-    if pb is not None:
-        extra["pass_blocked"] = pb       # recorded for every policy that has the pass, default or not
-    files = driver_files(policy, scenario, sensor, memory_s, given)    # builds one driver: options checked
-    if files:
-        extra["weights"] = files
-    options = tuple((k, v) for k, v in given.items() if k not in ("planner_weights", "controller_weights"))
-    specs = [EpisodeSpec(scenario, policy, seed_start + i, vehicles, sensor, memory_s, time_limit_s,
-                         planner_weights, controller_weights, extra.get("fov_deg"), intent,
-                         tuple(check_stress(stress or {}).items()), options) for i in range(episodes)]
+            for key, val in given.items():
+                extra[key] = {"path": str(val), "sha256": sha256_file(val)} if key.endswith("_weights") else val
+        pb = pass_blocked_on(policy, sensor, extra.get("fov_deg", FRONT_FOV_DEG), given.get("pass_blocked"))
+        if pb is not None:
+            extra["pass_blocked"] = pb       # recorded for every policy that has the pass, default or not
+        files = driver_files(policy, scenario, sensor, memory_s, given)    # builds one driver: options checked
+        if files:
+            extra["weights"] = files
+        options = tuple((k, v) for k, v in given.items() if k not in ("planner_weights", "controller_weights"))
+        specs = [EpisodeSpec(scenario, policy, seed_start + i, vehicles, sensor, memory_s, time_limit_s,
+                             planner_weights, controller_weights, extra.get("fov_deg"), intent,
+                             tuple(check_stress(stress or {}).items()), options) for i in range(episodes)]
+    except (ValueError, OSError, RuntimeError) as e:   # RuntimeError: core.weights.WeightsError
+        raise EvaluationInputError(str(e)) from e
     bar = tqdm(total=len(specs), desc=f"{policy}@{scenario}", disable=not progress, unit="ep")
     details: List[Dict] = []
 
@@ -213,8 +227,6 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
             bar.update(1)
             bar.set_postfix(success=f"{sum(d['outcome'] == 'success' for d in details) / len(details):.3f}")
 
-    if backend not in ("local", "ray"):
-        raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}")
     if backend == "ray":
         from ..scaleout import ray_map
 

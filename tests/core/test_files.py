@@ -28,3 +28,20 @@ def test_a_failed_write_leaves_the_old_file(tmp_path):
     with pytest.raises(TypeError, match="not JSON serialisable"):
         atomic_write_json(p, {"x": object()})
     assert p.read_bytes() == b"old" and [f.name for f in tmp_path.iterdir()] == ["x.json"]
+
+
+def test_check_writable_names_what_stops_a_write(tmp_path):
+    from stgat_hrl_ros.core.files import check_writable
+
+    check_writable(tmp_path / "new" / "deeper" / "x.json")           # missing parents are created
+    (tmp_path / "d").mkdir()
+    with pytest.raises(ValueError, match="is a directory"):
+        check_writable(tmp_path / "d")
+    (tmp_path / "f").write_text("")
+    with pytest.raises(ValueError, match="f is not a directory"):
+        check_writable(tmp_path / "f" / "x.json")
+    if os.geteuid() != 0:       # root writes anywhere
+        ro = tmp_path / "ro"
+        ro.mkdir(mode=0o500)
+        with pytest.raises(ValueError, match="no write permission"):
+            check_writable(ro / "x.json")

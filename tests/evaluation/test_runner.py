@@ -29,6 +29,32 @@ def test_cli_refuses_a_non_positive_time_limit(tmp_path):
     assert r.returncode != 0 and "--fov-deg must be in (0, 360] with --sensor front" in r.stderr
 
 
+def test_cli_refuses_bad_input_before_the_run_naming_it(tmp_path):
+    """An output path it cannot write, a negative count, a weights file that is not one: a message
+    naming the problem, before any episode (the record would be lost at the end), no traceback."""
+    import subprocess
+    import sys
+
+    base = [sys.executable, "-m", "stgat_hrl_ros", "evaluate", "--scenario", "fiveway", "--episodes", "1"]
+    (tmp_path / "f").write_text("")
+    bad = {"--json: ": ["--policy", "idm", "--json", str(tmp_path / "f" / "x.json")],
+           "--vehicles must be >= 0": ["--policy", "idm", "--vehicles", "-1", "--json", str(tmp_path / "x.json")],
+           "stgat-hrl evaluate: ": ["--policy", "gat-hrl", "--controller-weights", str(tmp_path / "f"),
+                                    "--json", str(tmp_path / "x.json")]}
+    for want, args in bad.items():
+        r = subprocess.run(base + args, capture_output=True, text=True, timeout=120)
+        assert r.returncode != 0 and want in r.stderr and "Traceback" not in r.stderr, (args, r.stderr[-2000:])
+        assert not (tmp_path / "x.json").exists()
+
+
+def test_evaluate_raises_an_input_error_before_any_episode():
+    from stgat_hrl_ros.evaluation.runner import EvaluationInputError, evaluate
+
+    for kw in ({"vehicles": -1}, {"workers": 0}, {"controller_weights": "/nonexistent.pt"}):
+        with pytest.raises(EvaluationInputError):
+            evaluate("fiveway", "gat-hrl" if "controller_weights" in kw else "idm", 1, 100000, progress=False, **kw)
+
+
 @pytest.mark.slow      # a gat-hrl evaluation and three CLI runs
 def test_other_weights_are_recorded_with_their_sha256_and_refused_where_they_do_not_apply(tmp_path):
     import subprocess
