@@ -8,13 +8,24 @@ printing; the replays and the classification are evaluation/failures.py and eval
 from __future__ import annotations
 
 import argparse
-import json
+
+
+def _record(path: str) -> dict:
+    """The evaluation record at `path` (evaluation.records.load_record), or exit naming what is wrong."""
+    from ..evaluation.records import load_record
+
+    try:
+        return load_record(path)
+    except OSError as e:
+        raise SystemExit(f"--record {path}: {e.strerror or e}")
+    except ValueError as e:     # not JSON, not an evaluation record, rates that are not its episodes'
+        raise SystemExit(f"--record {path}: {e}")
 
 
 def _run(args: argparse.Namespace) -> int:
     from ..evaluation.failures import classify_collisions
 
-    rec = json.load(open(args.record))
+    rec = _record(args.record)
 
     def on_row(r):
         print(f"{r['seed']}  {r['kind']:10s} t={r['t']:5.1f} s  ego {r['ego_speed']:4.1f} m/s  other "
@@ -34,7 +45,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _run_by_entry(args: argparse.Namespace) -> int:
-    recs = [json.load(open(r)) for r in args.record]
+    recs = [_record(r) for r in args.record]
     scen = {r["scenario"] for r in recs}
     if len(scen) != 1:
         raise SystemExit(f"records of one scenario please, got {sorted(scen)}")
@@ -58,7 +69,7 @@ def _run_by_entry(args: argparse.Namespace) -> int:
 def _run_time_budget(args: argparse.Namespace) -> int:
     from ..evaluation.time_budget import time_budget
 
-    rec = json.load(open(args.record))
+    rec = _record(args.record)
 
     def on_row(r):
         if args.verbose:

@@ -52,3 +52,22 @@ def test_entry_arms_are_fixed_by_the_reset():
     a = entry_arms("fiveway", [100000, 100001, 100047])
     assert a == entry_arms("fiveway", [100047, 100001, 100000])
     assert set(a.values()) <= {"south", "east", "northeast", "northwest", "west"}
+
+
+def test_the_replay_tools_refuse_a_bad_record_naming_it(tmp_path):
+    """collisions / outcomes-by-entry / time-budget on a missing file, a file that is not JSON and a
+    JSON that is not an evaluation record: an exit naming the file and the problem, no traceback."""
+    import json
+    import subprocess
+    import sys
+
+    (tmp_path / "bad.json").write_text("{not json")
+    (tmp_path / "other.json").write_text(json.dumps({"benchmark": "soak"}))
+    cases = {str(tmp_path / "none.json"): "No such file", str(tmp_path / "bad.json"): "Expecting property name",
+             str(tmp_path / "other.json"): "not an evaluation record"}
+    for tool in ("collisions", "outcomes-by-entry", "time-budget"):
+        for path, why in cases.items():
+            r = subprocess.run([sys.executable, "-m", "stgat_hrl_ros", tool, "--record", path],
+                               capture_output=True, text=True, timeout=120)
+            assert r.returncode != 0 and f"--record {path}: " in r.stderr and why in r.stderr, (tool, r.stderr)
+            assert "Traceback" not in r.stderr
