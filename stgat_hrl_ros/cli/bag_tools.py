@@ -8,6 +8,8 @@ import os
 import sys
 from typing import List, Optional
 
+from ..config import DEFAULT_POLICY, GRAPH_POLICIES, SCENARIOS
+
 
 def _ros_env() -> None:
     """DDS stays on this machine unless the user chose otherwise (as stgat-hrl-launch)."""
@@ -29,6 +31,7 @@ def cmd_record(args) -> int:
 def cmd_info(args) -> int:
     from ..ros.bag import bag_command_digests, format_info, info
 
+    _bag_dir(args.dir)
     d = info(args.dir)
     print(format_info(d))
     if args.digests:
@@ -41,16 +44,18 @@ def cmd_play(args) -> int:
     from ..ros.bag import play
 
     stages = None
+    _bag_dir(args.dir)
+    if args.json:
+        _writable(args.json)
     if args.stages:   # the five stage nodes of the launcher's node table (no bridge: the bag is the sim)
-        from ..config import STAGE_NODES
         from ..ros.launcher import GraphLauncher, graph_env
 
         os.environ.update(graph_env())
-        stages = GraphLauncher(args.stages, 1, 0, None, policy=args.policy, verbose=False)
-        override = stages._override_file()
-        for spec in stages.table():
-            if spec.name in STAGE_NODES:
-                stages._start(spec.name, override)
+        try:
+            stages = GraphLauncher(args.stages, 1, 0, None, policy=args.policy, verbose=False)
+        except (OSError, ValueError) as e:
+            raise SystemExit(f"stgat-hrl bag play --stages {args.stages}: {e}")
+        stages.start_stages()
     try:
         out = play(args.dir, args.topics or None, lockstep=args.lockstep, rate=args.rate,
                    command_timeout_s=args.command_timeout_s)
@@ -60,9 +65,26 @@ def cmd_play(args) -> int:
     if args.lockstep:
         print("command_sha256:", json.dumps(out["digests"], sort_keys=True))
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(out, fh, indent=1, sort_keys=True)
+        from ..core.files import atomic_write_json
+
+        atomic_write_json(args.json, out)
     return 0 if out["timeouts"] == 0 else 1
+
+
+def _bag_dir(path: str) -> None:
+    """Exit naming the problem unless `path` is a rosbag2 directory (its metadata.yaml)."""
+    if not os.path.isfile(os.path.join(path, "metadata.yaml")):
+        why = "no such directory" if not os.path.exists(path) else "no metadata.yaml in it"
+        raise SystemExit(f"{path}: not a rosbag2 directory ({why})")
+
+
+def _writable(path: str) -> None:
+    from ..core.files import check_writable
+
+    try:
+        check_writable(path)
+    except ValueError as e:
+        raise SystemExit(f"--json: {e}")
 
 
 def _record_args(p: argparse.ArgumentParser) -> None:
@@ -93,10 +115,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "on the recorded drive; prints the returned commands' sha256 per seed)")
     p.add_argument("--rate", type=float, default=1.0, help="playback speed without --lockstep")
     p.add_argument("--command-timeout-s", type=float, default=10.0)
-    p.add_argument("--stages", default=None, metavar="SCENARIO",
+    p.add_argument("--stages", default=None, metavar="SCENARIO", choices=SCENARIOS,
                    help="start the five stage nodes for SCENARIO first (the launcher's node table, no bridge) and "
                         "stop them after the replay")
-    p.add_argument("--policy", default="gat-hrl", help="with --stages: the graph policy (default gat-hrl)")
+    p.add_argument("--policy", default=DEFAULT_POLICY, choices=GRAPH_POLICIES,
+                   help=f"with --stages: the graph policy (default {DEFAULT_POLICY})")
     p.add_argument("--json", default="", help="write {published, commands, digests, timeouts} here")
     p.set_defaults(func=cmd_play)
 

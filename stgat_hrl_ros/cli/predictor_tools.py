@@ -17,7 +17,9 @@ from __future__ import annotations
 import json
 import os
 
+from ..config import POLICIES, SCENARIOS, SENSORS
 from ..evaluation.prediction_metrics import DEFAULT_EVAL_SEED_START
+from ..sim.signals import INTENTS
 
 
 # ------------------------------------------------------------------------------------------------
@@ -39,8 +41,11 @@ def cmd_train(args) -> int:
 
     threads(1)
     kw = dict(stride=args.stride, max_nodes=args.max_nodes, radius=args.radius)
-    train = pdata.load_split(args.data, "train", **kw)
-    val = pdata.load_split(args.data, "val", **{**kw, "stride": max(args.stride, 2)})
+    try:
+        train = pdata.load_split(args.data, "train", **kw)
+        val = pdata.load_split(args.data, "val", **{**kw, "stride": max(args.stride, 2)})
+    except (OSError, ValueError) as e:      # no such directory, no episodes of a split in it
+        raise SystemExit(f"train-predictor --data {args.data}: {e}")
     print(f"train samples {len(train['feats'])}, val samples {len(val['feats'])}")
     cfg = STGATConfig(d_model=args.d_model, heads=args.heads, latent_dim=args.latent_dim, dec_chunk=args.dec_chunk)
     m = train_predictor(train, val, args.out, cfg=cfg, epochs=args.epochs, max_minutes=args.max_minutes,
@@ -53,6 +58,7 @@ def cmd_train(args) -> int:
 
 def cmd_predict_eval(args) -> int:
     from ..core.files import atomic_write_json
+    from ..core.weights import WeightsError
     from ..evaluation.prediction_metrics import SeenSeedsError, predict_eval, threads
 
     threads(1)
@@ -61,7 +67,7 @@ def cmd_predict_eval(args) -> int:
                            stride=args.stride, max_nodes=args.max_nodes, radius=args.radius,
                            data_cache=args.data_cache, allow_seen=args.allow_seen, sensor=args.sensor,
                            intent=args.intent, signal=_signal_kwargs(args))
-    except SeenSeedsError as e:
+    except (SeenSeedsError, WeightsError) as e:       # seeds the weights were trained on; a bad --weights file
         raise SystemExit(f"predict-eval: {e}")
     atomic_write_json(args.json, res)
     print(f"{'':6s} " + " ".join(f"{k:>8s}" for k in res["cv"]))
@@ -101,7 +107,7 @@ def _signal_kwargs(args) -> dict:
 
 
 def _add_intent_args(p) -> None:
-    p.add_argument("--intent", default="signal", choices=["signal", "oracle", "none"],
+    p.add_argument("--intent", default="signal", choices=INTENTS,
                    help="what the other vehicles' turn_signal (eq. 1's p) carries: signal = the indicator "
                         "they show (sim/signals.py, default), oracle = their route's turn, none = 0")
     p.add_argument("--signal-distance-m", type=float, default=None,
@@ -114,11 +120,11 @@ def _add_intent_args(p) -> None:
 
 def register(sub) -> None:
     p = sub.add_parser("collect", help="record sim episodes for trajectory prediction (npz)")
-    p.add_argument("--scenario", required=True, help="roundabout | fiveway | synthetic")
+    p.add_argument("--scenario", required=True, choices=SCENARIOS + ("synthetic",))
     p.add_argument("--episodes", type=int, required=True)
     p.add_argument("--seed-start", type=int, default=0)
     p.add_argument("--out", required=True)
-    p.add_argument("--policy", default="idm")
+    p.add_argument("--policy", default="idm", choices=POLICIES, help="the ego's driver")
     p.add_argument("--max-steps", type=int, default=None)
     p.add_argument("--overwrite", action="store_true")
     _add_intent_args(p)
@@ -146,18 +152,18 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("predict-eval", help="ADE/FDE of stgat, cv, ctrv on held-out seeds")
-    p.add_argument("--scenario", required=True)
+    p.add_argument("--scenario", required=True, choices=SCENARIOS + ("synthetic",))
     p.add_argument("--episodes", type=int, required=True)
     p.add_argument("--seed-start", type=int, default=DEFAULT_EVAL_SEED_START)
     p.add_argument("--json", required=True)
     p.add_argument("--weights", default=None)
-    p.add_argument("--policy", default="idm")
+    p.add_argument("--policy", default="idm", choices=POLICIES, help="the ego's driver")
     p.add_argument("--stride", type=int, default=2)
     p.add_argument("--max-nodes", type=int, default=16)
     p.add_argument("--radius", type=float, default=50.0)
     p.add_argument("--data-cache", default=None, help="dir to cache/reuse the simulated episodes")
     p.add_argument("--allow-seen", action="store_true")
-    p.add_argument("--sensor", default="none", choices=["none", "front", "surround"],
+    p.add_argument("--sensor", default="none", choices=("none",) + SENSORS,
                    help="none: ground-truth graph of all vehicles within --radius (default); "
                         "front/surround: the graph a core/perception/sensor.py rig would see (history masked too)")
     _add_intent_args(p)

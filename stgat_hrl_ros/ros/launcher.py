@@ -330,6 +330,14 @@ class GraphLauncher:
         return write_overrides(node_params, Path(self._tmp.name) / f"overrides{'-resume' if resume else ''}.yaml")
 
     # ---------------------------------------------------------------- processes
+    def start_stages(self) -> None:
+        """Start the stage nodes of this launcher's table without the bridge (`stgat-hrl bag play
+        --stages`: the bag is the simulator); `shutdown` stops them."""
+        override = self._override_file()
+        for spec in self.table():
+            if spec.name != BRIDGE_NODE:
+                self._start(spec.name, override)
+
     def command(self, node: str, override: str) -> List[str]:
         if node == CONTAINER_NODE:
             cmd = [sys.executable, "-m", f"{PACKAGE}.ros.nodes.container", *STAGE_NODES, "--ros-args"]

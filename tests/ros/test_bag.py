@@ -58,3 +58,20 @@ def test_recorded_episode_replays_through_the_stage_nodes_to_the_same_commands(t
     played = json.loads(out.read_text())
     assert played["timeouts"] == 0 and played["commands"] == frames
     assert {int(k): v for k, v in played["digests"].items()} == recorded
+
+
+def test_bag_tools_refuse_what_is_not_a_bag_naming_it(tmp_path):
+    """bag info / play on a missing directory or one without metadata.yaml, and an unknown
+    --stages scenario: an exit naming the problem, no traceback, no node started."""
+    import subprocess
+    import sys
+
+    run = lambda *a: subprocess.run([sys.executable, "-m", "stgat_hrl_ros", "bag", *a],  # noqa: E731
+                                    capture_output=True, text=True, timeout=120)
+    for tool in ("info", "play"):
+        r = run(tool, str(tmp_path / "none"))
+        assert r.returncode != 0 and "not a rosbag2 directory (no such directory)" in r.stderr, r.stderr
+        r = run(tool, str(tmp_path))
+        assert r.returncode != 0 and "no metadata.yaml in it" in r.stderr and "Traceback" not in r.stderr
+    r = run("play", str(tmp_path), "--stages", "fivway")
+    assert r.returncode != 0 and "invalid choice: 'fivway'" in r.stderr
