@@ -22,6 +22,8 @@ def _run(module, *ros_args, timeout=60):
     ("perception_node", "fov_deg:=\"wide\"", "fov_deg"),       # wrong type
     ("perception_node", "memory_s:=-0.5", "memory_s"),         # a negative track memory
     ("sim_bridge_node", "scenario:=highway", "scenario"),
+    ("sim_bridge_node", "sensor:=lidar", "sensor"),             # the recorded rig: one of config.SENSORS
+    ("sim_bridge_node", "policy:=gat_hrl", "policy"),           # the recorded policy: one of config.POLICIES
     ("risk_node", "busy_poll_us:=-5", "busy_poll_us"),         # a negative poll time
 ])
 def test_bad_parameter_exits_nonzero_naming_it(module, arg, name):

@@ -25,10 +25,11 @@ from typing import Optional
 
 import numpy as np
 
+from ...config import SENSORS
 from ..prediction.kinematic import ctrv_offset
 from ..types import EGO, EGO_FIELDS, OBJ, OBJ_FIELDS
 
-SENSOR_KINDS = ("front", "surround")
+SENSOR_KINDS = SENSORS     # the rigs (config.SENSORS): the paper's front camera, the 360 deg future-work rig
 
 
 FRONT_FOV_DEG = 90.0   # [deg] default horizontal FOV of the front camera (CARLA's camera default)

@@ -65,7 +65,7 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from ...config import SCENARIOS, STAGE_NODES
+from ...config import POLICIES, SCENARIOS, SENSORS, STAGE_NODES
 from ...core.perception.sensor import TRACK_MEMORY_S
 from ...core.types import CMD, EGO
 from ..codecs.control import decode_command
@@ -239,8 +239,9 @@ class SimBridgeNode(LoopNode):
         self.results_json = p("results_json", "", "path of the evaluation record ('' = do not write)")
         # the stage nodes' own defaults are the classical stages; params/*.yaml and the launcher set the policy
         self.policy = p("policy", "classical", "policy name recorded in the evaluation record (and the "
-                        "in-process driver of latency_baseline)")
-        self.sensor = p("sensor", "front", "sensor name recorded in the evaluation record")
+                        "in-process driver of latency_baseline)", choices=POLICIES)
+        self.sensor = p("sensor", SENSORS[0], "sensor rig recorded in the evaluation record (perception_node's "
+                        "`sensor` is the one that runs; the launcher sets both)", choices=SENSORS)
         self.memory_s = p("memory_s", TRACK_MEMORY_S, "[s] perception track memory recorded in the evaluation record",
                           lo=0.0, hi=60.0)
         self.fov_deg = p("fov_deg", 0.0, "[deg] front camera FOV recorded in the evaluation record (0 = not given: "
