@@ -15,13 +15,14 @@ ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless already set (as stgat-hrl-launch)
 """
 import os
 
+from stgat_hrl_ros.config import TEST_SEED_START
 from stgat_hrl_ros.ros.launch_actions import COMMON_ARGUMENTS
 
 ARGUMENTS = {   # name: (default, description)
     **COMMON_ARGUMENTS,
     "mode": ("", "synchronous | real_time ('' = the parameter file's)"),
     "episodes": ("1", "episodes to run"),
-    "seed_start": ("100000", "seed of the first episode"),
+    "seed_start": (str(TEST_SEED_START), "seed of the first episode"),
     "json": ("", "path of the evaluation record the bridge writes ('' = none)"),
     "record": ("", "rosbag2 (MCAP) directory to record every topic into ('' = no recording)"),
     "camera": ("", "true | false: render /sim/camera/image ('' = the parameter file's)"),
@@ -29,7 +30,7 @@ ARGUMENTS = {   # name: (default, description)
 }
 
 
-def table(scenario="roundabout", policy="gat-hrl", sensor="front", mode="", episodes="1", seed_start="100000",
+def table(scenario="roundabout", policy="gat-hrl", sensor="front", mode="", episodes="1", seed_start=str(TEST_SEED_START),
           params_file="", json="", camera="", record="", namespace="", risk_response="", **_):
     """The node table for these launch arguments (strings, as launch gives them)."""
     from stgat_hrl_ros.ros.launcher import graph_table

@@ -5,19 +5,21 @@ from __future__ import annotations
 
 import argparse
 
-from ..config import POLICIES, SCENARIOS, SENSORS
+from ..config import POLICIES, SCENARIOS, SENSORS, TEST_SEED_START
 from ..core.files import atomic_write_json, check_writable
 from ..core.prediction.context import CONTEXTS
 from ..drivers.registry import AEB_HOLD_S, AEB_HOLDS, OPTION_POLICIES, RISK_PREDICTIONS
 from ..ros.policy_params import GRAPH_OPTIONS
+from ..sim.signals import INTENTS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("evaluate", help="run a policy over N seeded episodes and write a JSON record")
+    takes = lambda key: " / ".join(OPTION_POLICIES[key])     # noqa: E731  the policies an option applies to
     p.add_argument("--scenario", required=True, choices=SCENARIOS)
     p.add_argument("--policy", required=True, choices=POLICIES)
     p.add_argument("--episodes", type=int, default=300)
-    p.add_argument("--seed-start", type=int, default=100_000)
+    p.add_argument("--seed-start", type=int, default=TEST_SEED_START)
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--vehicles", type=int, default=None, help="traffic density (concurrent vehicles)")
     p.add_argument("--sensor", choices=SENSORS, default="front")
@@ -27,29 +29,29 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="[deg] front camera field of view, in (0, 360] (default 90, the paper's camera)")
     p.add_argument("--time-limit-s", type=float, default=None,
                    help="[s] episode time limit (default: sim.DEFAULT_TIME_LIMIT_S, 120 s in both scenarios)")
-    p.add_argument("--intent", choices=("signal", "oracle", "none"), default="signal",
+    p.add_argument("--intent", choices=INTENTS, default="signal",
                    help="what the other vehicles' turn_signal (eq. 1's p) carries: signal = the indicators "
                         "they show (sim/signals.py, default), oracle = their route's turn (what they will do), "
                         "none = 0; recorded in the JSON when not signal; in-process only")
-    p.add_argument("--planner-weights", help="gat-hrl / hrl-mlp: another SAC planner .pt (with its .json), "
+    p.add_argument("--planner-weights", help=f"{takes('planner_weights')}: another SAC planner .pt (with its .json), "
                                             "e.g. runs/<run>/weights/hrl_planner_stgat_both.pt")
-    p.add_argument("--controller-weights", help="gat-hrl / hrl-mlp: another WCSAC controller .pt (with its .json)")
-    p.add_argument("--stgat-weights", help="gat-hrl / gat-hrl-noaeb: another ST-GAT .pt (with its .json); it must be "
+    p.add_argument("--controller-weights", help=f"{takes('controller_weights')}: another WCSAC controller .pt (with its .json)")
+    p.add_argument("--stgat-weights", help=f"{takes('stgat_weights')}: another ST-GAT .pt (with its .json); it must be "
                                           "the one the planner was trained on")
-    p.add_argument("--flat-weights", help="flat-sac: another flat policy .pt (with its .json)")
-    p.add_argument("--context", choices=CONTEXTS, help="gat-hrl / gat-hrl-noaeb: the planner's c_t (default stgat)")
+    p.add_argument("--flat-weights", help=f"{takes('flat_weights')}: another flat policy .pt (with its .json)")
+    p.add_argument("--context", choices=CONTEXTS, help=f"{takes('context')}: the planner's c_t (default stgat)")
     p.add_argument("--risk-prediction", choices=RISK_PREDICTIONS,
-                   help="gat-hrl / gat-hrl-noaeb / hrl-mlp: the risk module's predictor when it should differ from "
+                   help=f"{takes('risk_prediction')}: the risk module's predictor when it should differ from "
                         "the stack's (gat-hrl: stgat, hrl-mlp: cv)")
     p.add_argument("--pass-blocked", choices=("on", "off"), default=None,
-                   help="classical / gat-hrl / hrl-mlp: the planner's pass of a vehicle that blocks the route "
+                   help=f"{takes('pass_blocked')}: the planner's pass of a vehicle that blocks the route "
                         "lane (core.planning.blocked; default: on with a rig that sees the lane behind, the "
                         "surround one; off with the front camera)")
     p.add_argument("--risk-response", choices=("on", "off"), default=None,
-                   help="the hierarchical stacks: also check the constant-velocity boxes of vehicles that do not "
+                   help=f"{takes('risk_response')}: also check the constant-velocity boxes of vehicles that do not "
                         "move as ST-GAT predicted (core.anomaly; default off)")
     p.add_argument("--aeb-hold", choices=AEB_HOLDS, default=None,
-                   help="gat-hrl / gat-hrl-mapless / hrl-mlp: hold the AEB's brake until it has been quiet "
+                   help=f"{takes('aeb_hold')}: hold the AEB's brake until it has been quiet "
                         f"{AEB_HOLD_S:g} s, after every act (always) or after stops behind a vehicle standing "
                         "in the ego's lane (queue); default off")
     p.add_argument("--stress", action="append", metavar="NAME[=LEVEL]",

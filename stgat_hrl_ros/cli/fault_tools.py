@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..config import DEFAULT_POLICY, GRAPH_POLICIES, SCENARIOS
+from ..config import DEFAULT_POLICY, GRAPH_POLICIES, SCENARIOS, VALIDATION_SEED_START
 
 
 def register_bench(bench_sub: argparse._SubParsersAction) -> None:
@@ -52,7 +52,7 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     o.add_argument("--scenario", default="roundabout", choices=SCENARIOS)
     o.add_argument("--policy", default=DEFAULT_POLICY, choices=GRAPH_POLICIES)
     o.add_argument("--seeds", type=int, default=30)
-    o.add_argument("--seed-start", type=int, default=50_000, help="validation seeds by default")
+    o.add_argument("--seed-start", type=int, default=VALIDATION_SEED_START, help="validation seeds by default")
     o.add_argument("--outage-s", type=float, default=3.0, help="[s sim] how long the commands are lost")
     o.add_argument("--every-s", type=float, default=4.0, help="[s sim] one outage moment every this long")
     o.add_argument("--first-s", type=float, default=2.0, help="[s sim] the first outage moment")

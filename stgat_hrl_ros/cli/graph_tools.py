@@ -24,12 +24,14 @@ from typing import Dict, List
 
 import numpy as np
 
+from ..config import SCENARIOS
+
 TARGETS = {"p50_ms": 3.0, "p99_ms": 10.0, "ratio": 1.5}
 
 
 def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     p = bench_sub.add_parser("graph", help="node-graph frame latency vs the same pipeline in-process")
-    p.add_argument("--scenario", default="roundabout", choices=("roundabout", "fiveway"))
+    p.add_argument("--scenario", default=SCENARIOS[0], choices=SCENARIOS)
     p.add_argument("--vehicles", type=int, default=20)
     p.add_argument("--frames", type=int, default=1000, help="at least this many frames (whole episodes)")
     p.add_argument("--seed-start", type=int, default=0)

@@ -11,7 +11,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ..config import DEFAULT_POLICY, GRAPH_POLICIES, SCENARIOS
+from ..config import DEFAULT_POLICY, GRAPH_POLICIES, SCENARIOS, TEST_SEED_START
 
 
 def register_bench(bench_sub: argparse._SubParsersAction) -> None:
@@ -20,7 +20,7 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scenario", default="fiveway", choices=SCENARIOS)
     p.add_argument("--policy", default=DEFAULT_POLICY, choices=GRAPH_POLICIES)
     p.add_argument("--episodes", type=int, default=50)
-    p.add_argument("--seed-start", type=int, default=100_000)
+    p.add_argument("--seed-start", type=int, default=TEST_SEED_START)
     p.add_argument("--time-limit-s", type=float, default=None, help="[s sim] (default: the scenario's)")
     p.add_argument("--against", choices=("graph", "ray"), required=True)
     p.add_argument("--workers", type=int, default=2, help="Ray workers (--against ray)")

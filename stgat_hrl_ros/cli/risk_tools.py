@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 
+from ..config import SCENARIOS, SENSORS
 from ..core.risk import RiskParams
 from ..evaluation import anomaly_calibration
 from ..evaluation.risk_metrics import DEFAULT_MARGIN_M, DEFAULT_THRESHOLD, PREDICTORS
@@ -13,12 +14,12 @@ from ..evaluation.risk_metrics import DEFAULT_MARGIN_M, DEFAULT_THRESHOLD, PREDI
 # ----------------------------------------------------------------------------- CLI
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("risk-eval", help="precision/recall of the collision-risk module as a detector")
-    p.add_argument("--scenario", required=True, choices=("roundabout", "fiveway"))
+    p.add_argument("--scenario", required=True, choices=SCENARIOS)
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--seed-start", type=int, default=200_000)
     p.add_argument("--policy", default="idm", help="ego driver from the policy registry (default idm)")
     p.add_argument("--vehicles", type=int, default=None)
-    p.add_argument("--sensor", choices=("front", "surround"), default="front",
+    p.add_argument("--sensor", choices=SENSORS, default="front",
                    help="sensor rig for the cv/ctrv/stgat rows (oracle sees every vehicle)")
     p.add_argument("--predictors", default="cv,ctrv,oracle", help=f"comma list from {','.join(PREDICTORS)}")
     p.add_argument("--threshold", type=float, default=DEFAULT_THRESHOLD, help="risk threshold of the detector")
@@ -35,12 +36,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     c = sub.add_parser("anomaly-calibrate", help="the anomaly guard's residual score in plain and stressed traffic",
                        description=anomaly_calibration.__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    c.add_argument("--scenario", required=True, choices=("roundabout", "fiveway"))
+    c.add_argument("--scenario", required=True, choices=SCENARIOS)
     c.add_argument("--episodes", type=int, default=20)
     c.add_argument("--seed-start", type=int, default=1000, help="default: training seeds (the guard is calibrated "
                                                                  "there, its threshold checked on validation seeds)")
     c.add_argument("--policy", default="gat-hrl")
-    c.add_argument("--sensor", choices=("front", "surround"), default="front")
+    c.add_argument("--sensor", choices=SENSORS, default="front")
     c.add_argument("--stress", action="append", default=[], metavar="NAME=LEVEL",
                    help="a stressed condition (repeatable; each is a row beside plain traffic)")
     c.add_argument("--workers", type=int, default=1)

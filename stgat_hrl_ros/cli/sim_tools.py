@@ -6,9 +6,10 @@ import json
 import os
 from pathlib import Path
 
+from ..config import SCENARIOS
 from ..core.files import atomic_write_json
 
-SCENARIO_CHOICES = ("roundabout", "fiveway")
+SCENARIO_CHOICES = SCENARIOS
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -7,7 +7,7 @@ import argparse
 import json
 import os
 
-from ..config import SCENARIOS
+from ..config import SCENARIOS, TEST_SEED_START
 from ..core.files import atomic_write_json, check_writable
 
 
@@ -22,7 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--stress", required=True, choices=STRESSES)
     p.add_argument("--levels", required=True, type=_levels, help="comma-separated, e.g. 0,0.05,0.15")
     p.add_argument("--episodes", type=int, default=30)
-    p.add_argument("--seed-start", type=int, default=100_000)
+    p.add_argument("--seed-start", type=int, default=TEST_SEED_START)
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--time-limit-s", type=float, default=None, help="[s] episode limit (default: the scenario's)")
     p.add_argument("--baseline", default=None, help="another sweep record (same scenario, episodes, seeds and "

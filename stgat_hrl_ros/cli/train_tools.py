@@ -13,6 +13,10 @@ from __future__ import annotations
 import argparse
 import json
 
+from ..config import SCENARIOS, VALIDATION_SEED_START
+from ..core.prediction.context import CONTEXTS
+from ..core.prediction.stage import PredictionStage
+
 
 def _run(args: argparse.Namespace) -> int:
     import os
@@ -52,13 +56,13 @@ def register(sub) -> None:
     p = sub.add_parser("train", help="train the SAC planner / WCSAC controller / flat-sac ablation",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--stage", required=True, choices=("controller", "planner", "flat"))
-    p.add_argument("--scenario", required=True, choices=("roundabout", "fiveway", "both"))
+    p.add_argument("--scenario", required=True, choices=SCENARIOS + ("both",))
     p.add_argument("--steps", type=int, required=True, help="RL env steps after the demonstration phase")
     p.add_argument("--out", required=True, help="run directory (logs, checkpoints, weights)")
     p.add_argument("--resume", action="store_true", help="continue from OUT/ckpt after a kill")
     p.add_argument("--config", default="default", help="a recipe of params/hrl_training.yaml: smoke, default or any name under `configs`")
-    p.add_argument("--context", choices=("none", "stgat", "mlp"), help="c_t of eq. 7 (config default: none)")
-    p.add_argument("--prediction", choices=("cv", "ctrv", "stgat"), help="predictor for risk + c_t")
+    p.add_argument("--context", choices=CONTEXTS, help="c_t of eq. 7 (config default: none)")
+    p.add_argument("--prediction", choices=PredictionStage.KINDS, help="predictor for risk + c_t")
     p.add_argument("--controller-weights", help="planner stage: the frozen controller (default: Stanley)")
     p.add_argument("--stgat-weights", help="ST-GAT .pt (with its .json) for prediction/c_t (default: committed)")
     p.add_argument("--seed", type=int)
@@ -102,8 +106,8 @@ def register_critic(sub) -> None:
                        "hinge activity", description=safety_critic.__doc__)
     p.add_argument("--weights", required=True, help="controller .pt written with its critics (stgat-hrl train)")
     p.add_argument("--episodes", type=int, default=20, help="validation episodes per scenario")
-    p.add_argument("--seed-start", type=int, default=50000)
-    p.add_argument("--scenario", action="append", choices=("roundabout", "fiveway"))
+    p.add_argument("--seed-start", type=int, default=VALIDATION_SEED_START)
+    p.add_argument("--scenario", action="append", choices=SCENARIOS)
     p.add_argument("--run", help="the training run directory: its updates.csv gives the hinge activity in training")
     p.add_argument("--json", required=True)
     p.set_defaults(func=_run_critic_check)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..config import HIERARCHICAL, SCENARIOS, VALIDATION_SEED_START
+from ..config import HIERARCHICAL, SCENARIOS, SENSORS, VALIDATION_SEED_START
 
 
 def register(sub) -> None:
@@ -21,7 +21,7 @@ def register(sub) -> None:
     p.add_argument("--episodes", type=int, default=100, help="validation episodes per scenario (default 100)")
     p.add_argument("--seed-start", type=int, default=VALIDATION_SEED_START)
     p.add_argument("--scenario", action="append", choices=SCENARIOS, help="default: both")
-    p.add_argument("--sensor", choices=("front", "surround"), default="front")
+    p.add_argument("--sensor", choices=SENSORS, default="front")
     p.add_argument("--vehicles", type=int, help="concurrent background vehicles (default: the scenario's density)")
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--json", required=True, help="output path (written atomically)")

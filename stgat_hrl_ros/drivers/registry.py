@@ -12,6 +12,7 @@ from ..core.anomaly import AnomalyParams
 from ..core.perception.sensor import FRONT_FOV_DEG, TRACK_MEMORY_S, SensorRig
 from ..core.perception.stress import SensingStress
 from ..core.prediction.context import CONTEXTS
+from ..core.prediction.stage import PredictionStage
 
 # [s] AEB shield of the learned drivers (core.control.shield.aeb_override): brake when the ego's current
 # motion meets a predicted / constant-velocity box sooner than this. `gat-hrl-noaeb` is the pure
@@ -39,7 +40,7 @@ OPTION_POLICIES: Dict[str, Tuple[str, ...]] = {
     "risk_response": HIERARCHICAL,
     "aeb_hold": ("gat-hrl", "gat-hrl-mapless", "hrl-mlp"),     # the learned stacks with the AEB shield
 }
-RISK_PREDICTIONS = ("cv", "ctrv", "stgat")
+RISK_PREDICTIONS = PredictionStage.KINDS     # the risk module's predictor option
 
 
 def pass_blocked_on(policy: str, sensor: str = "front", fov_deg: float = FRONT_FOV_DEG,

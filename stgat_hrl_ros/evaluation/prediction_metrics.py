@@ -12,8 +12,10 @@ from typing import Dict, Optional, Sequence
 
 import numpy as np
 
+from ..config import TEST_SEED_START
+
 HORIZONS_S = (1.0, 2.0, 3.0)
-DEFAULT_EVAL_SEED_START = 100000
+DEFAULT_EVAL_SEED_START = TEST_SEED_START
 
 
 def threads(n: int = 1) -> None:

@@ -45,6 +45,7 @@ from ..config import (
     SCENARIOS,
     SENSORS,
     STAGE_NODES,
+    TEST_SEED_START,
     private_domain_id,
     share_dir,
 )
@@ -157,7 +158,7 @@ class NodeSpec:
         return ["-r", f"__ns:={self.namespace}", "-r", f"/clock:={self.namespace}/clock"]
 
 
-def node_overrides(scenario: str, policy: str = DEFAULT_POLICY, episodes: int = 1, seed_start: int = 100_000,
+def node_overrides(scenario: str, policy: str = DEFAULT_POLICY, episodes: int = 1, seed_start: int = TEST_SEED_START,
                    json_path: str = "", sensor: str = "front", vehicles: Optional[int] = None,
                    busy_poll_us: Optional[int] = None, executor: Optional[str] = None,
                    memory_s: Optional[float] = None, fov_deg: Optional[float] = None, mode: Optional[str] = None,
@@ -547,7 +548,7 @@ def build_parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenario", required=True, choices=SCENARIOS)
     p.add_argument("--episodes", type=int, default=1)
-    p.add_argument("--seed-start", type=int, default=100_000)
+    p.add_argument("--seed-start", type=int, default=TEST_SEED_START)
     p.add_argument("--json", default="", help="evaluation record path (written atomically by the bridge)")
     p.add_argument("--policy", default=DEFAULT_POLICY, choices=GRAPH_POLICIES,
                    help=f"the in-process policy the graph runs (default {DEFAULT_POLICY}; classical: the rule-based stack)")

@@ -65,7 +65,7 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from ...config import POLICIES, SCENARIOS, SENSORS, STAGE_NODES
+from ...config import POLICIES, SCENARIOS, SENSORS, STAGE_NODES, TEST_SEED_START
 from ...core.perception.sensor import TRACK_MEMORY_S
 from ...core.types import CMD, EGO
 from ..codecs.control import decode_command
@@ -177,7 +177,7 @@ class SimBridgeNode(LoopNode):
         self.time_limit_s = p("time_limit_s", 0.0, "[s] episode time limit (0 = the scenario's default)",
                               lo=0.0, hi=3600.0)
         self.episodes = p("episodes", 1, "episodes to run back to back", lo=1, hi=10_000_000)
-        self.seed_start = p("seed_start", 100_000, "seed of the first episode (then +1 per episode)",
+        self.seed_start = p("seed_start", TEST_SEED_START, "seed of the first episode (then +1 per episode)",
                             lo=0, hi=2 ** 31 - 1)
         self.mode = p("mode", "synchronous", "synchronous: wait for each frame's command; real_time: wall-clock steps",
                       choices=("synchronous", "real_time"))
