@@ -81,10 +81,12 @@ def cmd_predict_eval(args) -> int:
 def cmd_bench(args) -> int:
     from ..evaluation.prediction_metrics import bench_predictor
 
+    from ..core.types import T_F, T_H
+
     res = bench_predictor(tuple(args.agents), args.reps, args.weights)
-    print("ST-GAT inference per frame (prepare + net + map-frame output), one CPU thread, T_h = 10, "
-          "T_f = 30, median of %d frames; reference = eager torch with a 30-step GRU decoder, timed "
-          "interleaved; load average %.1f" % (args.reps, os.getloadavg()[0]))
+    print(f"ST-GAT inference per frame (prepare + net + map-frame output), one CPU thread, T_h = {T_H}, "
+          f"T_f = {T_F}, median of {args.reps} frames; reference = eager torch with a {T_F}-step GRU decoder, "
+          f"timed interleaved; load average {os.getloadavg()[0]:.1f}")
     print("(on a shared, loaded machine the median includes preemption; min is the uncontended cost)")
     print(f"{'agents':>6s} {'stgat ms':>9s} {'min ms':>7s} {'cpu ms':>7s} {'ref ms':>7s} {'ref min':>7s} "
           f"{'ref/stgat (min)':>15s} {'cv ms':>7s}")

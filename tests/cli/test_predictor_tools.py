@@ -8,15 +8,27 @@ from stgat_hrl_ros.cli.main import build_parser, main
 
 
 def test_subcommands_registered():
+    from stgat_hrl_ros.cli import predictor_tools as pt
+
     p = build_parser()
-    for argv in (["collect", "--scenario", "roundabout", "--episodes", "1", "--out", "x"],
-                 ["train-predictor", "--data", "d", "--out", "w.pt"],
-                 ["predict-eval", "--scenario", "fiveway", "--episodes", "2", "--json", "r.json"],
-                 ["collect", "--scenario", "fiveway", "--episodes", "1", "--out", "x", "--intent", "oracle"],
-                 ["predict-eval", "--scenario", "fiveway", "--episodes", "2", "--json", "r.json", "--intent", "none",
-                  "--never-signal-share", "0.2"],
-                 ["bench", "predictor"]):
-        assert callable(p.parse_args(argv).func)
+    for argv, func in ((["collect", "--scenario", "roundabout", "--episodes", "1", "--out", "x"], pt.cmd_collect),
+                       (["train-predictor", "--data", "d", "--out", "w.pt"], pt.cmd_train),
+                       (["predict-eval", "--scenario", "fiveway", "--episodes", "2", "--json", "r.json"],
+                        pt.cmd_predict_eval),
+                       (["collect", "--scenario", "fiveway", "--episodes", "1", "--out", "x", "--intent", "oracle"],
+                        pt.cmd_collect),
+                       (["predict-eval", "--scenario", "fiveway", "--episodes", "2", "--json", "r.json", "--intent",
+                         "none", "--never-signal-share", "0.2"], pt.cmd_predict_eval),
+                       (["bench", "predictor"], pt.cmd_bench)):
+        args = p.parse_args(argv)
+        assert args.func is func, argv
+    args = p.parse_args(["predict-eval", "--scenario", "fiveway", "--episodes", "2", "--json", "r.json", "--intent",
+                         "none", "--never-signal-share", "0.2"])
+    assert (args.intent, pt._signal_kwargs(args)) == ("none", {"never_signal_share": 0.2})
+    for bad in (["collect", "--scenario", "fivway", "--episodes", "1", "--out", "x"],
+                ["predict-eval", "--scenario", "fiveway", "--episodes", "2", "--json", "r.json", "--policy", "gat_hrl"]):
+        with pytest.raises(SystemExit):
+            p.parse_args(bad)
 
 
 @pytest.mark.slow      # a training run (collect, train-predictor, predict-eval)
@@ -47,7 +59,13 @@ def test_collect_train_eval_end_to_end(tmp_path, capsys):
     assert res["seeds"] == [500, 501]
 
 
-def test_bench_predictor_prints_table(capsys):
-    assert main(["bench", "predictor", "--agents", "8", "16", "--reps", "5"]) == 0
-    txt = capsys.readouterr().out
-    assert "agents" in txt and "stgat ms" in txt
+def test_bench_predictor_prints_table(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    assert main(["bench", "predictor", "--agents", "8", "16", "--reps", "5", "--json", str(out)]) == 0
+    rows = [ln.split() for ln in capsys.readouterr().out.splitlines() if ln.split()[:1] in (["8"], ["16"])]
+    assert [r[0] for r in rows] == ["8", "16"]                      # one row per agent count asked for
+    res = json.loads(out.read_text())
+    assert set(res) == {"8", "16"}
+    for r in res.values():
+        assert all(r[k] > 0 for k in ("stgat_ms", "stgat_min_ms", "reference_ms", "cv_ms"))
+        assert r["stgat_min_ms"] <= r["stgat_ms"]

@@ -205,8 +205,8 @@ def test_bench_subcommands_registered_and_speed_bench_writes_json(tmp_path):
     from stgat_hrl_ros.cli.main import build_parser, main
 
     parser = build_parser()
-    for target in ("sac", "sac-pendulum", "wcsac-toy"):
-        assert callable(parser.parse_args(["bench", target]).func)
+    funcs = {target: parser.parse_args(["bench", target]).func for target in ("sac", "sac-pendulum", "wcsac-toy")}
+    assert len(set(funcs.values())) == 3, funcs       # three benchmarks, not one handler registered thrice
     out = tmp_path / "speed.json"
     main(["bench", "sac", "--updates", "5", "--rounds", "1", "--buffer", "1000", "--json", str(out)])
     d = json.loads(out.read_text())
