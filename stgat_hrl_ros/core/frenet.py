@@ -117,11 +117,3 @@ class FrenetFrame:
         h = np.interp(s, self.s_vertices, self._vertex_heading)
         normal = np.stack([-np.sin(h), np.cos(h)], axis=-1)
         return base + d[..., None] * normal
-
-
-def ego_frenet_state(frame: FrenetFrame, x: float, y: float, yaw: float,
-                     s_hint: Optional[float] = None) -> Tuple[float, float, float]:
-    """(s [m], d [m], heading error [rad] = wrap(yaw - reference heading))."""
-    s, d = frame.to_frenet(np.array([x, y]), s_hint=s_hint)
-    s, d = float(s), float(d)
-    return s, d, float(wrap_angle(yaw - frame.heading_at(s)))

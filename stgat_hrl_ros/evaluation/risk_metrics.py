@@ -84,7 +84,7 @@ def average_precision(scores: np.ndarray, labels: np.ndarray) -> float:
     return float(np.sum(np.diff(np.r_[0.0, rec]) * prec))
 
 
-def sweep_thresholds(scores: np.ndarray) -> np.ndarray:
+def sweep_thresholds() -> np.ndarray:
     """Thresholds for the sweep: 0 (any overlap) plus a log grid from 1e-3 to 1."""
     return np.concatenate([[0.0], np.logspace(-3, 0, 31)])
 
@@ -251,7 +251,7 @@ def summarise(results: List[Dict], names: Sequence[str], threshold: float, windo
     rows = {}
     for i, name in enumerate(names):
         s = np.concatenate([r["scores"][name] for r in results])
-        sweep = [detection_counts(s, labels, th) for th in sweep_thresholds(s)]
+        sweep = [detection_counts(s, labels, th) for th in sweep_thresholds()]
         best = max(sweep, key=lambda d: d["f1"])
         frames = sum(r["frames"] for r in results)
         rows[name] = {

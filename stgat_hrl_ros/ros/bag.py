@@ -60,12 +60,6 @@ def stamp_ns(raw: bytes) -> Optional[int]:
     return sec * 1_000_000_000 + nsec
 
 
-def _sch_topics():
-    from .codecs.schema import load_schemas
-
-    return load_schemas()
-
-
 # ============================================================================ recording
 class BagRecorder:
     """Subscribes to `topics` (schema topics; default all) on `node` and writes them to `out`.

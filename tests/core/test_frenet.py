@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from stgat_hrl_ros.core.frenet import FrenetFrame, ego_frenet_state
+from stgat_hrl_ros.core.frenet import FrenetFrame
 from stgat_hrl_ros.core.geometry import wrap_angle
 
 
@@ -44,9 +44,9 @@ def test_s_hint_picks_the_nearby_branch():
 
 def test_heading_error_and_wrap():
     f = FrenetFrame(np.array([[0.0, 0.0], [0.0, 10.0]]))   # heading +pi/2
-    s, d, e = ego_frenet_state(f, 1.0, 3.0, np.pi / 2 + 0.1)
-    assert (s, d) == pytest.approx((3.0, -1.0))
-    assert e == pytest.approx(0.1)
+    s, d = f.to_frenet(np.array([1.0, 3.0]))
+    assert (float(s), float(d)) == pytest.approx((3.0, -1.0))
+    assert float(wrap_angle(np.pi / 2 + 0.1 - f.heading_at(float(s)))) == pytest.approx(0.1)
     assert float(wrap_angle(3 * np.pi)) == pytest.approx(-np.pi)
 
 

@@ -200,39 +200,3 @@ def generate_trajectory(
     dyaw = np.where(moving, np.arctan2(d_dot, np.where(moving, s_dot, 1.0)), 0.0)
     yaw = wrap_angle(frame.heading_at(s) + dyaw)
     return PlannedTrajectory(t0=float(t0), times=times, xy=xy, yaw=yaw, v=v, s=s, d=d, a=a)
-
-
-@dataclass
-class FrenetState:
-    """Ego state in the route's Frenet frame. s, d [m]; d_dot [m/s]; d_ddot [m/s^2];
-    v [m/s] speed; a [m/s^2] longitudinal accel; heading_error [rad]."""
-    s: float
-    d: float
-    d_dot: float
-    d_ddot: float
-    v: float
-    a: float
-    heading_error: float
-
-
-def frenet_state_from_ego(frame: FrenetFrame, ego: np.ndarray, s_hint: Optional[float] = None) -> FrenetState:
-    """Ego vector (EGO_FIELDS) -> FrenetState, the initial conditions of `generate_trajectory`.
-
-    d_dot = v sin(e), d_ddot = a sin(e) + v cos(e) (yaw_rate - kappa s_dot), e = heading error.
-    """
-    from ..types import EGO, EGO_FIELDS
-
-    e_vec = np.asarray(ego, dtype=np.float64)
-    if e_vec.shape != (len(EGO_FIELDS),) or not np.all(np.isfinite(e_vec)):
-        raise ValueError(f"ego must be a finite ({len(EGO_FIELDS)},) EGO_FIELDS vector")
-    s, d = frame.to_frenet(e_vec[[EGO["x"], EGO["y"]]], s_hint=s_hint)
-    s, d = float(s), float(d)
-    err = float(wrap_angle(e_vec[EGO["yaw"]] - frame.heading_at(s)))
-    v = float(e_vec[EGO["speed"]])
-    yaw = e_vec[EGO["yaw"]]
-    a_lon = float(e_vec[EGO["ax"]] * np.cos(yaw) + e_vec[EGO["ay"]] * np.sin(yaw))
-    kappa = float(frame.curvature_at(s))
-    s_dot = v * np.cos(err) / max(1.0 - kappa * d, 1e-3)
-    d_dot = v * np.sin(err)
-    d_ddot = a_lon * np.sin(err) + v * np.cos(err) * (e_vec[EGO["yaw_rate"]] - kappa * s_dot)
-    return FrenetState(s=s, d=d, d_dot=float(d_dot), d_ddot=float(d_ddot), v=v, a=a_lon, heading_error=err)

@@ -230,10 +230,3 @@ def synthetic_episode(seed: int, frames: int = 120, n_vehicles: int = 8, dt: flo
                           split=split_of(seed), format=FORMAT))
 
 
-def write_synthetic(out_dir, seeds: Iterable[int], **kw) -> List[Path]:
-    out = []
-    for s in seeds:
-        p = Path(out_dir) / split_of(s) / f"synthetic_s{s}.npz"
-        save_episode(p, synthetic_episode(s, **kw))
-        out.append(p)
-    return out

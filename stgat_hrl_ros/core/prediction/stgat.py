@@ -150,12 +150,6 @@ INPUT_SCALE = np.array([1 / POS_SCALE] * 2 + [1 / VEL_SCALE] * 2 + [1 / ACC_SCAL
 _VEC = np.array([0, 1, 3, 4, 5, 6, 7, 8])
 
 
-def _rot_rows(yaw: np.ndarray) -> np.ndarray:
-    """(...,) yaw -> (..., 2, 2) R with row-vector convention v @ R = R(-yaw) v."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.stack([c, -s, s, c], axis=-1).reshape(yaw.shape + (2, 2))
-
-
 def prepare(feats: np.ndarray, mask: np.ndarray, T_f: int = 30, dt: float = 0.1) -> Prepared:
     """Map-frame graphs feats (B, T_h, N, 10) + mask (B, T_h, N) -> model inputs (see Prepared).
     Values at masked entries are never read (may be NaN). Node 0 is the ego; its pose at t is the

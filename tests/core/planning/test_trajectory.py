@@ -6,12 +6,10 @@ from stgat_hrl_ros.core.frenet import FrenetFrame
 from stgat_hrl_ros.core.planning.trajectory import (
     PlannedTrajectory,
     TrajectoryParams,
-    frenet_state_from_ego,
     generate_trajectory,
     quintic_coefficients,
     speed_profile_duration,
 )
-from stgat_hrl_ros.core.types import EGO, EGO_FIELDS
 
 STRAIGHT = FrenetFrame(np.column_stack([np.arange(0.0, 300.0, 1.0), np.zeros(300)]))
 R = 30.0
@@ -108,15 +106,3 @@ def test_planned_trajectory_shape_check():
         PlannedTrajectory(0.0, np.arange(3.0), np.zeros((2, 2)), np.zeros(3), np.zeros(3))
     p = PlannedTrajectory(0.0, np.arange(3.0), np.zeros((3, 2)), np.zeros(3), np.ones(3))
     assert p.s is None and p.poses().shape == (3, 3)
-
-
-def test_frenet_state_from_ego():
-    e = np.zeros(len(EGO_FIELDS))
-    yaw = 0.1
-    e[EGO["x"]], e[EGO["y"]], e[EGO["yaw"]], e[EGO["speed"]] = 20.0, 1.5, yaw, 10.0
-    e[EGO["ax"]], e[EGO["ay"]] = 2.0 * np.cos(yaw), 2.0 * np.sin(yaw)
-    st = frenet_state_from_ego(STRAIGHT, e)
-    assert st.s == pytest.approx(20.0) and st.d == pytest.approx(1.5)
-    assert st.d_dot == pytest.approx(10 * np.sin(0.1)) and st.a == pytest.approx(2.0)
-    assert st.d_ddot == pytest.approx(2.0 * np.sin(0.1))
-    assert st.heading_error == pytest.approx(0.1)
