@@ -181,3 +181,15 @@ def stale_frame(sync: FrameSync, sim_s: float, wall_s: float, now: Optional[floa
         if waited > wall_s:
             return s, missing, f"waiting {waited:.1f} s (wall)"
     return None
+
+
+def late_frames(sync: FrameSync, head_ns: Optional[int], sim_s: float, wall_s: float,
+                now: Optional[float] = None) -> list:
+    """The controller's input watchdog: every pending frame that has its ego state but still misses
+    another input, once the newest ego state (`head_ns`) is `sim_s` of sim time ahead of it
+    (real-time mode) or it has waited `wall_s` of wall time (synchronous mode); oldest first. The
+    controller answers the newest of them with a safe stop and drops them all."""
+    now = time.monotonic() if now is None else now
+    return sorted(s for s, slot in sync.pending.items()
+                  if "ego" in slot and (now - sync.arrived_wall.get(s, now) > wall_s
+                                        or (head_ns is not None and head_ns - s > sim_s * NS_PER_S)))

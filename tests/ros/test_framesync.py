@@ -55,3 +55,21 @@ def test_without_a_sim_clock_stamps_are_not_checked():
     sync = FrameSync(("ego",), lambda s, slot: fired.append(s), clock_ns=lambda: None)
     sync.put("ego", 10 ** 15, "e")
     assert fired == [10 ** 15]
+
+
+def test_late_frames_the_controller_answers_with_a_safe_stop():
+    """framesync.late_frames (controller_node's watchdog): frames with an ego state and a missing
+    input, late by sim time against the newest ego state or by wall time; frames without their
+    ego state are not the controller's to answer (nothing to stop yet)."""
+    from stgat_hrl_ros.ros.framesync import late_frames
+
+    sync = FrameSync(("ego", "plan", "latent", "risk"), lambda s, slot: None)
+    sync.put("ego", 1000 * MS, "e")
+    sync.put("plan", 1100 * MS, "p")                    # no ego for this one
+    sync.put("ego", 1200 * MS, "e")
+    now = sync.arrived_wall[1200 * MS]
+    assert late_frames(sync, 1200 * MS, 0.3, 1.0, now=now) == []
+    assert late_frames(sync, 1350 * MS, 0.3, 1.0, now=now) == [1000 * MS]            # 0.35 s behind
+    assert late_frames(sync, 1600 * MS, 0.3, 1.0, now=now) == [1000 * MS, 1200 * MS]
+    assert late_frames(sync, 1200 * MS, 0.3, 1.0, now=now + 1.5) == [1000 * MS, 1200 * MS]   # waited
+    assert late_frames(sync, None, 0.3, 1.0, now=now) == []                          # no ego yet

@@ -15,7 +15,6 @@ brake), counts it (`stale_brakes`) and reports watchdog/inputs ERROR with the mi
 from __future__ import annotations
 
 import sys
-import time
 
 from ...core.types import safe_command
 from ..codecs.control import encode_command
@@ -25,7 +24,7 @@ from ..codecs.records import as_cdr
 from ..codecs.risk import decode_risk
 from ..codecs.sim import decode_ego_state
 from ..diagnostics import report_weights
-from ..framesync import FrameSync
+from ..framesync import FrameSync, late_frames
 from ..node import RoutedPipelineNode, run_node
 from ..params import build_stage, declare, declare_dataclass, declare_learned
 from ..transport import event_loop
@@ -120,12 +119,7 @@ class ControllerNode(RoutedPipelineNode):
             self.diag.set_watchdog("inputs", "OK", "inputs complete")
 
     def _watchdog(self) -> None:
-        now = time.monotonic()
-        sim_ns = self.stale_timeout * 1e9
-        head = self.newest_ego_ns
-        late = [s for s, slot in self.sync.pending.items()
-                if "ego" in slot and (now - self.sync.arrived_wall.get(s, now) > self.stale_wall_timeout
-                                      or (head is not None and head - s > sim_ns))]
+        late = late_frames(self.sync, self.newest_ego_ns, self.stale_timeout, self.stale_wall_timeout)
         if not late:
             return
         newest = max(late)
