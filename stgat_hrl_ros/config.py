@@ -50,6 +50,8 @@ TEST_SEED_START = 100_000
 # ---------------------------------------------------------------------------------- data files
 PACKAGE_DIR = Path(__file__).resolve().parent
 WEIGHTS_DIR = PACKAGE_DIR / "weights"
+# the ST-GAT the learned stacks' planners were trained on (c_t and the risk module's predictions)
+STGAT_CONTEXT_WEIGHTS = WEIGHTS_DIR / "hrl_stgat_context.pt"
 # gat-hrl-mapless's planner (the paper's eq. 5 state, no map): weights/mapless/hrl_planner_stgat_both.pt
 MAPLESS_WEIGHTS_DIR = WEIGHTS_DIR / "mapless"
 # each sensor rig's own trained weights (a file missing there: the front camera's, run on that rig)

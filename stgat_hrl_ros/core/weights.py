@@ -164,6 +164,18 @@ def _legacy(blob: Dict) -> Optional[Callable[[Dict], tuple]]:
     return None
 
 
+def policy_file_stem(stage: str, context: str, scenario: str) -> str:
+    """The name (no suffix) of a trained stage's weights file: hrl_<stage>_<context>_<scenario>,
+    as training writes it and the policies look it up (scenario `both`: trained on both)."""
+    return f"hrl_{stage}_{context}_{scenario}"
+
+
+def read_manifest(path) -> Dict:
+    """The JSON manifest beside weights file `path`; WeightsError naming it when it is missing or
+    not JSON."""
+    return _manifest_dict(Path(path), None, True)
+
+
 def _manifest_dict(path: Path, manifest, required: bool) -> Optional[Dict]:
     if isinstance(manifest, dict):
         return manifest

@@ -13,7 +13,7 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..config import MAPLESS_WEIGHTS_DIR, SENSOR_WEIGHTS_DIRS, WEIGHTS_DIR
+from ..config import MAPLESS_WEIGHTS_DIR, SENSOR_WEIGHTS_DIRS, STGAT_CONTEXT_WEIGHTS, WEIGHTS_DIR
 from ..core.anomaly import AnomalyParams
 from ..core.control.shield import aeb_override
 from ..core.control.wcsac_controller import CONTROLLER_FIELDS, WCSACController, WCSACControllerParams, action_to_command
@@ -30,13 +30,13 @@ from ..core.prediction.context import CONTEXTS
 from ..core.prediction.stage import PredictionStage
 from ..core.risk import RiskStage, aeb_conflict_time
 from ..core.types import EGO, Observation, Route
-from ..core.weights import HRLWeightsError, PolicyNet
+from ..core.weights import HRLWeightsError, PolicyNet, policy_file_stem
 from .classical import ClassicalStack
 
 
 def _weights_in(folder: Path, stage: str, context: str, scenario: str) -> Path:
-    own = folder / f"hrl_{stage}_{context}_{scenario}.pt"
-    return own if own.is_file() else folder / f"hrl_{stage}_{context}_both.pt"
+    own = folder / f"{policy_file_stem(stage, context, scenario)}.pt"
+    return own if own.is_file() else folder / f"{policy_file_stem(stage, context, 'both')}.pt"
 
 
 def default_weights(stage: str, context: str, scenario: str, sensor: str = "front") -> Path:
@@ -76,7 +76,7 @@ def matching_stgat_weights(want: Optional[str], given=None) -> Optional[Path]:
     if want is None:
         return Path(given) if given else None
     if given is None:
-        own = WEIGHTS_DIR / "hrl_stgat_context.pt"
+        own = STGAT_CONTEXT_WEIGHTS
         given = own if own.is_file() and sha256_file(own) == want else None
     have = sha256_file(given or DEFAULT_WEIGHTS) if Path(given or DEFAULT_WEIGHTS).is_file() else None
     if have != want:

@@ -99,16 +99,15 @@ def predict_eval(scenario: str, episodes: int, seed_start: int = DEFAULT_EVAL_SE
     sensor rig would see (history masked too). intent / signal: what the objects' turn_signal
     (eq. 1's p) carries, sim.make_env's intent ("signal" | "oracle" | "none") and signal
     parameters (training.recording.record_episode); cached episodes must match. Returns the JSON record."""
-    import json
-
     from ..core.prediction import dataset as pdata
     from ..core.prediction.stgat import DEFAULT_WEIGHTS, STGATPredictor, load_weights
+    from ..core.weights import read_manifest
     from ..training.recording import episode_intent, record_episode
 
     weights = Path(weights) if weights else None
     model = load_weights(weights)
     predictor = STGATPredictor(model)
-    manifest = json.loads((weights or DEFAULT_WEIGHTS).with_suffix(".json").read_text())
+    manifest = read_manifest(weights or DEFAULT_WEIGHTS)
     seen = set()
     for split in manifest.get("data", {}).get("seeds", {}).values():
         seen.update(split.get(scenario, []))

@@ -39,7 +39,7 @@ from ..core.planning.sac_planner import SACPlannerParams
 from ..core.rl.replay import ReplayBuffer
 from ..core.rl.sac import SAC, SACConfig, load_checkpoint
 from ..core.rl.wcsac import WCSAC, WCSACConfig
-from ..core.weights import save_policy, write_manifest
+from ..core.weights import policy_file_stem, read_manifest, save_policy, write_manifest
 from .envs import ControllerEnv, FlatEnv, PlannerEnv
 from .scenario_replay import ScenarioReplay
 
@@ -342,7 +342,7 @@ class _Run:
                 if (out / f).is_file():
                     (out / f).unlink()
         self.replay = ScenarioReplay(cfg, self.st, self.scen)
-        self.name = f"hrl_{stage}_{cfg['context']}_{scenario}"
+        self.name = policy_file_stem(stage, cfg["context"], scenario)
         (out / "weights").mkdir(exist_ok=True)
         meta = {"stage": stage, "context": cfg["context"], "scenario": scenario, "prediction": cfg["prediction"],
                 "controller_context": cfg["context"] if stage == "controller" else None}
@@ -497,7 +497,7 @@ class _Run:
         src = out / "weights" / (f"{name}.best.pt" if (out / "weights" / f"{name}.best.pt").is_file() else f"{name}.last.pt")
         data = src.read_bytes()
         atomic_write_bytes(out / "weights" / f"{name}.pt", data)
-        man = json.loads(src.with_suffix(".json").read_text())
+        man = read_manifest(src)
         man.update(file=f"{name}.pt", selected=src.name, expert_val=st.get("expert_eval"), complete=done,
                    total_env_steps=st["env_steps"], total_updates=st["updates"],
                    total_wall_s=round(self.wall(), 1), best_env_step=best.get("env_step"))

@@ -228,10 +228,10 @@ def bench_train(workers: List[int], steps: int = 2000, config: str = "controller
     import tempfile
     from pathlib import Path
 
-    from ..config import WEIGHTS_DIR
+    from ..config import STGAT_CONTEXT_WEIGHTS
     from .loop import train
 
-    over = dict(BENCH_OVERRIDES, stgat_weights=str(stgat_weights or WEIGHTS_DIR / "hrl_stgat_context.pt"))
+    over = dict(BENCH_OVERRIDES, stgat_weights=str(stgat_weights or STGAT_CONTEXT_WEIGHTS))
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for w in workers:

@@ -10,7 +10,6 @@ half a second of certain collision risk, discounted)."""
 from __future__ import annotations
 
 import csv
-import json
 from pathlib import Path
 from typing import Dict, Optional, Sequence
 
@@ -46,11 +45,11 @@ def critic_check(weights, episodes: int = 20, seed_start: int = VALIDATION_SEED_
                  scenarios: Sequence[str] = SCENARIOS, run_dir=None) -> Dict:
     """Predicted against realised safety cost of controller `weights` (with its critics) on
     `episodes` validation seeds per scenario; see the module docstring."""
-    from ..core.weights import CriticNet, PolicyNet, WeightsError
+    from ..core.weights import CriticNet, PolicyNet, WeightsError, read_manifest
     from .loop import make_stage_env
 
     weights = Path(weights)
-    man = json.loads(weights.with_suffix(".json").read_text())
+    man = read_manifest(weights)
     if man.get("stage") != "controller":
         raise WeightsError(f"{weights}: not a controller (stage {man.get('stage')!r})")
     cfg = dict(man["config"])

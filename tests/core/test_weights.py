@@ -162,3 +162,15 @@ def test_shipped_files_load_through_the_one_loader_and_match_their_manifests(nam
         load_weights(path)                  # and it builds the network its config names
     else:
         PolicyNet(path)
+
+
+def test_read_manifest_names_a_missing_or_broken_manifest(tmp_path):
+    from stgat_hrl_ros.core.weights import read_manifest
+
+    (tmp_path / "a.json").write_text('{"sha256": "x", "kind": "policy"}')
+    assert read_manifest(tmp_path / "a.pt") == {"sha256": "x", "kind": "policy"}
+    with pytest.raises(WeightsError, match="manifest for b.pt not found"):
+        read_manifest(tmp_path / "b.pt")
+    (tmp_path / "c.json").write_text("{")
+    with pytest.raises(WeightsError, match="c.json is not valid JSON"):
+        read_manifest(tmp_path / "c.pt")
