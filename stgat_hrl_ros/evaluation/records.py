@@ -506,3 +506,39 @@ def plot_fov(recs, path: str) -> None:
     fig.savefig(buf, format="png", dpi=120)
     plt.close(fig)
     atomic_write_bytes(path, buf.getvalue())
+
+
+# the record's graph counters a resumed bridge continues from, by the Diagnostics counter they come from
+RESUMED_COUNTERS = {"sync_timeouts": "sync_timeouts", "late_commands": "late_commands",
+                    "rejected_commands": "rejected_total", "takeovers": "takeovers",
+                    "takeover_frames": "takeover_frames", "faults": "faults", "tick_overruns": "tick_overruns"}
+
+
+def resumed_graph_run(path: str, run_id: str, **same) -> tuple:
+    """The finished part of an incomplete graph record (sim_bridge_node's) to continue: (episode details, command
+    digests per seed, graph.episodes, {Diagnostics counter: value}, the run-clock stamp [ns] of the
+    next episode's t = 0). ValueError naming what is wrong unless `path` is an incomplete record of
+    run `run_id` with the values `same` gives (scenario, policy, seed_start, episodes_planned)."""
+    import json
+
+    if not run_id:
+        raise ValueError("resume needs the run's run_id")
+    try:
+        with open(path) as fh:
+            rec = json.load(fh)
+    except (OSError, ValueError) as e:
+        raise ValueError(f"no record to resume at {path!r} ({e})") from None
+    g = rec.get("graph", {}) if isinstance(rec, dict) else {}
+    if g.get("run_id") != run_id:
+        raise ValueError(f"{path} is the record of another run ({g.get('run_id')!r}, not {run_id!r})")
+    if not rec.get("incomplete"):
+        raise ValueError(f"{path} is a complete record: nothing to resume")
+    other = {k: (rec.get(k), v) for k, v in same.items() if rec.get(k) != v}
+    if other:
+        raise ValueError(f"{path} is of another run: " +
+                         ", ".join(f"{k} {was!r} (now {now!r})" for k, (was, now) in other.items()))
+    if not isinstance(g.get("run_clock_next_ns"), int):
+        raise ValueError(f"{path} has no run clock to go on from (graph.run_clock_next_ns)")
+    counters = {c: int(g.get(k, 0)) for k, c in RESUMED_COUNTERS.items()}
+    return (list(rec["episodes_detail"]), dict(g.get("command_sha256", {})), list(g.get("episodes", [])), counters,
+            int(g["run_clock_next_ns"]))

@@ -66,13 +66,17 @@ def drive_episode(env, driver, seed: int, on_obs: Optional[Callable] = None, com
             on_obs(obs, info)
         if terminated or truncated:
             break
-    out = {"seed": seed, "outcome": info["outcome"], "sim_time_s": round(float(info["sim_time_s"]), 3),
-           "steps": steps}
+    out = episode_detail(seed, info["outcome"], info["sim_time_s"], steps)
     if digest is not None:
         out["command_sha256"] = digest.hexdigest()
     if info.get("stress"):
         out["stress"] = info["stress"]      # what the traffic stresses did (sim/stress.py report)
     return out
+
+
+def episode_detail(seed: int, outcome: str, sim_time_s: float, steps: int) -> Dict:
+    """One episode of a record's episodes_detail (the graph's `fault` episodes too)."""
+    return {"seed": int(seed), "outcome": outcome, "sim_time_s": round(float(sim_time_s), 3), "steps": int(steps)}
 
 
 def build_env(spec: EpisodeSpec):

@@ -1,10 +1,10 @@
-"""sim_bridge_node.resumed_run: what a fresh bridge takes over from the record of the run it
-continues, and what it refuses (another run, a complete record, other conditions, no run clock)."""
+"""evaluation.records.resumed_graph_run (sim_bridge_node's resume): what a fresh bridge takes over
+from the record of the run it continues, and what it refuses (another run, a complete record, other conditions, no run clock)."""
 import json
 
 import pytest
 
-from stgat_hrl_ros.ros.nodes.sim_bridge_node import RESUMED_COUNTERS, resumed_run
+from stgat_hrl_ros.evaluation.records import RESUMED_COUNTERS, resumed_graph_run
 
 SAME = dict(scenario="fiveway", policy="classical", seed_start=100, episodes_planned=3)
 
@@ -25,7 +25,7 @@ def _checkpoint(tmp_path, **change):
 
 def test_a_checkpoint_of_the_same_run_is_continued(tmp_path):
     path, rec = _checkpoint(tmp_path)
-    details, digests, episodes, counters, next_ns = resumed_run(path, "r1", **SAME)
+    details, digests, episodes, counters, next_ns = resumed_graph_run(path, "r1", **SAME)
     assert details == rec["episodes_detail"] and digests == {"100": ""} and episodes == [{"seed": 100}]
     assert next_ns == 33_200_000_000
     assert counters == {c: rec["graph"][k] for k, c in RESUMED_COUNTERS.items()}
@@ -44,12 +44,12 @@ def test_a_checkpoint_of_the_same_run_is_continued(tmp_path):
 def test_anything_else_is_refused_by_name(tmp_path, run_id, change, message):
     path, _ = _checkpoint(tmp_path, **change)
     with pytest.raises(ValueError, match=message):
-        resumed_run(path, run_id, **SAME)
+        resumed_graph_run(path, run_id, **SAME)
 
 
 def test_a_missing_or_broken_record_is_refused(tmp_path):
     with pytest.raises(ValueError, match="no record to resume"):
-        resumed_run(str(tmp_path / "none.json"), "r1", **SAME)
+        resumed_graph_run(str(tmp_path / "none.json"), "r1", **SAME)
     (tmp_path / "bad.json").write_text("{")
     with pytest.raises(ValueError, match="no record to resume"):
-        resumed_run(str(tmp_path / "bad.json"), "r1", **SAME)
+        resumed_graph_run(str(tmp_path / "bad.json"), "r1", **SAME)

@@ -550,7 +550,8 @@ class SimBridgeNode(LoopNode):
     def run(self) -> int:
         from rclpy.executors import ExternalShutdownException
 
-        from ...evaluation.runner import drive_episode
+        from ...evaluation.records import resumed_graph_run
+        from ...evaluation.runner import drive_episode, episode_detail
 
         log = self.get_logger()
         if not self._wait_ready():
@@ -561,7 +562,7 @@ class SimBridgeNode(LoopNode):
         self.base_ns = NS_PER_S
         if self.resume:
             try:
-                details, digests, self.graph_episodes, counters, self.base_ns = resumed_run(
+                details, digests, self.graph_episodes, counters, self.base_ns = resumed_graph_run(
                     self.results_json, self.run_id, scenario=self.scenario, policy=self.policy,
                     seed_start=self.seed_start, episodes_planned=self.episodes)
             except ValueError as err:
@@ -588,8 +589,7 @@ class SimBridgeNode(LoopNode):
                     d = drive_episode(self.env, driver, self.seed, on_obs=self._on_obs, command_sha256=True)
                 except GraphFault as err:
                     log.error(f"episode {e + 1}: {err}: outcome fault")
-                    d = {"seed": self.seed, "outcome": "fault", "sim_time_s": round(float(self.obs.t), 3),
-                         "steps": int(self.obs.frame), "command_sha256": ""}
+                    d = dict(episode_detail(self.seed, "fault", self.obs.t, self.obs.frame), command_sha256="")
                 digests[str(self.seed)] = d.pop("command_sha256")
                 obs = self.obs
                 end_stamp = self.stamp(obs)
@@ -679,42 +679,6 @@ class SimBridgeNode(LoopNode):
                                                  "scenario": self.scenario,
                                                  "in_process_ms": driver.shadow_ms if driver else [],
                                                  "in_process_mismatches": driver.shadow_mismatches if driver else 0})
-
-
-# the record's graph counters a resumed bridge continues from, by the Diagnostics counter they come from
-RESUMED_COUNTERS = {"sync_timeouts": "sync_timeouts", "late_commands": "late_commands",
-                    "rejected_commands": "rejected_total", "takeovers": "takeovers",
-                    "takeover_frames": "takeover_frames", "faults": "faults", "tick_overruns": "tick_overruns"}
-
-
-def resumed_run(path: str, run_id: str, **same) -> tuple:
-    """The finished part of an incomplete graph record to continue: (episode details, command
-    digests per seed, graph.episodes, {Diagnostics counter: value}, the run-clock stamp [ns] of the
-    next episode's t = 0). ValueError naming what is wrong unless `path` is an incomplete record of
-    run `run_id` with the values `same` gives (scenario, policy, seed_start, episodes_planned)."""
-    import json
-
-    if not run_id:
-        raise ValueError("resume needs the run's run_id")
-    try:
-        with open(path) as fh:
-            rec = json.load(fh)
-    except (OSError, ValueError) as e:
-        raise ValueError(f"no record to resume at {path!r} ({e})") from None
-    g = rec.get("graph", {}) if isinstance(rec, dict) else {}
-    if g.get("run_id") != run_id:
-        raise ValueError(f"{path} is the record of another run ({g.get('run_id')!r}, not {run_id!r})")
-    if not rec.get("incomplete"):
-        raise ValueError(f"{path} is a complete record: nothing to resume")
-    other = {k: (rec.get(k), v) for k, v in same.items() if rec.get(k) != v}
-    if other:
-        raise ValueError(f"{path} is of another run: " +
-                         ", ".join(f"{k} {was!r} (now {now!r})" for k, (was, now) in other.items()))
-    if not isinstance(g.get("run_clock_next_ns"), int):
-        raise ValueError(f"{path} has no run clock to go on from (graph.run_clock_next_ns)")
-    counters = {c: int(g.get(k, 0)) for k, c in RESUMED_COUNTERS.items()}
-    return (list(rec["episodes_detail"]), dict(g.get("command_sha256", {})), list(g.get("episodes", [])), counters,
-            int(g["run_clock_next_ns"]))
 
 
 def main(args=None) -> int:
