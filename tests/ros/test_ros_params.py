@@ -144,3 +144,23 @@ def test_node_parameters_exist_exactly_for_the_graph_policies():
                 stage_params(drv, "fiveway")
             with pytest.raises(ValueError, match="has no node graph"):
                 policy_params(policy, "fiveway")
+
+
+def test_the_scenario_parameter_files_differ_only_in_their_scenario():
+    """params/<scenario>.yaml are one configuration per scenario: apart from the `scenario`
+    values every parameter is the same, so a change made in one cannot silently miss the other."""
+    import yaml
+
+    from stgat_hrl_ros.config import SCENARIOS, share_dir
+
+    def without_scenario(d):
+        if isinstance(d, dict):
+            return {k: without_scenario(v) for k, v in d.items() if k != "scenario"}
+        return d
+
+    files = {s: yaml.safe_load((share_dir("params") / f"{s}.yaml").read_text()) for s in SCENARIOS}
+    for s, d in files.items():
+        scen = [p["ros__parameters"].get("scenario") for p in d.values() if "scenario" in p["ros__parameters"]]
+        assert scen and set(scen) == {s}, (s, scen)
+    first, *rest = [without_scenario(d) for d in files.values()]
+    assert all(r == first for r in rest)
