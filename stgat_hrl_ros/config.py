@@ -13,8 +13,10 @@ PACKAGE = "stgat_hrl_ros"
 
 # ---------------------------------------------------------------------------------- node graph
 BRIDGE_NODE = "sim_bridge_node"
+PERCEPTION_NODE, PREDICTION_NODE, PLANNER_NODE = "perception_node", "prediction_node", "planner_node"
+RISK_NODE, CONTROLLER_NODE = "risk_node", "controller_node"
 # the five stage nodes, in pipeline order (perception -> prediction -> planner -> risk -> controller)
-STAGE_NODES = ("perception_node", "prediction_node", "planner_node", "risk_node", "controller_node")
+STAGE_NODES = (PERCEPTION_NODE, PREDICTION_NODE, PLANNER_NODE, RISK_NODE, CONTROLLER_NODE)
 NODES = STAGE_NODES + (BRIDGE_NODE,)
 CONTAINER_NODE = "stage_container"   # the five stage nodes in one process (stgat-hrl-launch --container)
 

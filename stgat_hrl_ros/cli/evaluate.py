@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..config import POLICIES, SCENARIOS, SENSORS, TEST_SEED_START
+from ..config import BRIDGE_NODE, POLICIES, SCENARIOS, SENSORS, TEST_SEED_START
 from ..core.files import atomic_write_json, check_writable
 from ..core.prediction.context import CONTEXTS
 from ..drivers.registry import AEB_HOLD_S, AEB_HOLDS, OPTION_POLICIES, RISK_PREDICTIONS
@@ -126,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
     if args.graph:
         from ..ros.launcher import run_graph
 
-        over = {} if args.time_limit_s is None else {"sim_bridge_node": {"time_limit_s": args.time_limit_s}}
+        over = {} if args.time_limit_s is None else {BRIDGE_NODE: {"time_limit_s": args.time_limit_s}}
         rec = run_graph(scenario=args.scenario, policy=args.policy, episodes=args.episodes,
                         seed_start=args.seed_start, json_path=args.json, vehicles=args.vehicles,
                         sensor=args.sensor, memory_s=memory_s, overrides=over, fov_deg=args.fov_deg,

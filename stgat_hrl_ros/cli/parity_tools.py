@@ -11,7 +11,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ..config import DEFAULT_POLICY, GRAPH_POLICIES, SCENARIOS, TEST_SEED_START
+from ..config import BRIDGE_NODE, DEFAULT_POLICY, GRAPH_POLICIES, SCENARIOS, TEST_SEED_START
 
 
 def register_bench(bench_sub: argparse._SubParsersAction) -> None:
@@ -45,7 +45,7 @@ def run(args) -> int:
     if args.against == "graph":
         from ..ros.launcher import run_graph
 
-        over = {} if args.time_limit_s is None else {"sim_bridge_node": {"time_limit_s": args.time_limit_s}}
+        over = {} if args.time_limit_s is None else {BRIDGE_NODE: {"time_limit_s": args.time_limit_s}}
         with tempfile.TemporaryDirectory(prefix="bench_parity_") as tmp:
             rec = run_graph(scenario=args.scenario, policy=args.policy, episodes=args.episodes,
                             seed_start=args.seed_start, json_path=str(Path(tmp) / "graph.json"), overrides=over,

@@ -12,6 +12,8 @@ from typing import Dict, List
 
 import numpy as np
 
+from ..config import BRIDGE_NODE, PREDICTION_NODE
+
 
 def percentiles(a: List[float]) -> Dict[str, float]:
     x = np.asarray(a, dtype=np.float64)
@@ -127,8 +129,8 @@ def graph(scenario: str, vehicles: int, seeds: List[int], log_dir=None, containe
     with tempfile.TemporaryDirectory(prefix="bench_graph_") as tmp:
         lat = Path(tmp) / "latency.json"
         rec = run_graph(scenario, "classical", len(seeds), seeds[0], str(Path(tmp) / "eval.json"), vehicles=vehicles,
-                        overrides={"sim_bridge_node": {"latency_log": str(lat), "latency_baseline": True},
-                                   "prediction_node": {"marker_period": 0}},
+                        overrides={BRIDGE_NODE: {"latency_log": str(lat), "latency_baseline": True},
+                                   PREDICTION_NODE: {"marker_period": 0}},
                         camera=False, log_dir=log_dir, verbose=False, container=container)
         data = json.loads(lat.read_text())
     return {"latency_ms": data["latency_ms"], "in_process_ms": data["in_process_ms"],

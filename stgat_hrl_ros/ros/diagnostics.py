@@ -5,7 +5,7 @@ from typing import Callable, Dict, Optional, Sequence
 
 from rclpy.node import Node
 
-from ..config import PACKAGE
+from ..config import CONTROLLER_NODE, PACKAGE, PLANNER_NODE, PREDICTION_NODE
 from .codecs.schema import schema
 from .transport import create_publisher, event_loop
 
@@ -111,7 +111,7 @@ def all_matched(subs: Sequence, pubs: Sequence) -> bool:
 # A learned stage node's weights file on /diagnostics ("<sha256> <path>"), read back by the bridge
 # into its evaluation record's `weights` (what the nodes drove on, as `stgat-hrl evaluate` records it)
 WEIGHTS_KEY = "weights"
-WEIGHTS_PARTS = {"prediction_node": "stgat", "planner_node": "planner", "controller_node": "controller"}
+WEIGHTS_PARTS = {PREDICTION_NODE: "stgat", PLANNER_NODE: "planner", CONTROLLER_NODE: "controller"}
 
 
 def report_weights(diag: Diagnostics, stage) -> None:

@@ -43,6 +43,7 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
+from ..config import CONTROLLER_NODE
 from .launcher import node_pids, start_launcher, stop_process, use_graph_env
 from .soak import cpu_s, rss_mb
 
@@ -291,5 +292,5 @@ def bench_fuzz(scenario: str, policy: str, per_topic: int, episodes: int, seed_s
         d["episodes"] += 1
         d["equal"] += int(digests.get(str(ep["seed"])) == ref.get(str(ep["seed"])))
     res["by_phase"] = phases
-    res["stale_brakes"] = rec.get("graph", {}).get("nodes", {}).get("controller_node", {}).get("stale_brakes")
+    res["stale_brakes"] = rec.get("graph", {}).get("nodes", {}).get(CONTROLLER_NODE, {}).get("stale_brakes")
     return res

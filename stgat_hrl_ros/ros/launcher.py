@@ -42,6 +42,7 @@ from ..config import (
     GRAPH_POLICIES,
     NODES,
     PACKAGE,
+    PERCEPTION_NODE,
     SCENARIOS,
     SENSORS,
     STAGE_NODES,
@@ -176,7 +177,7 @@ def node_overrides(scenario: str, policy: str = DEFAULT_POLICY, episodes: int = 
                                     results_json=json_path, policy=policy, sensor=sensor)
     if vehicles is not None:
         node_params[BRIDGE_NODE]["vehicles"] = int(vehicles)
-    node_params["perception_node"]["sensor"] = sensor
+    node_params[PERCEPTION_NODE]["sensor"] = sensor
     if busy_poll_us is not None:
         for n in STAGE_NODES:
             node_params[n]["busy_poll_us"] = int(busy_poll_us)
@@ -184,10 +185,10 @@ def node_overrides(scenario: str, policy: str = DEFAULT_POLICY, episodes: int = 
         for n in NODES:
             node_params[n]["executor"] = executor
     if memory_s is not None:
-        node_params["perception_node"]["memory_s"] = float(memory_s)
+        node_params[PERCEPTION_NODE]["memory_s"] = float(memory_s)
         node_params[BRIDGE_NODE]["memory_s"] = float(memory_s)
     if fov_deg is not None:
-        node_params["perception_node"]["fov_deg"] = float(fov_deg)
+        node_params[PERCEPTION_NODE]["fov_deg"] = float(fov_deg)
         node_params[BRIDGE_NODE]["fov_deg"] = float(fov_deg)   # recorded in the evaluation record
     if mode is not None:
         node_params[BRIDGE_NODE]["mode"] = mode

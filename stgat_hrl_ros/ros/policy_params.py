@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Dict
 
-from ..config import GRAPH_POLICIES
+from ..config import CONTROLLER_NODE, GRAPH_POLICIES, PLANNER_NODE, PREDICTION_NODE, RISK_NODE
 
 NodeParams = Dict[str, Dict[str, object]]
 GRAPH_CONTEXTS = (None, "stgat", "none")   # c_t the nodes carry: /prediction/latent (or nothing)
@@ -44,44 +44,44 @@ def stage_params(driver, scenario: str) -> NodeParams:
         raise refuse(f"c_t {driver.planner_context!r} / {driver.controller_context!r} is not carried by the nodes")
     files = getattr(driver, "files", None)   # drivers.learned.HrlConfig of a learned stack
     pred, planner, risk, ctrl = driver.prediction, driver.planner, driver.risk, driver.controller
-    out: NodeParams = {n: {} for n in ("prediction_node", "planner_node", "risk_node", "controller_node")}
+    out: NodeParams = {n: {} for n in (PREDICTION_NODE, PLANNER_NODE, RISK_NODE, CONTROLLER_NODE)}
 
     stgat = str(files.stgat_weights) if pred.kind == "stgat" and files is not None and files.stgat_weights else ""
-    out["prediction_node"].update(kind=pred.kind, T_f=pred.T_f, weights=stgat)
+    out[PREDICTION_NODE].update(kind=pred.kind, T_f=pred.T_f, weights=stgat)
 
     if isinstance(planner, SACPlanner) and files is not None and planner.context == driver.planner_context:
-        out["planner_node"].update(kind="sac", sac={"weights": str(files.planner_weights), "context": planner.context})
+        out[PLANNER_NODE].update(kind="sac", sac={"weights": str(files.planner_weights), "context": planner.context})
     elif isinstance(planner, PlannerStage) and planner.p == RulePlannerParams():
-        out["planner_node"].update(kind=planner.kind)
+        out[PLANNER_NODE].update(kind=planner.kind)
     else:
         raise refuse(f"planner {type(planner).__name__} is not one planner_node hosts")
-    out["planner_node"].update(period=planner.period, scenario=scenario)
+    out[PLANNER_NODE].update(period=planner.period, scenario=scenario)
     passer = getattr(planner, "passer", None)        # core.planning.blocked.BlockedLanePass or None
     if passer is not None and passer.p != PassParams():
         raise refuse("its blocked-lane pass parameters differ from planner_node's")
-    out["planner_node"]["pass_blocked"] = passer is not None
+    out[PLANNER_NODE]["pass_blocked"] = passer is not None
 
     if risk.params != RiskParams():
         raise refuse("its risk parameters differ from risk_node's")
-    out["risk_node"].update(T_f=risk.T_f, motion_check=bool(risk.motion_check))
+    out[RISK_NODE].update(T_f=risk.T_f, motion_check=bool(risk.motion_check))
     guard = getattr(risk, "guard", None)          # core.anomaly.AnomalyGuard: the risk-constrained response
-    out["risk_node"]["anomaly"] = ({"enabled": True, **dataclasses.asdict(guard.p)} if guard is not None
+    out[RISK_NODE]["anomaly"] = ({"enabled": True, **dataclasses.asdict(guard.p)} if guard is not None
                                    else {"enabled": False})
 
     if isinstance(ctrl, WCSACController) and files is not None and ctrl.context == driver.controller_context \
             and dataclasses.replace(ctrl.p, aeb_time=0.0, stall_s=0.0, aeb_hold_s=0.0, aeb_hold_queue=False,
                                     breaker_reads_map=True) == WCSACControllerParams():
-        out["controller_node"].update(kind="wcsac", wcsac={"weights": str(files.controller_weights),
+        out[CONTROLLER_NODE].update(kind="wcsac", wcsac={"weights": str(files.controller_weights),
                                                            "context": ctrl.context, "aeb_time": ctrl.p.aeb_time,
                                                            "stall_s": ctrl.p.stall_s, "aeb_hold_s": ctrl.p.aeb_hold_s,
                                                            "aeb_hold_queue": ctrl.p.aeb_hold_queue,
                                                            "breaker_reads_map": ctrl.p.breaker_reads_map})
     elif isinstance(ctrl, ControllerStage) and (ctrl.p, ctrl.stanley, ctrl.speed.p) == (
             TrackerParams(), StanleyParams(), SpeedParams()):
-        out["controller_node"].update(kind=ctrl.kind)
+        out[CONTROLLER_NODE].update(kind=ctrl.kind)
     else:
         raise refuse(f"controller {type(ctrl).__name__} is not one controller_node hosts")
-    out["controller_node"]["scenario"] = scenario
+    out[CONTROLLER_NODE]["scenario"] = scenario
     return out
 
 

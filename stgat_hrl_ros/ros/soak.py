@@ -31,7 +31,9 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-MISS_MS = 100.0          # the bound: no frame's command later than this
+from ..config import BRIDGE_NODE
+
+MISS_MS = 100.0          # no frame's command later than this (the soak's deadline)
 
 
 def rss_mb(pid: int) -> Optional[float]:
@@ -74,7 +76,7 @@ class _Observer:
 
     def _on_diag(self, m) -> None:
         for st in m.status:
-            if st.name == "sim_bridge_node":
+            if st.name == BRIDGE_NODE:
                 for kv in st.values:
                     if kv.key == "late_commands" and kv.value.isdigit():
                         self.late_commands = int(kv.value)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import sys
 
+from ...config import CONTROLLER_NODE
 from ...core.types import safe_command
 from ..codecs.control import encode_command
 from ..codecs.planning import PlanCache
@@ -31,7 +32,7 @@ from ..transport import event_loop
 
 
 class ControllerNode(RoutedPipelineNode):
-    NODE_NAME = "controller_node"
+    NODE_NAME = CONTROLLER_NODE
     INPUT_WATCHDOG = False      # its own watchdog brakes (_watchdog)
 
     def warn_keys(self):

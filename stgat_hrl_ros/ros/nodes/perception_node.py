@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import sys
 
+from ...config import PERCEPTION_NODE
 from ...core.types import Observation
 from ..codecs.perception import encode_graph
 from ..codecs.records import as_cdr
@@ -17,7 +18,7 @@ from ..params import build_stage, declare
 
 
 class PerceptionNode(PipelineNode):
-    NODE_NAME = "perception_node"
+    NODE_NAME = PERCEPTION_NODE
 
     def __init__(self):
         super().__init__(self.NODE_NAME)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import sys
 
+from ...config import PLANNER_NODE
 from ..codecs.perception import decode_graph
 from ..codecs.planning import encode_plan, encode_plan_path
 from ..codecs.prediction import decode_latent
@@ -24,7 +25,7 @@ from ..params import build_stage, declare, declare_dataclass, declare_learned
 
 
 class PlannerNode(RoutedPipelineNode):
-    NODE_NAME = "planner_node"
+    NODE_NAME = PLANNER_NODE
 
     def __init__(self):
         super().__init__(self.NODE_NAME)

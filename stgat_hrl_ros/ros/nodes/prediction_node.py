@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import sys
 
+from ...config import PREDICTION_NODE
 from ..codecs.perception import decode_graph
 from ..codecs.prediction import encode_markers, encode_prediction
 from ..diagnostics import report_weights
@@ -16,7 +17,7 @@ from ..params import build_stage, declare, weights_file
 
 
 class PredictionNode(PipelineNode):
-    NODE_NAME = "prediction_node"
+    NODE_NAME = PREDICTION_NODE
 
     def __init__(self):
         super().__init__(self.NODE_NAME)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import sys
 
+from ...config import RISK_NODE
 from ..codecs.perception import decode_graph
 from ..codecs.planning import PlanCache
 from ..codecs.prediction import decode_prediction
@@ -24,7 +25,7 @@ from ..params import build_stage, declare, declare_dataclass
 
 
 class RiskNode(PipelineNode):
-    NODE_NAME = "risk_node"
+    NODE_NAME = RISK_NODE
 
     def __init__(self):
         super().__init__(self.NODE_NAME)

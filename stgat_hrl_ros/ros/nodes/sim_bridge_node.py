@@ -65,7 +65,7 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from ...config import POLICIES, SCENARIOS, SENSORS, STAGE_NODES, TEST_SEED_START
+from ...config import BRIDGE_NODE, POLICIES, SCENARIOS, SENSORS, STAGE_NODES, TEST_SEED_START
 from ...core.perception.sensor import TRACK_MEMORY_S
 from ...core.types import CMD, EGO
 from ..codecs.control import decode_command
@@ -165,7 +165,7 @@ ROUTE_RESEND_S = 1.0
 
 
 class SimBridgeNode(LoopNode):
-    NODE_NAME = "sim_bridge_node"
+    NODE_NAME = BRIDGE_NODE
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
