@@ -69,7 +69,7 @@ class _World:
         self._episodes += 1
         self.scenario, self.env = sc, self.envs[sc]
         obs, info = self.env.reset(seed=seed)
-        self.perception.reset()
+        self.perception.reset(seed)          # as Pipeline.reset: the episode's seed for the sensing draws
         self.prediction.reset()
         self.risk.reset()
         return obs, info["route"]
