@@ -2,30 +2,50 @@
 printing; the replays and the classification are evaluation/failures.py and evaluation/time_budget.py):
 
     stgat-hrl collisions --record results/eval-fiveway-gat-hrl.json [--json out.json]
+    stgat-hrl collisions --record results/stress/test300/sweep-fiveway-noise.json --series gat-hrl@0.3
     stgat-hrl outcomes-by-entry --record results/eval-fiveway-gat-hrl.json [--record ...] [--json out.json]
     stgat-hrl time-budget --record results/eval-roundabout-gat-hrl-120s.json [--episodes 60] [--json out.json]
 """
 from __future__ import annotations
 
 import argparse
+from typing import Optional
 
 
-def _record(path: str) -> dict:
-    """The evaluation record at `path` (evaluation.records.load_record), or exit naming what is wrong."""
-    from ..evaluation.records import load_record
+def _record(path: str, series: Optional[str] = None) -> dict:
+    """The evaluation record at `path` (evaluation.records.load_record), or the one of `series`
+    ("POLICY@LEVEL") in a stress-sweep record; exit naming what is wrong."""
+    import json
+
+    from ..evaluation.records import check_record
 
     try:
-        return load_record(path)
+        with open(path) as fh:
+            rec = json.load(fh)
+        if isinstance(rec, dict) and rec.get("kind") == "stress-sweep":
+            have = sorted(rec.get("records", {}))
+            if series not in have:
+                raise ValueError(f"a stress sweep: --series names one of its evaluations ({', '.join(have)})"
+                                 if series is None else f"no evaluation {series!r} in this sweep ({', '.join(have)})")
+            return check_record(rec["records"][series], f"{path} {series}")
+        if series is not None:
+            raise ValueError("--series applies to a stress-sweep record only")
+        return check_record(rec, path)
     except OSError as e:
         raise SystemExit(f"--record {path}: {e.strerror or e}")
     except ValueError as e:     # not JSON, not an evaluation record, rates that are not its episodes'
         raise SystemExit(f"--record {path}: {e}")
 
 
+def _source(args) -> str:
+    """What the --json output names as its source: the record, and the series of a sweep."""
+    return args.record if getattr(args, "series", None) is None else f"{args.record} {args.series}"
+
+
 def _run(args: argparse.Namespace) -> int:
     from ..evaluation.failures import classify_collisions
 
-    rec = _record(args.record)
+    rec = _record(args.record, args.series)
 
     def on_row(r):
         print(f"{r['seed']}  {r['kind']:10s} t={r['t']:5.1f} s  ego {r['ego_speed']:4.1f} m/s  other "
@@ -40,7 +60,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.json:
         from ..core.files import atomic_write_json
 
-        atomic_write_json(args.json, {"record": args.record, **res})
+        atomic_write_json(args.json, {"record": _source(args), **res})
     return 0
 
 
@@ -69,7 +89,7 @@ def _run_by_entry(args: argparse.Namespace) -> int:
 def _run_time_budget(args: argparse.Namespace) -> int:
     from ..evaluation.time_budget import time_budget
 
-    rec = _record(args.record)
+    rec = _record(args.record, args.series)
 
     def on_row(r):
         if args.verbose:
@@ -92,14 +112,17 @@ def _run_time_budget(args: argparse.Namespace) -> int:
     if args.json:
         from ..core.files import atomic_write_json
 
-        atomic_write_json(args.json, {"record": args.record, **res})
+        atomic_write_json(args.json, {"record": _source(args), **res})
     return 0
 
 
 def register(sub) -> None:
     p = sub.add_parser("collisions", help="replay and classify the collisions of an evaluation record",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--record", required=True, help="a results/eval-*.json written by stgat-hrl evaluate")
+    p.add_argument("--record", required=True, help="a results/eval-*.json written by stgat-hrl evaluate, or a "
+                                                   "stress-sweep record with --series")
+    p.add_argument("--series", default=None, metavar="POLICY@LEVEL",
+                   help="with a stress-sweep record: its evaluation to replay, e.g. gat-hrl+response@0.3")
     p.add_argument("--json", help="write the classification here")
     p.set_defaults(func=_run)
     q = sub.add_parser("outcomes-by-entry", help="success rate of evaluation records by the ego's entry arm "
@@ -109,7 +132,9 @@ def register(sub) -> None:
     q.set_defaults(func=_run_by_entry)
     t = sub.add_parser("time-budget", help="replay the successes of an evaluation record: time stopped, crawling "
                                            "and moving, braking and AEB shares, the plans' speed")
-    t.add_argument("--record", required=True, help="a results/eval-*.json written by stgat-hrl evaluate")
+    t.add_argument("--record", required=True, help="a results/eval-*.json written by stgat-hrl evaluate, or a "
+                                                   "stress-sweep record with --series")
+    t.add_argument("--series", default=None, metavar="POLICY@LEVEL", help="with a stress-sweep record: its evaluation")
     t.add_argument("--episodes", type=int, help="the first N successes (default: all)")
     t.add_argument("--json", help="write the rows and the summary here")
     t.add_argument("--verbose", action="store_true", help="one line per episode")

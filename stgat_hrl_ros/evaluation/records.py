@@ -90,6 +90,12 @@ def load_record(path) -> Dict:
 
     with open(path) as f:
         rec = json.load(f)
+    return check_record(rec, path)
+
+
+def check_record(rec, path) -> Dict:
+    """`rec` if it is an evaluation record whose rates are those of its episodes_detail, else
+    ValueError naming `path` (where it came from) and what is wrong."""
     missing = [k for k in ("scenario", "policy", "episodes", "episodes_detail") if k not in rec]
     if missing:
         raise ValueError(f"{path}: not an evaluation record (missing {', '.join(missing)})")
@@ -244,7 +250,9 @@ def format_markdown(named: List[Tuple[str, Dict]], validations: Sequence[Tuple[s
                 "Each stress at its levels, every policy on the same seeds (results/stress/README.md has the levels'",
                 "meaning and the commands). Cells: success / collision / timeout [%]; for `stalled`, the episodes with",
                 "a stalled car by result ([passed, waited, deadlock, collision, other / placed]). lost: points of",
-                "success the level costs against no stress (negative: a gain). goal: the risk-constrained series",
+                "success the level costs against no stress (negative: a gain), with the episodes behind it on the",
+                "same seeds (won / lost: successes only with / only without the stress) and the exact sign test's p",
+                "(a loss with a large p is a reshuffle of which episodes fail, not evidence of one). goal: the risk-constrained series",
                 "loses at most half of `classical`'s points (nothing where classical loses nothing) and, at the",
                 "lower level of each stress, keeps at least 95 % success.", ""]
         out += format_sweeps(sweeps)
@@ -381,6 +389,7 @@ def format_sweeps(named: Sequence[Tuple[str, Dict]]) -> List[str]:
     `classical` and the risk-constrained series, and the suite's goal (that series loses at most half
     of classical's points, and keeps >= 95 % success at the lower level of each stress)."""
     from ..sim.stress import STALL_RESULTS
+    from .validation import sign_test_p
 
     out = []
     for scen in sorted({r["scenario"] for _, r in named}, key=lambda x: (x != "roundabout", x)):
@@ -422,6 +431,17 @@ def format_sweeps(named: Sequence[Tuple[str, Dict]]) -> List[str]:
                 return None
             return _outcome_shares(base[pol])["success"] - _outcome_shares(run)["success"]
 
+        def lost_cell(pol, run, points):
+            """The points lost, and the paired episodes behind them: successes gained and lost against
+            no stress on the same seeds, with the sign test's p (a small p: not a reshuffle)."""
+            if points is None:
+                return "…"
+            ok0 = {e["seed"]: e["outcome"] == "success" for e in base[pol]["episodes_detail"]}
+            ok1 = {e["seed"]: e["outcome"] == "success" for e in run["episodes_detail"]}
+            won = sum(ok1[k] and not ok0[k] for k in ok1 if k in ok0)
+            gone = sum(ok0[k] and not ok1[k] for k in ok1 if k in ok0)
+            return f"{points:+.1f} ({won}/{gone}, p {sign_test_p(won, gone):.2f})"
+
         out.append("| " + " | ".join(("none", "0") + tuple(cell(base.get(p)) for p in series)
                                      + (("", "", "") if goal else ())) + " |")
         for name, r in sorted(recs, key=lambda nr: nr[1]["stress"]):
@@ -438,7 +458,7 @@ def format_sweeps(named: Sequence[Tuple[str, Dict]]) -> List[str]:
                         if i == 0:      # the lower level: also >= 95 % success
                             ok = ok and _outcome_shares(runs[resp])["success"] >= 95.0 - 1e-9
                         verdict = "met" if ok else "not met"
-                    cells += tuple("…" if x is None else f"{x:+.1f}" for x in (c, g)) + (verdict,)
+                    cells += (lost_cell("classical", runs["classical"], c), lost_cell(resp, runs[resp], g), verdict)
                 out.append("| " + " | ".join(cells) + " |")
         out.append("")
     return out

@@ -86,6 +86,15 @@ def paired_difference(rec: Dict, a: str, b: str) -> Dict:
             "a_only": sum(x > 0 for x in d), "b_only": sum(x < 0 for x in d)}
 
 
+def sign_test_p(won: int, lost: int) -> float:
+    """Two-sided exact sign test (McNemar's exact test) of paired episodes: the chance that a fair
+    coin splits won + lost changed episodes at least as unevenly as won : lost. 1.0 when none changed."""
+    n, k = won + lost, min(won, lost)
+    if n == 0:
+        return 1.0
+    return min(1.0, 2.0 * sum(math.comb(n, i) for i in range(k + 1)) / 2.0 ** n)
+
+
 def select(rows: Sequence[Dict]) -> str:
     """The selected candidate's name (module docstring's order)."""
     def key(r):

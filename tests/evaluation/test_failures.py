@@ -1,4 +1,6 @@
 """Collision classes of `stgat-hrl collisions` (thresholds documented in the module)."""
+import re
+
 import pytest
 
 from stgat_hrl_ros.evaluation.failures import classify
@@ -71,3 +73,32 @@ def test_the_replay_tools_refuse_a_bad_record_naming_it(tmp_path):
                                capture_output=True, text=True, timeout=120)
             assert r.returncode != 0 and f"--record {path}: " in r.stderr and why in r.stderr, (tool, r.stderr)
             assert "Traceback" not in r.stderr
+
+
+def test_a_sweep_evaluation_is_picked_by_series(tmp_path):
+    """collisions / time-budget --record SWEEP --series POLICY@LEVEL: the sweep's evaluation record
+    of that series, checked like a record file; without --series, or with one the sweep does not
+    hold, an exit that lists the series it holds."""
+    import json
+
+    from stgat_hrl_ros.cli.failure_tools import _record
+
+    ep = {"seed": 100000, "outcome": "success", "sim_time_s": 10.0, "steps": 100}
+    one = {"scenario": "fiveway", "policy": "classical", "episodes": 1, "episodes_detail": [ep],
+           "success_rate": 1.0, "collision_rate": 0.0, "timeout_rate": 0.0, "offroad_rate": 0.0, "fault_rate": 0.0}
+    other = dict(one, policy="idm", episodes_detail=[dict(ep, outcome="collision")], success_rate=0.0,
+                 collision_rate=1.0)
+    path = tmp_path / "sweep.json"
+    path.write_text(json.dumps({"kind": "stress-sweep", "records": {"classical@0.3": one, "idm@0.3": other}}))
+    assert _record(str(path), "idm@0.3") == other
+    for series, why in ((None, "--series names one of its evaluations (classical@0.3, idm@0.3)"),
+                        ("gat-hrl@0.3", "no evaluation 'gat-hrl@0.3' in this sweep")):
+        with pytest.raises(SystemExit, match=re.escape(why)):
+            _record(str(path), series)
+    (tmp_path / "one.json").write_text(json.dumps(one))
+    with pytest.raises(SystemExit, match="--series applies to a stress-sweep record only"):
+        _record(str(tmp_path / "one.json"), "idm@0.3")
+    bad = dict(other, success_rate=1.0)                     # rates that are not its episodes'
+    path.write_text(json.dumps({"kind": "stress-sweep", "records": {"idm@0.3": bad}}))
+    with pytest.raises(SystemExit, match="sweep.json idm@0.3: success_rate"):
+        _record(str(path), "idm@0.3")

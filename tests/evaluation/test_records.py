@@ -171,12 +171,20 @@ def test_sweep_table_gives_the_points_lost_and_judges_the_goal():
     rows = {tuple(c.strip() for c in ln.strip("|").split("|")[:2]): [c.strip() for c in ln.strip("|").split("|")]
             for ln in lines if ln.startswith("| ") and not ln.startswith("| stress")}
     assert rows[("none", "0")][2:4] == ["100.0 / 0.0 / 0.0"] * 2
-    assert rows[("noise", "0.3")][2:] == ["80.0 / 20.0 / 0.0", "95.0 / 5.0 / 0.0", "+20.0", "+5.0", "met"]
-    assert rows[("noise", "1")][2:] == ["90.0 / 0.0 / 10.0", "…", "+10.0", "…", "…"]      # not run yet
+    # the points lost, with the paired episodes (won / lost on the same seeds) and the sign test's p
+    assert rows[("noise", "0.3")][2:] == ["80.0 / 20.0 / 0.0", "95.0 / 5.0 / 0.0", "+20.0 (0/4, p 0.12)",
+                                          "+5.0 (0/1, p 1.00)", "met"]
+    assert rows[("noise", "1")][2:] == ["90.0 / 0.0 / 10.0", "…", "+10.0 (0/2, p 0.50)", "…", "…"]   # not run yet
     # classical loses nothing: any point the response loses misses the goal; the stall results are shown
     assert rows[("stalled", "0.5")][3] == "95.0 / 5.0 / 0.0 [0p 0w 8d 1c 0o /9]"
-    assert rows[("stalled", "0.5")][4:] == ["+0.0", "+5.0", "not met"]
+    assert rows[("stalled", "0.5")][4:] == ["+0.0 (0/0, p 1.00)", "+5.0 (0/1, p 1.00)", "not met"]
     assert any("Not complete yet" in ln and "sweep-fiveway-noise.json" in ln for ln in lines)
+    # a reshuffle: the same rate, other episodes failing -- nothing lost, two won and two lost
+    noise["records"]["classical@0"] = _run(bad * 2 + ok[2:])
+    noise["records"]["classical@1"] = _run(ok[:2] + bad * 2 + ok[4:])
+    row = [ln for ln in format_sweeps([("n", noise)]) if ln.startswith("| noise | 1")][0]
+    assert "| +0.0 (2/2, p 1.00) |" in row
+    noise["records"]["classical@0"] = _run(ok)
     # the lower level also needs 95 %: a response at 90 % there misses it even when it loses less
     noise["records"]["gat-hrl+response@0.3"] = _run(ok[:-2] + bad * 2)
     row = [ln for ln in format_sweeps([("n", noise)]) if ln.startswith("| noise | 0.3")][0]

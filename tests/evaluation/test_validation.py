@@ -142,3 +142,13 @@ def test_the_cli_passes_a_density_to_every_evaluation_and_records_it(monkeypatch
     with pytest.raises(SystemExit, match="options"):
         main(["validate", "--policy", "gat-hrl", "--candidate", "b=b.pt", "--vehicles", "40", "--resume",
               "--no-progress", "--json", str(out)])
+
+
+def test_sign_test_of_paired_episodes():
+    from stgat_hrl_ros.evaluation.validation import sign_test_p
+
+    assert sign_test_p(0, 0) == 1.0 and sign_test_p(3, 3) == 1.0
+    assert sign_test_p(0, 5) == pytest.approx(2 / 32)                    # 5 of 5 the same way
+    assert sign_test_p(8, 14) == sign_test_p(14, 8) == pytest.approx(0.2863, abs=1e-4)
+    assert sign_test_p(7, 20) == pytest.approx(0.0192, abs=1e-4)
+    assert sign_test_p(0, 10) < 0.01 < sign_test_p(2, 10) < 0.05
