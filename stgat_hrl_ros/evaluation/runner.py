@@ -135,6 +135,12 @@ def run_conditions(scenario: str, sensor: str = "front", time_limit_s: Optional[
     return out
 
 
+def recorded_rig(sensor: str, fov_deg: Optional[float]) -> Optional[float]:
+    """The front-camera FOV a record names for a rig: None (not recorded) for the surround rig and
+    for the default 90 deg camera unless it was given, else the FOV."""
+    return None if sensor != "front" or fov_deg is None else float(fov_deg)
+
+
 def driver_files(policy: str, scenario: str, sensor: str = "front", memory_s: float = TRACK_MEMORY_S,
                  options: Optional[Dict] = None) -> Dict[str, Dict[str, str]]:
     """The weight files a learned policy drives on, {part: {path, sha256}} (paths relative to the

@@ -5,7 +5,7 @@ from typing import Callable, Dict, Optional, Sequence
 
 from rclpy.node import Node
 
-from ..config import CONTROLLER_NODE, PACKAGE, PLANNER_NODE, PREDICTION_NODE
+from ..config import CONTROLLER_NODE, PACKAGE, PERCEPTION_NODE, PLANNER_NODE, PREDICTION_NODE
 from .codecs.schema import schema
 from .transport import create_publisher, event_loop
 
@@ -134,3 +134,21 @@ def reported_weights(peer_values: Dict[str, Dict[str, str]]) -> Dict[str, Dict[s
         if node in WEIGHTS_PARTS and sha and path:
             out[WEIGHTS_PARTS[node]] = {"path": weights_name(path), "sha256": sha}
     return out
+
+
+# perception_node's sensor rig on /diagnostics, read back by the bridge: its record names the rig
+# that ran, whatever the bridge's own (recorded-only) sensor parameters say
+SENSOR_KEYS = ("sensor", "sensor_fov_deg", "sensor_memory_s")
+
+
+def report_sensor(diag: Diagnostics, sensor: str, fov_deg: float, memory_s: float) -> None:
+    """Put perception's rig (kind, front-camera FOV [deg], track memory [s]) on /diagnostics."""
+    diag.values.update(zip(SENSOR_KEYS, (sensor, repr(float(fov_deg)), repr(float(memory_s)))))
+
+
+def reported_sensor(peer_values: Dict[str, Dict[str, str]]) -> Optional[tuple]:
+    """(sensor, fov_deg, memory_s) perception_node reports (report_sensor), None before it has."""
+    vals = peer_values.get(PERCEPTION_NODE, {})
+    if not all(k in vals for k in SENSOR_KEYS):
+        return None
+    return vals[SENSOR_KEYS[0]], float(vals[SENSOR_KEYS[1]]), float(vals[SENSOR_KEYS[2]])

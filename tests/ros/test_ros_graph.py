@@ -143,3 +143,29 @@ def test_outside_subscriber_receives_every_topic_with_documented_type_and_rate(g
     path = got["/planning/trajectory"][-1][1]
     ps = [codec.stamp_to_ns(q.header.stamp) for q in path.poses]
     assert ps == sorted(ps) and ps[-1] > codec.header_ns(path) and len(ps) > 5
+
+
+def test_the_record_names_the_sensor_rig_perception_runs(tmp_path):
+    """A parameter override that changes perception_node's rig alone (the bridge's sensor
+    parameters are only recorded): the record names the rig that ran, and the commands are the
+    in-process run's on that rig."""
+    from stgat_hrl_ros.config import PERCEPTION_NODE
+    from stgat_hrl_ros.drivers.registry import make_driver
+    from stgat_hrl_ros.ros.launcher import run_graph
+    from stgat_hrl_ros.sim import make_env
+
+    seed, limit = 100012, 10.0        # a seed whose first 10 s each of the three rigs drives differently
+
+    def in_process(sensor, fov_deg=None):
+        kw = {"fov_deg": fov_deg} if fov_deg else {}
+        return command_digest(make_env("fiveway", time_limit_s=limit),
+                              make_driver("classical", scenario="fiveway", sensor=sensor, **kw), seed)[0]
+
+    front = in_process("front")
+    for rig, want in (({"sensor": "surround"}, ("surround", None)), ({"fov_deg": 240.0}, ("front", 240.0))):
+        rec = run_graph("fiveway", "classical", 1, seed, str(tmp_path / "g.json"), verbose=False,
+                        log_dir=str(tmp_path / "logs"),
+                        overrides={"sim_bridge_node": {"time_limit_s": limit}, PERCEPTION_NODE: rig})
+        assert (rec["sensor"], rec.get("fov_deg")) == want, rec
+        ref = in_process(*want)
+        assert ref != front and rec["graph"]["command_sha256"][str(seed)] == ref

@@ -12,6 +12,7 @@ from ...core.types import Observation
 from ..codecs.perception import encode_graph
 from ..codecs.records import as_cdr
 from ..codecs.sim import decode_ego_state, decode_objects
+from ..diagnostics import report_sensor
 from ..framesync import FrameSync
 from ..node import PipelineNode, run_node
 from ..params import build_stage, declare
@@ -37,6 +38,7 @@ class PerceptionNode(PipelineNode):
         self.stage = build_stage("sensor", lambda: PerceptionStage(sensor=sensor, T_h=T_h, fov_deg=fov,
                                                                          range_m=rng, max_agents=max_agents,
                                                                          memory_s=memory_s))
+        report_sensor(self.diag, sensor, fov, memory_s)       # the rig the bridge's record names
         self.episode = None
         self.pub = self.publisher("/perception/graph")
         self.sync = FrameSync(("ego", "objects"), self.on_frame, on_rewind=self._rewind, clock_ns=self.sim_clock_ns)

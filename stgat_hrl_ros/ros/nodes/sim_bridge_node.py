@@ -82,7 +82,7 @@ from ..codecs.sim import (
     encode_route,
     encode_status,
 )
-from ..diagnostics import Diagnostics, all_matched, reported_weights
+from ..diagnostics import Diagnostics, all_matched, reported_sensor, reported_weights
 from ..node import FAULT_RESTART_EXIT, declare_event_loop, run_node
 from ..params import ParameterError, declare
 from ..transport import LoopNode, create_publisher, event_loop
@@ -397,6 +397,27 @@ class SimBridgeNode(LoopNode):
                 return False
             event_loop().spin_once(timeout_sec=0.05)
 
+    def _record_perception_rig(self) -> None:
+        """The record names the sensor rig perception_node runs (it reports it on /diagnostics):
+        the bridge's sensor / fov_deg / memory_s parameters are only what it records, and a params
+        file or `ros2 run` that sets perception_node's alone would otherwise be recorded wrongly."""
+        from ...core.perception.sensor import FRONT_FOV_DEG
+        from ...evaluation.runner import recorded_rig, run_conditions
+
+        seen = reported_sensor(self.peer_values)
+        if seen is None:
+            return
+        sensor, fov, memory_s = seen
+        # the default camera is recorded with a FOV only where this run gave one (as in-process)
+        fov_rec = recorded_rig(sensor, None if fov == FRONT_FOV_DEG and not self.fov_deg else fov)
+        mine = (self.sensor, recorded_rig(self.sensor, self.fov_deg or None), self.memory_s)
+        if (sensor, fov_rec, memory_s) == mine:
+            return
+        self.get_logger().warning(f"perception_node runs sensor {sensor!r}, FOV {fov:g} deg, memory {memory_s:g} s: "
+                                  f"recorded instead of this node's sensor parameters {mine}")
+        self.sensor, self.fov_deg, self.memory_s = sensor, fov_rec or 0.0, memory_s
+        self.conditions = run_conditions(self.scenario, sensor, self.time_limit_s or None, fov_rec)
+
     def stamp(self, obs) -> int:
         """The run-clock stamp [ns] of an observation of the current episode."""
         return self.base_ns + seconds_to_ns(obs.t)
@@ -556,6 +577,7 @@ class SimBridgeNode(LoopNode):
         log = self.get_logger()
         if not self._wait_ready():
             return 1
+        self._record_perception_rig()
         details: List[dict] = []
         digests: Dict[str, str] = {}
         self.graph_episodes: List[dict] = []     # per episode: take-overs, wall span (restarts: the launcher)
