@@ -54,6 +54,7 @@ def _levels(text: str):
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    from ..evaluation.runner import EvaluationInputError
     from ..evaluation.stress import format_sweep, plot_sweep, sweep
 
     if args.episodes < 1:
@@ -67,10 +68,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     try:
         baseline = _load(args.baseline) if args.baseline else None
         resume = _load(args.json) if args.resume and os.path.exists(args.json) else None
+    except (OSError, ValueError) as e:
+        raise SystemExit(f"stgat-hrl stress-sweep: {e}")
+    try:
         rec = sweep(args.scenario, args.policy, args.stress, args.levels, args.episodes, args.seed_start,
                     workers=args.workers, baseline=baseline, resume=resume,
                     on_record=lambda partial: atomic_write_json(args.json, partial), time_limit_s=args.time_limit_s)
-    except (OSError, ValueError) as e:
+    except EvaluationInputError as e:    # found before the first episode; a failure inside one is a bug
         raise SystemExit(f"stgat-hrl stress-sweep: {e}")
     atomic_write_json(args.json, rec)
     print(format_sweep([rec]))

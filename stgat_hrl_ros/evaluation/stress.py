@@ -105,14 +105,19 @@ def sweep(scenario: str, policies: Sequence[str], stress: str, levels: Sequence[
     conditions, complete or not): its (series, level) records are kept and only the others run.
     on_record: called with the record so far (``complete`` False) after each evaluation, e.g. to
     write it as a checkpoint."""
-    from .runner import evaluate
+    from .runner import EvaluationInputError, evaluate
 
-    if stress not in STRESSES:
-        raise ValueError(f"unknown stress {stress!r}; known: {', '.join(STRESSES)}")
-    levels = [check_stress({stress: x})[stress] for x in levels]
-    conditions = {k: evaluate_kw[k] for k in sorted(evaluate_kw)}
-    reuse = _level0_records(baseline, scenario, episodes, seed_start, conditions) if baseline else {}
-    done = _resumable_records(resume, scenario, stress, episodes, seed_start, conditions) if resume else {}
+    try:        # what the sweep was given, checked before its first episode
+        if stress not in STRESSES:
+            raise ValueError(f"unknown stress {stress!r}; known: {', '.join(STRESSES)}")
+        levels = [check_stress({stress: x})[stress] for x in levels]
+        for policy in policies:
+            series_policy(policy)
+        conditions = {k: evaluate_kw[k] for k in sorted(evaluate_kw)}
+        reuse = _level0_records(baseline, scenario, episodes, seed_start, conditions) if baseline else {}
+        done = _resumable_records(resume, scenario, stress, episodes, seed_start, conditions) if resume else {}
+    except ValueError as e:
+        raise EvaluationInputError(str(e)) from e
     rec = {"kind": "stress-sweep", "scenario": scenario, "stress": stress, "levels": levels,
            "policies": list(policies), "episodes": episodes, "seed_start": seed_start, "conditions": conditions,
            "complete": False, "rows": [], "records": {}}

@@ -152,3 +152,24 @@ def test_cli_traffic_under_a_stress(tmp_path):
         assert r["collisions_per_1000_vehicles"] == pytest.approx(1000.0 * r["collisions"] / r["vehicles_spawned"])
     with pytest.raises(SystemExit):      # no sensor in traffic alone
         main(["traffic", "--scenario", "roundabout", "--sim-seconds", "5", "--stress", "noise=0.3"])
+
+
+def test_cli_stress_sweep_refuses_bad_input_but_keeps_an_episodes_traceback(tmp_path, monkeypatch):
+    from stgat_hrl_ros.evaluation import runner
+
+    out = tmp_path / "s.json"
+    args = ["stress-sweep", "--scenario", "fiveway", "--policy", "idm", "--stress", "misses", "--episodes", "1",
+            "--json", str(out)]
+    calls = []
+
+    def failing(*a, **kw):      # an episode that fails: a bug, whose traceback must reach the user
+        calls.append(a)
+        raise ValueError("inside an episode")
+
+    monkeypatch.setattr(runner, "evaluate", failing)
+    with pytest.raises(SystemExit, match="stress misses=2.0: the probability must be in"):
+        main(args + ["--levels", "0,2"])   # a share of 2
+    assert calls == []                     # refused before the first episode, the valid level included
+    with pytest.raises(ValueError, match="inside an episode"):
+        main(args + ["--levels", "0"])
+    assert len(calls) == 1
