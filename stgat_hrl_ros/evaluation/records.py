@@ -96,10 +96,15 @@ def load_record(path) -> Dict:
 def check_record(rec, path) -> Dict:
     """`rec` if it is an evaluation record whose rates are those of its episodes_detail, else
     ValueError naming `path` (where it came from) and what is wrong."""
+    if not isinstance(rec, dict):
+        raise ValueError(f"{path}: not an evaluation record (a JSON {type(rec).__name__}, not an object)")
     missing = [k for k in ("scenario", "policy", "episodes", "episodes_detail") if k not in rec]
     if missing:
         raise ValueError(f"{path}: not an evaluation record (missing {', '.join(missing)})")
-    again = summarise(rec["scenario"], rec["policy"], rec.get("seed_start", 0), rec["episodes_detail"])
+    try:
+        again = summarise(rec["scenario"], rec["policy"], rec.get("seed_start", 0), rec["episodes_detail"])
+    except (KeyError, TypeError, AttributeError) as e:
+        raise ValueError(f"{path}: episodes_detail is not a list of episodes with an outcome ({e!r})") from None
     for o in OUTCOMES:
         # records from before the `fault` outcome carry no fault_rate (0 then)
         if abs(again[f"{o}_rate"] - float(rec.get(f"{o}_rate", 0.0 if o == "fault" else -1.0))) > 1e-9:

@@ -53,6 +53,14 @@ def test_load_record_refuses_rates_that_do_not_match_the_episodes(tmp_path):
     (tmp_path / "other.json").write_text(json.dumps({"scenario": "fiveway"}))
     with pytest.raises(ValueError, match="not an evaluation record"):
         load_record(tmp_path / "other.json")
+    (tmp_path / "null.json").write_text("null")
+    with pytest.raises(ValueError, match="null.json: not an evaluation record .a JSON NoneType"):
+        load_record(tmp_path / "null.json")
+    rec = _record(["success", "collision"])
+    del rec["episodes_detail"][1]["outcome"]
+    (tmp_path / "no-outcome.json").write_text(json.dumps(rec))
+    with pytest.raises(ValueError, match="no-outcome.json: episodes_detail is not a list of episodes"):
+        load_record(tmp_path / "no-outcome.json")
 
 
 def test_committed_records_are_consistent():
