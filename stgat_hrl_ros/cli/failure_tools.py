@@ -65,7 +65,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _run_by_entry(args: argparse.Namespace) -> int:
-    recs = [_record(r) for r in args.record]
+    recs = [_record(r, args.series) for r in args.record]
     scen = {r["scenario"] for r in recs}
     if len(scen) != 1:
         raise SystemExit(f"records of one scenario please, got {sorted(scen)}")
@@ -127,7 +127,10 @@ def register(sub) -> None:
     p.set_defaults(func=_run)
     q = sub.add_parser("outcomes-by-entry", help="success rate of evaluation records by the ego's entry arm "
                                                   "(five-way: major road vs minor arms)")
-    q.add_argument("--record", required=True, action="append", help="results/eval-*.json (repeatable, one scenario)")
+    q.add_argument("--record", required=True, action="append", help="results/eval-*.json (repeatable, one scenario), "
+                                                                     "or stress-sweep records with --series")
+    q.add_argument("--series", default=None, metavar="POLICY@LEVEL",
+                   help="with stress-sweep records: the evaluation of each to group")
     q.add_argument("--json", help="write the table here")
     q.set_defaults(func=_run_by_entry)
     t = sub.add_parser("time-budget", help="replay the successes of an evaluation record: time stopped, crawling "

@@ -3,6 +3,7 @@ import re
 
 import pytest
 
+from stgat_hrl_ros.cli.main import main
 from stgat_hrl_ros.evaluation.failures import classify
 
 
@@ -65,8 +66,11 @@ def test_the_replay_tools_refuse_a_bad_record_naming_it(tmp_path):
 
     (tmp_path / "bad.json").write_text("{not json")
     (tmp_path / "other.json").write_text(json.dumps({"benchmark": "soak"}))
+    (tmp_path / "null.json").write_text("null")
+    (tmp_path / "sweep.json").write_text(json.dumps({"kind": "stress-sweep", "records": {"idm@0.3": {}}}))
     cases = {str(tmp_path / "none.json"): "No such file", str(tmp_path / "bad.json"): "Expecting property name",
-             str(tmp_path / "other.json"): "not an evaluation record"}
+             str(tmp_path / "other.json"): "not an evaluation record", str(tmp_path / "null.json"): "not an evaluation",
+             str(tmp_path / "sweep.json"): "--series names one of its evaluations (idm@0.3)"}
     for tool in ("collisions", "outcomes-by-entry", "time-budget"):
         for path, why in cases.items():
             r = subprocess.run([sys.executable, "-m", "stgat_hrl_ros", tool, "--record", path],
@@ -102,3 +106,7 @@ def test_a_sweep_evaluation_is_picked_by_series(tmp_path):
     path.write_text(json.dumps({"kind": "stress-sweep", "records": {"idm@0.3": bad}}))
     with pytest.raises(SystemExit, match="sweep.json idm@0.3: success_rate"):
         _record(str(path), "idm@0.3")
+    path.write_text(json.dumps({"kind": "stress-sweep", "records": {"idm@0.3": other}}))
+    out = tmp_path / "by-entry.json"
+    assert main(["outcomes-by-entry", "--record", str(path), "--series", "idm@0.3", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["rows"][0]["groups"]
