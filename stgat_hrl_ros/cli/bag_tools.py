@@ -55,8 +55,9 @@ def cmd_play(args) -> int:
             stages = GraphLauncher(args.stages, 1, 0, None, policy=args.policy, verbose=False)
         except (OSError, ValueError) as e:
             raise SystemExit(f"stgat-hrl bag play --stages {args.stages}: {e}")
-        stages.start_stages()
     try:
+        if stages is not None:
+            stages.start_stages()     # inside the try: a node that fails to start stops the ones already up
         out = play(args.dir, args.topics or None, lockstep=args.lockstep, rate=args.rate,
                    command_timeout_s=args.command_timeout_s)
     finally:
