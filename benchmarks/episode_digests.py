@@ -36,14 +36,14 @@ def digests(policies, episodes: int, seed_start: int, intent: str, limits) -> di
 
 
 def main(argv=None) -> int:
-    from stgat_hrl_ros.config import POLICIES
+    from stgat_hrl_ros.config import POLICIES, TEST_SEED_START
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out")
     ap.add_argument("--compare", nargs=2, metavar=("A", "B"))
     ap.add_argument("--policies", default=",".join(POLICIES))
     ap.add_argument("--episodes", type=int, default=20)
-    ap.add_argument("--seed-start", type=int, default=100000)
+    ap.add_argument("--seed-start", type=int, default=TEST_SEED_START)
     ap.add_argument("--intent", default="signal", help="signal | oracle | none (sim.make_env)")
     ap.add_argument("--limits", default=None, help="[s] time limits per scenario, e.g. 60,45 (default: the sim's)")
     a = ap.parse_args(argv)

@@ -15,7 +15,7 @@ ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless already set (as stgat-hrl-launch)
 """
 import os
 
-from stgat_hrl_ros.config import TEST_SEED_START
+from stgat_hrl_ros.config import DEFAULT_POLICY, SCENARIOS, SENSORS, TEST_SEED_START
 from stgat_hrl_ros.ros.launch_actions import COMMON_ARGUMENTS
 
 ARGUMENTS = {   # name: (default, description)
@@ -30,8 +30,9 @@ ARGUMENTS = {   # name: (default, description)
 }
 
 
-def table(scenario="roundabout", policy="gat-hrl", sensor="front", mode="", episodes="1", seed_start=str(TEST_SEED_START),
-          params_file="", json="", camera="", record="", namespace="", risk_response="", **_):
+def table(scenario=SCENARIOS[0], policy=DEFAULT_POLICY, sensor=SENSORS[0], mode="", episodes="1",
+          seed_start=str(TEST_SEED_START), params_file="", json="", camera="", record="", namespace="",
+          risk_response="", **_):
     """The node table for these launch arguments (strings, as launch gives them)."""
     from stgat_hrl_ros.ros.launcher import graph_table
 

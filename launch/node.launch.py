@@ -8,12 +8,13 @@ restart or debug one stage beside a graph started otherwise, or beside `stgat-hr
 Arguments: node (one of the graph's nodes, config.NODES), scenario, policy, sensor, namespace,
 params_file. The launch ends when the node exits.
 """
+from stgat_hrl_ros.config import DEFAULT_POLICY, PLANNER_NODE, SCENARIOS, SENSORS
 from stgat_hrl_ros.ros.launch_actions import COMMON_ARGUMENTS
 
-ARGUMENTS = {"node": ("planner_node", "the node to start (config.NODES)"), **COMMON_ARGUMENTS}
+ARGUMENTS = {"node": (PLANNER_NODE, "the node to start (config.NODES)"), **COMMON_ARGUMENTS}
 
 
-def table(node="planner_node", scenario="roundabout", policy="gat-hrl", sensor="front", params_file="",
+def table(node=PLANNER_NODE, scenario=SCENARIOS[0], policy=DEFAULT_POLICY, sensor=SENSORS[0], params_file="",
           namespace="", **_):
     """The one-entry node table for these launch arguments; ValueError for a node the graph has not."""
     from stgat_hrl_ros.config import NODES

@@ -206,7 +206,7 @@ def _measure(states: List[tuple], injected: Optional[Dict], dt: float) -> Dict:
 def _launch(scenario: str, policy: str, seed_start: int, episodes: int, tmp: Path, time_limit_s: float,
             rtf: float, max_restarts: int, warm_standby: bool = False):
     over = tmp / "over.yaml"
-    over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {time_limit_s}\n"
+    over.write_text(f"{BRIDGE_NODE}:\n  ros__parameters:\n    time_limit_s: {time_limit_s}\n"
                     f"    real_time_factor: {rtf}\n    diagnostics_period_s: {DIAG_PERIOD_S}\n")
     return start_launcher(["--scenario", scenario, "--policy", policy, "--episodes", str(episodes),
                            "--seed-start", str(seed_start), "--json", str(tmp / "out.json"), "--params-file",

@@ -43,7 +43,7 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from ..config import CONTROLLER_NODE
+from ..config import BRIDGE_NODE, CONTROLLER_NODE
 from .launcher import node_pids, start_launcher, stop_process, use_graph_env
 from .soak import cpu_s, rss_mb
 
@@ -220,7 +220,7 @@ def bench_fuzz(scenario: str, policy: str, per_topic: int, episodes: int, seed_s
     with tempfile.TemporaryDirectory(prefix="bench_fuzz_") as tmpd:
         tmp = Path(tmpd)
         over = tmp / "over.yaml"
-        lines_yaml = "sim_bridge_node:\n  ros__parameters:\n    diagnostics_period_s: 0.5\n"
+        lines_yaml = f"{BRIDGE_NODE}:\n  ros__parameters:\n    diagnostics_period_s: 0.5\n"
         if time_limit_s:
             lines_yaml += f"    time_limit_s: {time_limit_s}\n"
         over.write_text(lines_yaml)

@@ -7,11 +7,13 @@ import os
 import tempfile
 from typing import Dict, List, Sequence
 
+from ..config import DEFAULT_POLICY, SCENARIOS, SENSORS
+
 # the launch arguments both launch files take: name -> (default, description)
 COMMON_ARGUMENTS: Dict[str, tuple] = {
-    "scenario": ("roundabout", "roundabout | fiveway (params/<scenario>.yaml)"),
-    "policy": ("gat-hrl", "a graph policy (config.GRAPH_POLICIES)"),
-    "sensor": ("front", "front | surround (each rig runs its own trained weights)"),
+    "scenario": (SCENARIOS[0], f"{' | '.join(SCENARIOS)} (params/<scenario>.yaml)"),
+    "policy": (DEFAULT_POLICY, "a graph policy (config.GRAPH_POLICIES)"),
+    "sensor": (SENSORS[0], f"{' | '.join(SENSORS)} (each rig runs its own trained weights)"),
     "namespace": ("", "namespace of every node"),
     "params_file": ("", "extra parameter file(s), ':'-separated, applied last"),
 }

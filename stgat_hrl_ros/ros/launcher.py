@@ -47,8 +47,8 @@ from ..config import (
     SENSORS,
     STAGE_NODES,
     TEST_SEED_START,
+    params_file,
     private_domain_id,
-    share_dir,
 )
 from .node import FAULT_RESTART_EXIT, STANDBY_ENV, STANDBY_GO
 from .policy_params import policy_params
@@ -224,11 +224,8 @@ def node_table(params_files: Sequence[str], node_params: Dict[str, Dict[str, obj
 def graph_table(scenario: str, params_files: Sequence[str] = (), namespace: str = "", **run) -> List[NodeSpec]:
     """node_table for a run given by its arguments (node_overrides' keywords): what
     launch/graph.launch.py starts."""
-    scen = share_dir("params") / f"{scenario}.yaml"
-    if not scen.is_file():
-        raise FileNotFoundError(f"no parameter file for scenario {scenario!r}: {scen}")
-    return node_table([str(scen)] + [str(Path(p).resolve()) for p in params_files], node_overrides(scenario, **run),
-                      namespace=namespace)
+    files = [str(params_file(f"{scenario}.yaml"))] + [str(Path(p).resolve()) for p in params_files]
+    return node_table(files, node_overrides(scenario, **run), namespace=namespace)
 
 
 def recorder_command(out_dir: str, namespace: str = "") -> List[str]:
@@ -272,10 +269,7 @@ class GraphLauncher:
 
         # [deg] None: the parameter files' (90)
         self.fov_deg = None if fov_deg is None else check_front_fov(sensor, fov_deg)
-        scen = share_dir("params") / f"{scenario}.yaml"
-        if not scen.is_file():
-            raise FileNotFoundError(f"no parameter file for scenario {scenario!r}: {scen}")
-        self.params_files = [str(scen)] + [str(Path(p).resolve()) for p in params_files]
+        self.params_files = [str(params_file(f"{scenario}.yaml"))] + [str(Path(p).resolve()) for p in params_files]
         self.overrides = overrides or {}
         self.options = dict(options or {})     # the policy's options (make_driver), e.g. risk_response
         self.max_restarts = int(max_restarts)

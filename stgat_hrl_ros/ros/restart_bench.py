@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
-from ..config import STAGE_NODES
+from ..config import BRIDGE_NODE, STAGE_NODES
 from .launcher import node_pids, start_launcher, stop_process
 
 DIAG_PERIOD_S = 0.2      # [s] the stage nodes' /diagnostics period in this bench
@@ -41,7 +41,7 @@ def run_configuration(obs, scenario: str, policy: str, nodes: Sequence[str], kil
     with tempfile.TemporaryDirectory(prefix="bench_restart_") as tmpd:
         tmp = Path(tmpd)
         over = tmp / "over.yaml"
-        over.write_text("sim_bridge_node:\n  ros__parameters:\n    sync_timeout_s: 0.5\n    camera_enabled: false\n"
+        over.write_text(f"{BRIDGE_NODE}:\n  ros__parameters:\n    sync_timeout_s: 0.5\n    camera_enabled: false\n"
                         + "".join(f"{n}:\n  ros__parameters:\n    diagnostics_period_s: {DIAG_PERIOD_S}\n"
                                   for n in STAGE_NODES))
         args = ["--scenario", scenario, "--policy", policy, "--episodes", "100000", "--seed-start", str(seed_start),

@@ -151,7 +151,7 @@ def bench_soak(scenario: str, policy: str, minutes: float, seed_start: int = 900
     with tempfile.TemporaryDirectory(prefix="bench_soak_") as tmpd:
         tmp = Path(tmpd)
         over = tmp / "over.yaml"
-        over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    real_time_factor: {rtf}\n")
+        over.write_text(f"{BRIDGE_NODE}:\n  ros__parameters:\n    real_time_factor: {rtf}\n")
         p, lines = start_launcher(["--scenario", scenario, "--policy", policy, "--episodes", "100000",
                                    "--seed-start", str(seed_start), "--json", str(tmp / "out.json"),
                                    "--params-file", str(over), "--mode", "real_time", "--log-dir", str(tmp / "logs"),
