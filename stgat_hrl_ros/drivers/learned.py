@@ -180,7 +180,8 @@ class GatHrlStack(ClassicalStack):
         self.scenario = scenario
         if mapless:
             self.name = f"{self.name}-mapless"
-            planner_weights = planner_weights or MAPLESS_WEIGHTS_DIR / f"{policy_file_stem('planner', context, 'both')}.pt"
+            stem = policy_file_stem("planner", context, "both")
+            planner_weights = planner_weights or MAPLESS_WEIGHTS_DIR / f"{stem}.pt"
         cfg = resolve_hrl(scenario, context, prediction=prediction, planner_weights=planner_weights,
                           controller_weights=controller_weights, stgat_weights=stgat_weights,
                           controller_context=controller_context, sensor=sensor)
