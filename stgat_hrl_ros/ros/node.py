@@ -188,7 +188,10 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[List[str]]
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if not wait_as_standby():
         return 0
+    from .nodes import restore_startup_handlers
+
     try:
+        restore_startup_handlers()      # from here Python's and rclpy's handlers stop the node, cleanly
         rclpy.init(args=args)
         for factory in factories:
             try:

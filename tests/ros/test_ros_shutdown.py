@@ -147,3 +147,31 @@ def test_a_warm_standby_stays_out_of_ros_until_told_and_stops_cleanly(rclpy_node
         rclpy_node.destroy_subscription(sub)
         for p in (waiting, told):
             stop_process(p)
+
+
+@pytest.mark.parametrize("delay_s", [0.2, 0.5, 1.5, 3.0])
+def test_a_node_interrupted_before_it_joins_exits_cleanly(delay_s):
+    """SIGINT or SIGTERM while a node process still imports its modules or waits as a standby (never
+    on the graph): exit 0, no traceback (ros/nodes/__init__.py). Without its handlers a SIGINT there
+    is Python's KeyboardInterrupt traceback and a SIGTERM kills the process (-15)."""
+    from stgat_hrl_ros.ros.node import STANDBY_ENV
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        p = subprocess.Popen(node_cmd("planner_node"), env=dict(os.environ, **{STANDBY_ENV: "1"}),
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                             start_new_session=True)
+        try:
+            time.sleep(delay_s)
+            os.killpg(p.pid, sig)
+            rc = p.wait(timeout=60)
+            out = p.stdout.read().decode(errors="replace")
+        finally:
+            stop_process(p)
+        assert rc == 0 and "Traceback" not in out, (delay_s, sig, rc, out[-2000:])
+
+
+def test_the_startup_handlers_are_a_node_process_s_only():
+    """Importing the node modules into another program (a test, a tool) leaves its signal handlers alone."""
+    import stgat_hrl_ros.ros.nodes as nodes
+
+    assert nodes.STARTUP_HANDLERS == {} and signal.getsignal(signal.SIGINT) is signal.default_int_handler
