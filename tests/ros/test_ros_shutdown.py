@@ -174,4 +174,5 @@ def test_the_startup_handlers_are_a_node_process_s_only():
     """Importing the node modules into another program (a test, a tool) leaves its signal handlers alone."""
     import stgat_hrl_ros.ros.nodes as nodes
 
-    assert nodes.STARTUP_HANDLERS == {} and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert not nodes._started_as_a_node() and nodes.STARTUP_HANDLERS == {}
+    assert all(signal.getsignal(s) is not nodes._leave_before_joining for s in (signal.SIGINT, signal.SIGTERM))
