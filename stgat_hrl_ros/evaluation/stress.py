@@ -111,8 +111,7 @@ def sweep(scenario: str, policies: Sequence[str], stress: str, levels: Sequence[
         if stress not in STRESSES:
             raise ValueError(f"unknown stress {stress!r}; known: {', '.join(STRESSES)}")
         levels = [check_stress({stress: x})[stress] for x in levels]
-        for policy in policies:
-            series_policy(policy)
+        named = {policy: series_policy(policy) for policy in policies}   # (policy, options) of each series
         conditions = {k: evaluate_kw[k] for k in sorted(evaluate_kw)}
         reuse = _level0_records(baseline, scenario, episodes, seed_start, conditions) if baseline else {}
         done = _resumable_records(resume, scenario, stress, episodes, seed_start, conditions) if resume else {}
@@ -122,7 +121,7 @@ def sweep(scenario: str, policies: Sequence[str], stress: str, levels: Sequence[
            "policies": list(policies), "episodes": episodes, "seed_start": seed_start, "conditions": conditions,
            "complete": False, "rows": [], "records": {}}
     for policy in policies:
-        name, options = series_policy(policy)
+        name, options = named[policy]
         for level in levels:
             key = f"{policy}@{level:g}"
             run = done.get(key)
