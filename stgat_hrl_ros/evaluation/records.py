@@ -54,10 +54,15 @@ OPTION_FILES = ("planner_weights", "controller_weights", "stgat_weights", "flat_
 OPTION_VALUES = ("context", "risk_prediction", "risk_response", "aeb_hold")
 
 
+def option_values(rec: Dict) -> Dict:
+    """{option: value} of the OPTION_VALUES a record's evaluation was given (none: {})."""
+    return {k: rec[k] for k in OPTION_VALUES if rec.get(k) is not None}
+
+
 def policy_variant(rec: Dict) -> tuple:
     """(other files given, ["context=mlp", ...]): how a record's policy differs from the packaged one."""
     return (any(rec.get(k) for k in OPTION_FILES),
-            [f"{k}={rec[k]}" for k in OPTION_VALUES if rec.get(k) is not None])
+            [f"{k}={v}" for k, v in option_values(rec).items()])
 
 
 def format_table(records: List[Dict]) -> str:

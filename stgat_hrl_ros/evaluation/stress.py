@@ -9,6 +9,7 @@ level-0 point of a sweep is the plain evaluation.
 """
 from __future__ import annotations
 
+import sys
 from typing import Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 from ..core.perception.stress import SENSING_STRESSES, SensingStress
@@ -103,6 +104,9 @@ def sweep(scenario: str, policies: Sequence[str], stress: str, levels: Sequence[
     conditions) are reused instead of running level 0 again (level 0 = no stress exactly).
     resume: an earlier record of this sweep (same scenario, stress, episodes, seeds and evaluation
     conditions, complete or not): its (series, level) records are kept and only the others run.
+    A baseline's or resumed record is kept only if it was made with the policy and the option
+    values (records.option_values) the series has now; one made otherwise (e.g. before a series'
+    options changed) is run again, and said so on stderr.
     on_record: called with the record so far (``complete`` False) after each evaluation, e.g. to
     write it as a checkpoint."""
     from .runner import EvaluationInputError, evaluate
@@ -112,6 +116,7 @@ def sweep(scenario: str, policies: Sequence[str], stress: str, levels: Sequence[
             raise ValueError(f"unknown stress {stress!r}; known: {', '.join(STRESSES)}")
         levels = [check_stress({stress: x})[stress] for x in levels]
         named = {policy: series_policy(policy) for policy in policies}   # (policy, options) of each series
+        made_with = {policy: (name, recorded_options(name, options)) for policy, (name, options) in named.items()}
         conditions = {k: evaluate_kw[k] for k in sorted(evaluate_kw)}
         reuse = _level0_records(baseline, scenario, episodes, seed_start, conditions) if baseline else {}
         done = _resumable_records(resume, scenario, stress, episodes, seed_start, conditions) if resume else {}
@@ -125,8 +130,16 @@ def sweep(scenario: str, policies: Sequence[str], stress: str, levels: Sequence[
         for level in levels:
             key = f"{policy}@{level:g}"
             run = done.get(key)
+            if run is not None and _made_with(run) != made_with[policy]:
+                print(f"stress-sweep: {key}: the resumed record was made with {_describe(run)}, the series is "
+                      f"{_describe_made(*made_with[policy])} now: run again", file=sys.stderr)
+                run = None
             if run is None and level == 0 and policy in reuse:
-                run = dict(reuse[policy], stress={stress: level}, level0_from=baseline["stress"])   # the same run
+                if _made_with(reuse[policy]) == made_with[policy]:
+                    run = dict(reuse[policy], stress={stress: level}, level0_from=baseline["stress"])   # the same run
+                else:
+                    print(f"stress-sweep: {key}: the baseline's record was made with {_describe(reuse[policy])}, "
+                          f"the series is {_describe_made(*made_with[policy])} now: run here", file=sys.stderr)
             fresh = run is None
             if fresh:
                 run = evaluate(scenario, name, episodes, seed_start, workers=workers, progress=progress,
@@ -145,6 +158,30 @@ def sweep_row(rec: Dict, policy: str, level: float) -> Dict:
     if "stalled_counts" in rec:
         row["stalled_counts"] = rec["stalled_counts"]
     return row
+
+
+def recorded_options(policy: str, options: Mapping) -> Dict:
+    """The option values (records.OPTION_VALUES) an evaluation of `policy` with `options` records:
+    the options as drivers.registry.check_options resolves them (ValueError if they do not apply)."""
+    from ..drivers.registry import check_options
+    from .records import OPTION_VALUES
+
+    given = check_options(policy, **options)
+    return {k: given[k] for k in OPTION_VALUES if k in given}
+
+
+def _made_with(rec: Dict) -> Tuple[str, Dict]:
+    from .records import option_values
+
+    return rec.get("policy"), option_values(rec)
+
+
+def _describe_made(policy: str, values: Mapping) -> str:
+    return " ".join([str(policy)] + [f"{k}={v}" for k, v in values.items()])
+
+
+def _describe(rec: Dict) -> str:
+    return _describe_made(*_made_with(rec))
 
 
 def _level0_records(baseline: Dict, scenario: str, episodes: int, seed_start: int,

@@ -77,6 +77,30 @@ def test_a_sweep_resumes_from_its_checkpoint_and_runs_only_what_is_missing(monke
                   resume=full, **other)
 
 
+def test_a_record_made_with_other_options_is_not_kept(monkeypatch, capsys):
+    """A resumed or baseline record of a series is kept only if it was made with the series' policy
+    options as they are now (a series whose options changed is run again, not mixed with old runs)."""
+    from stgat_hrl_ros.evaluation import runner, stress
+
+    kw = dict(progress=False, time_limit_s=3.0)
+    first = sweep("fiveway", ["gat-hrl+response"], "misses", [0, 0.3], 1, 50000, **kw)
+    calls, real = [], runner.evaluate
+    monkeypatch.setattr(runner, "evaluate", lambda *a, **k: calls.append((k["stress"], k.get("aeb_hold"))) or
+                        real(*a, **k))
+    assert sweep("fiveway", ["gat-hrl+response"], "misses", [0, 0.3], 1, 50000, resume=first, **kw) and calls == []
+    real_series = stress.series_policy
+    monkeypatch.setattr(stress, "series_policy", lambda s: (real_series(s)[0], dict(real_series(s)[1],
+                                                                                    aeb_hold="queue")))
+    again = sweep("fiveway", ["gat-hrl+response"], "misses", [0, 0.3], 1, 50000, resume=first, **kw)
+    assert calls == [({"misses": 0.0}, "queue"), ({"misses": 0.3}, "queue")]
+    assert all(r["aeb_hold"] == "queue" for r in again["records"].values())
+    assert "gat-hrl+response@0.3: the resumed record was made with gat-hrl risk_response=True" in capsys.readouterr().err
+    calls.clear()
+    sweep("fiveway", ["gat-hrl+response"], "noise", [0], 1, 50000, baseline=first, **kw)   # baseline: the same
+    assert calls == [({"noise": 0.0}, "queue")]
+    assert "the baseline's record was made with" in capsys.readouterr().err
+
+
 def test_cli_stress_sweep_resumes(tmp_path):
     out = tmp_path / "s.json"
     args = ["stress-sweep", "--scenario", "fiveway", "--policy", "idm", "--stress", "misses", "--episodes", "1",
