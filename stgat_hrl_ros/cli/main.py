@@ -42,7 +42,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Optional[List[str]] = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
+    args.argv = argv          # the command line as given (recorded where a result keeps its command)
     rc = args.func(args)
     return int(rc or 0)
 

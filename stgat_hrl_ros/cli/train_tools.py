@@ -12,10 +12,19 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import Optional
 
 from ..config import SCENARIOS, VALIDATION_SEED_START
 from ..core.prediction.context import CONTEXTS
 from ..core.prediction.stage import PredictionStage
+
+
+def command_line(args: argparse.Namespace) -> Optional[str]:
+    """`stgat-hrl ARGS...` as the command line gave them (cli.main keeps them as args.argv), or None."""
+    import shlex
+
+    argv = getattr(args, "argv", None)
+    return None if argv is None else "stgat-hrl " + shlex.join(argv)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -38,7 +47,8 @@ def _run(args: argparse.Namespace) -> int:
     try:
         man = train(args.stage, args.scenario, args.steps, args.out, resume=args.resume, config=args.config,
                     overrides=over, controller_weights=args.controller_weights, progress=not args.no_progress,
-                    max_wall_s=args.max_wall_s, workers=args.workers, ray_address=args.ray_address)
+                    max_wall_s=args.max_wall_s, workers=args.workers, ray_address=args.ray_address,
+                    command=command_line(args))
     except ValueError as exc:
         raise SystemExit(f"stgat-hrl train: {exc}")
     best = man.get("metrics") or {}

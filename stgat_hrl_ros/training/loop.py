@@ -359,6 +359,7 @@ class _Run:
             meta["controller_weights_sha256"] = (env.controller_policy.sha256 if env.controller_policy else None)
             meta["yield_range"] = planner_yield_range(cfg)
         self.meta = meta
+        self.command: Optional[str] = None     # set by train(): the command line, for the manifests
         tb = _tensorboard(out)
         self.train_csv = _CSV(out / "train.csv", ["env_step", "episode", "phase", "scenario", "seed", "outcome",
                                                   "return", "cost", "length", "replayed", "wall_s"], tb, "train")
@@ -418,7 +419,8 @@ class _Run:
             train_seeds=[int(cfg["seed_base"]), int(cfg["seed_base"]) + st["episodes"]], val_seeds=self.val_seeds,
             replayed_episodes=st.get("replayed_episodes", 0), env_steps=st["env_steps"], demo_steps=st["demo_steps"],
             rl_steps=st["rl_steps"], updates=st["updates"],
-            wall_s=round(self.wall(), 1), torch=torch.__version__)
+            wall_s=round(self.wall(), 1), torch=torch.__version__,
+            **({"command": self.command} if self.command else {}))
 
     def do_eval(self, phase: str) -> Dict:
         st = self.st
@@ -579,14 +581,17 @@ def _local_loop(run: _Run) -> None:
 
 def train(stage: str, scenario: str, steps: int, out: str, resume: bool = False, config: str = "default",
           overrides: Optional[Dict] = None, controller_weights: Optional[str] = None, progress: bool = True,
-          max_wall_s: Optional[float] = None, workers: int = 0, ray_address: Optional[str] = None) -> Dict:
+          max_wall_s: Optional[float] = None, workers: int = 0, ray_address: Optional[str] = None,
+          command: Optional[str] = None) -> Dict:
     """Train one stage; returns the manifest dict of the exported weights (see module docstring).
     workers: 0 = the learner steps one environment itself; N >= 1 = N rollout workers on Ray
-    (training.rollouts: a local cluster, or the one at ray_address) feed the learner."""
+    (training.rollouts: a local cluster, or the one at ray_address) feed the learner.
+    command: the command line that started the run, written into every manifest it exports."""
     import signal
     import threading
 
     run = _Run(stage, scenario, steps, out, resume, config, overrides, controller_weights, progress, max_wall_s)
+    run.command = command
 
     def _on_term(signum, frame):  # graceful kill: checkpoint + export, resumable with --resume
         run.stop = True

@@ -84,3 +84,16 @@ def test_planner_and_flat_smoke(tmp_path, stage):
     assert net.act_dim == (2 if stage == "planner" else 3)
     if stage == "planner":      # the yield-zone range it was trained with, for load_sac_planner
         assert net.meta["yield_range"] == 50.0
+    assert "command" not in json.loads(w.with_suffix(".json").read_text())     # none given: none claimed
+
+
+def test_the_cli_writes_its_command_line_into_the_manifests(tmp_path, capsys):
+    from stgat_hrl_ros.cli.main import main
+
+    out = tmp_path / "p"
+    argv = ["train", "--stage", "planner", "--scenario", "fiveway", "--steps", "10", "--out", str(out),
+            "--config", "smoke", "--no-progress"]
+    assert main(argv) == 0
+    for f in ("hrl_planner_none_fiveway.json", "hrl_planner_none_fiveway.last.json"):
+        man = json.loads((out / "weights" / f).read_text())
+        assert man["command"] == "stgat-hrl " + " ".join(argv), f
