@@ -27,6 +27,12 @@ def register(sub) -> None:
     p.add_argument("--json", required=True, help="output path (written atomically)")
     p.add_argument("--resume", action="store_true",
                    help="keep the candidates already in --json (same protocol), evaluate the others")
+    p.add_argument("--confirm", type=int, default=0, metavar="K",
+                   help="a confirmation stage: the K leading candidates of the screen also drive "
+                        "--confirm-episodes more validation seeds per scenario (after the screen's), and the "
+                        "selection is made among them on all their episodes (default 0: the screen selects)")
+    p.add_argument("--confirm-episodes", type=int, default=0, metavar="N",
+                   help="episodes per scenario of the confirmation stage (with --confirm)")
     p.add_argument("--png", default=None, help="also plot each candidate's success with its standard error")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=run)
@@ -44,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
         rec = validate(args.policy, args.candidate, episodes=args.episodes, seed_start=args.seed_start,
                        scenarios=args.scenario or SCENARIOS, workers=args.workers, progress=not args.no_progress,
                        previous=previous, on_candidate=lambda r: atomic_write_json(args.json, r), sensor=args.sensor,
+                       confirm=args.confirm, confirm_episodes=args.confirm_episodes,
                        **({} if args.vehicles is None else {"vehicles": args.vehicles}))
     except (ValueError, OSError, RuntimeError) as exc:
         raise SystemExit(f"stgat-hrl validate: {exc}")

@@ -7,6 +7,13 @@ and above) are refused here: they are evaluated once, on the selected candidate,
 A candidate is `NAME=PLANNER.pt` or `NAME=PLANNER.pt,CONTROLLER.pt` (either may be empty to keep
 the packaged file); selection: the highest mean strict success over the scenarios, then the
 higher mean collision-free rate, then the lower mean t50.
+
+With a confirmation stage (`confirm` > 0) the screen above ranks the candidates, the leading
+`confirm` of them drive `confirm_episodes` more validation seeds per scenario (the seeds after the
+screen's), and the selection is made among them on all their validation episodes, screen and
+confirmation pooled: 100 episodes per scenario give a mean success a standard error of 1.2-1.5
+points, so the largest of many candidates within that of each other overstates the winner, and
+the second stage measures the leaders again on seeds that did not rank them.
 """
 from __future__ import annotations
 
@@ -95,26 +102,61 @@ def sign_test_p(won: int, lost: int) -> float:
     return min(1.0, 2.0 * sum(math.comb(n, i) for i in range(k + 1)) / 2.0 ** n)
 
 
+def _rank_key(r: Dict):
+    return (r["mean_success"], r["mean_collision_free"], -(r["mean_t50_s"] if r["mean_t50_s"] is not None
+                                                           else float("inf")))
+
+
 def select(rows: Sequence[Dict]) -> str:
     """The selected candidate's name (module docstring's order)."""
-    def key(r):
-        return (r["mean_success"], r["mean_collision_free"], -(r["mean_t50_s"] if r["mean_t50_s"] is not None
-                                                               else float("inf")))
-    return max(rows, key=key)["candidate"]
+    return max(rows, key=_rank_key)["candidate"]
+
+
+def ranked(rows: Sequence[Dict]) -> List[str]:
+    """The candidates' names, best first (select's order)."""
+    return [r["candidate"] for r in sorted(rows, key=_rank_key, reverse=True)]
+
+
+OUTCOMES = ("success", "collision", "timeout", "offroad", "fault")
+
+
+def pooled(a: Dict, b: Dict) -> Dict:
+    """Two evaluation records of one candidate and scenario on different seeds as one: their
+    episodes together, the rates recomputed from the outcomes."""
+    details = list(a["episodes_detail"]) + list(b["episodes_detail"])
+    seeds = [d["seed"] for d in details]
+    if len(set(seeds)) != len(seeds):
+        raise ValueError("pooled records must not share seeds")
+    n = len(details)
+    out = {"episodes": n, "episodes_detail": details}
+    out.update({f"{o}_rate": sum(d["outcome"] == o for d in details) / n for o in OUTCOMES})
+    return out
 
 
 def validate(policy: str, candidates: Sequence[str], episodes: int = 100, seed_start: int = VALIDATION_SEED_START,
              scenarios: Sequence[str] = SCENARIOS, workers: int = 1, progress: bool = True,
-             previous: Optional[Dict] = None, on_candidate=None, **evaluate_kw) -> Dict:
+             previous: Optional[Dict] = None, on_candidate=None, confirm: int = 0, confirm_episodes: int = 0,
+             **evaluate_kw) -> Dict:
     """Evaluate each candidate (parse_candidate) of `policy` on `episodes` validation seeds per
     scenario; the record: the candidates' rows, the selected one and the evaluation records.
     previous: an earlier record of the same protocol (policy, episodes, seeds, scenarios, options):
     its candidates are kept without re-running them (a candidate of the same name must name the
     same files), the new ones added, the selection made over all. on_candidate(record): called after
-    each candidate, e.g. to write the record so far."""
+    each candidate, e.g. to write the record so far.
+    confirm, confirm_episodes: the confirmation stage (module docstring): the `confirm` leading
+    candidates of the screen also drive `confirm_episodes` seeds per scenario from seed_start +
+    episodes; the record's `confirmation` holds those records and the pooled rows, `selected` the
+    choice among them. A confirmation in `previous` is kept for the candidates it has (same
+    confirm_episodes) and run for the new leaders."""
     from .runner import evaluate
 
     check_validation_seeds(seed_start, episodes)
+    if confirm < 0 or (confirm > 0) != (confirm_episodes > 0):
+        raise ValueError(f"a confirmation stage needs confirm >= 1 and confirm_episodes >= 1 together, got "
+                         f"confirm={confirm}, confirm_episodes={confirm_episodes}")
+    confirm_start = seed_start + episodes
+    if confirm:
+        check_validation_seeds(confirm_start, confirm_episodes)
     parsed = [parse_candidate(c) for c in candidates]
     names = [p[0] for p in parsed]
     if len(set(names)) != len(names):
@@ -132,9 +174,20 @@ def validate(policy: str, candidates: Sequence[str], episodes: int = 100, seed_s
             raise ValueError(f"the earlier validation record differs in {', '.join(differ)}: start a new one")
         rows, records = list(previous["rows"]), dict(previous["records"])
     done = {r["candidate"]: r for r in rows}
+    conf = {"episodes_per_scenario": confirm_episodes, "seed_start": confirm_start, "rows": [], "records": {}}
+    if previous is not None and previous.get("confirmation") and confirm:
+        old = previous["confirmation"]
+        if (old["episodes_per_scenario"], old["seed_start"]) != (confirm_episodes, confirm_start):
+            raise ValueError(f"the earlier record's confirmation drove {old['episodes_per_scenario']} episodes "
+                             f"from seed {old['seed_start']}: start a new record for another")
+        conf["records"] = dict(old["records"])
 
     def record() -> Dict:
-        return {**head, "rows": rows, "selected": select(rows), "records": records}
+        out = {**head, "rows": rows, "selected": select(rows), "records": records}
+        if conf["rows"]:
+            out["confirmation"] = conf
+            out["selected"] = select(conf["rows"])
+        return out
 
     for name, planner, controller in parsed:
         if name in done:
@@ -149,6 +202,18 @@ def validate(policy: str, candidates: Sequence[str], episodes: int = 100, seed_s
         rows.append(r)
         if on_candidate is not None:
             on_candidate(record())
+    if confirm:
+        for name in ranked(rows)[:confirm]:
+            if name not in conf["records"]:
+                r = next(x for x in rows if x["candidate"] == name)
+                conf["records"][name] = {
+                    scen: evaluate(scen, policy, confirm_episodes, confirm_start, workers=workers, progress=progress,
+                                   planner_weights=r["planner_weights"], controller_weights=r["controller_weights"],
+                                   **evaluate_kw) for scen in scenarios}
+            conf["rows"] = [dict(row(n, {s: pooled(records[n][s], conf["records"][n][s]) for s in scenarios}),
+                                 confirmed=True) for n in ranked(rows)[:confirm] if n in conf["records"]]
+            if on_candidate is not None:
+                on_candidate(record())
     return record()
 
 
@@ -175,6 +240,17 @@ def format_rows(rec: Dict) -> str:
             pd = f"{100 * x['difference']:+.1f} ± {100 * x['se']:.1f} pts ({x['a_only']} / {x['b_only']})"
         lines.append(f"| {r['candidate']}{mark} | " + " | ".join(cells) +
                      f" | {100 * r['mean_success']:.1f} ± {100 * r['mean_success_se']:.1f} % | {pd} |")
+    conf = rec.get("confirmation")
+    if conf and conf["rows"]:
+        n = rec["episodes_per_scenario"] + conf["episodes_per_scenario"]
+        lines += ["", f"Confirmation: the {len(conf['rows'])} leading candidates also on "
+                      f"{conf['episodes_per_scenario']} episodes per scenario from seed {conf['seed_start']}; "
+                      f"figures over all {n} validation episodes per scenario, the selection made on them:", ""]
+        pool = {"scenarios": scen, "records": {r["candidate"]: {s: pooled(rec["records"][r["candidate"]][s],
+                                                                          conf["records"][r["candidate"]][s])
+                                                                 for s in scen} for r in conf["rows"]},
+                "rows": conf["rows"], "selected": rec["selected"], "episodes_per_scenario": n}
+        lines += format_rows({k: v for k, v in pool.items()}).split("\n")
     return "\n".join(lines)
 
 

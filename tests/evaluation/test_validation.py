@@ -142,6 +142,30 @@ def test_the_cli_passes_a_density_to_every_evaluation_and_records_it(monkeypatch
     with pytest.raises(SystemExit, match="options"):
         main(["validate", "--policy", "gat-hrl", "--candidate", "b=b.pt", "--vehicles", "40", "--resume",
               "--no-progress", "--json", str(out)])
+    with pytest.raises(SystemExit, match="confirm_episodes >= 1"):
+        main(["validate", "--policy", "gat-hrl", "--candidate", "a=a.pt", "--confirm", "1", "--no-progress",
+              "--json", str(out)])
+
+
+def test_the_cli_runs_the_confirmation_stage(monkeypatch, tmp_path, capsys):
+    import json
+
+    import stgat_hrl_ros.evaluation.runner as runner
+    from stgat_hrl_ros.cli.main import main
+
+    def fake_evaluate(scen, policy, episodes, seed_start, **kw):
+        det = [{"outcome": "success", "sim_time_s": 20.0, "seed": seed_start + i} for i in range(episodes)]
+        return {"episodes": episodes, "success_rate": 1.0, "collision_rate": 0.0, "timeout_rate": 0.0,
+                "episodes_detail": det}
+
+    monkeypatch.setattr(runner, "evaluate", fake_evaluate)
+    out = tmp_path / "v.json"
+    assert main(["validate", "--policy", "gat-hrl", "--candidate", "a=a.pt", "--candidate", "b=b.pt",
+                 "--episodes", "10", "--confirm", "1", "--confirm-episodes", "20", "--no-progress",
+                 "--json", str(out)]) == 0
+    conf = json.loads(out.read_text())["confirmation"]
+    assert (conf["seed_start"], conf["episodes_per_scenario"], len(conf["rows"])) == (50010, 20, 1)
+    assert "Confirmation: the 1 leading candidates" in capsys.readouterr().out
 
 
 def test_sign_test_of_paired_episodes():
@@ -152,3 +176,49 @@ def test_sign_test_of_paired_episodes():
     assert sign_test_p(8, 14) == sign_test_p(14, 8) == pytest.approx(0.2863, abs=1e-4)
     assert sign_test_p(7, 20) == pytest.approx(0.0192, abs=1e-4)
     assert sign_test_p(0, 10) < 0.01 < sign_test_p(2, 10) < 0.05
+
+
+def test_a_confirmation_stage_selects_among_the_leaders_on_all_their_episodes(monkeypatch):
+    """--confirm K --confirm-episodes N: the screen ranks, its K leaders drive N more validation seeds
+    (after the screen's), and the choice is made on screen and confirmation pooled; resumable."""
+    import stgat_hrl_ros.evaluation.runner as runner
+
+    rates = {("a.pt", 50000): 90, ("b.pt", 50000): 96, ("c.pt", 50000): 95, ("d.pt", 50000): 97,
+             ("a.pt", 50100): 90, ("b.pt", 50100): 88, ("c.pt", 50100): 97, ("d.pt", 50100): 80}
+    calls = []
+
+    def fake_evaluate(scen, policy, episodes, seed_start, planner_weights=None, **kw):
+        calls.append((scen, planner_weights, seed_start, episodes))
+        k = round(rates[planner_weights, seed_start] * episodes / 100)
+        det = [{"outcome": "success" if i < k else "collision", "sim_time_s": 20.0, "seed": seed_start + i}
+               for i in range(episodes)]
+        return {"episodes": episodes, "success_rate": k / episodes, "collision_rate": 1 - k / episodes,
+                "timeout_rate": 0.0, "episodes_detail": det}
+
+    monkeypatch.setattr(runner, "evaluate", fake_evaluate)
+    cands = ["a=a.pt", "b=b.pt", "c=c.pt"]
+    screen = validate("gat-hrl", cands, progress=False)
+    assert screen["selected"] == "b" and "confirmation" not in screen
+    calls.clear()
+    rec = validate("gat-hrl", cands, progress=False, previous=screen, confirm=2, confirm_episodes=50)
+    assert sorted(calls) == sorted((s, f, 50100, 50) for s in ("roundabout", "fiveway") for f in ("b.pt", "c.pt"))
+    conf = rec["confirmation"]
+    assert [r["candidate"] for r in conf["rows"]] == ["b", "c"] and conf["seed_start"] == 50100
+    assert conf["rows"][1]["scenarios"]["fiveway"]["episodes"] == 150
+    assert conf["rows"][1]["mean_success"] == pytest.approx((95 + 48) / 150)
+    assert rec["selected"] == "c"                       # 143 / 150 against b's 140 / 150
+    table = format_rows(rec)
+    assert "Confirmation: the 2 leading candidates also on 50 episodes per scenario from seed 50100" in table
+    assert "| c (selected) |" in table.split("Confirmation")[1]
+    calls.clear()                                       # resumed with a new leader: only it is confirmed
+    more = validate("gat-hrl", cands + ["d=d.pt"], progress=False, previous=rec, confirm=2, confirm_episodes=50)
+    assert sorted(calls) == sorted([(s, "d.pt", 50000, 100) for s in ("roundabout", "fiveway")] +
+                                   [(s, "d.pt", 50100, 50) for s in ("roundabout", "fiveway")])
+    assert [r["candidate"] for r in more["confirmation"]["rows"]] == ["d", "b"]
+    assert more["selected"] == "b"                      # the screen's leader d: 137 / 150
+    with pytest.raises(ValueError, match="confirmation drove 50 episodes"):
+        validate("gat-hrl", cands, progress=False, previous=rec, confirm=2, confirm_episodes=60)
+    with pytest.raises(ValueError, match="confirm >= 1 and confirm_episodes >= 1 together"):
+        validate("gat-hrl", cands, progress=False, confirm=2)
+    with pytest.raises(ValueError, match="validation seeds are"):          # the confirmation's seeds too
+        validate("gat-hrl", cands, progress=False, confirm=1, confirm_episodes=49_901)
