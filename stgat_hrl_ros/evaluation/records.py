@@ -393,11 +393,19 @@ def _weights_key(rec: Dict) -> str:
     return json.dumps({k: (v or {}).get("sha256") for k, v in sorted(w.items())})
 
 
+def _options_key(rec: Dict) -> str:
+    import json
+
+    return json.dumps(option_values(rec), sort_keys=True)
+
+
 def format_sweeps(named: Sequence[Tuple[str, Dict]]) -> List[str]:
     """Markdown tables of stress-sweep records, a table per scenario: success / collision / timeout [%]
     per series at every level (level 0 once, as "none"), the points of success each level costs
     `classical` and the risk-constrained series, and the suite's goal (that series loses at most half
     of classical's points, and keeps >= 95 % success at the lower level of each stress)."""
+    import json
+
     from ..sim.stress import STALL_RESULTS
     from .validation import sign_test_p
 
@@ -407,22 +415,31 @@ def format_sweeps(named: Sequence[Tuple[str, Dict]]) -> List[str]:
         series = list(dict.fromkeys(p for _, r in recs for p in r["policies"]))
         resp = next((p for p in series if p.endswith("+response")), None)
         goal = resp is not None and "classical" in series
-        base, files = {}, {}
+        base, files, made = {}, {}, {}
         for n, r in recs:
             for key, run in r["records"].items():
                 pol, _, lv = key.rpartition("@")
                 if float(lv) == 0.0:
                     base.setdefault(pol, run)
                 files.setdefault(pol, {}).setdefault(_weights_key(run), n)
+                made.setdefault(pol, {}).setdefault(_options_key(run), n)
         mixed = {p: sorted(f.values()) for p, f in files.items() if len(f) > 1}
         if mixed:     # a sweep resumed after the shipped files changed: its levels would not compare
             raise ValueError(f"{scen}: a series drove different weights in different records: {mixed}")
+        mixed = {p: sorted(f.values()) for p, f in made.items() if len(f) > 1}
+        if mixed:     # a series whose options changed, rerun in some cells only
+            raise ValueError(f"{scen}: a series ran with different options in different records: {mixed}")
         cols = ("stress", "level") + tuple(series) + (("classical lost", f"{resp} lost", "goal") if goal else ())
         incomplete = [n for n, r in recs if not r.get("complete", True)]
         episodes = sorted({r["episodes"] for _, r in recs})
         seeds = sorted({r["seed_start"] for _, r in recs})
         out += [f"### {scen}: {'/'.join(map(str, episodes))} episodes per cell from seed "
                 f"{'/'.join(map(str, seeds))}", ""]
+        options = {p: next(iter(made[p])) for p in series if p in made and next(iter(made[p])) != "{}"}
+        if options:
+            out += ["Series options: " + "; ".join(f"`{p}` " + ", ".join(f"{k}={v}" for k, v in
+                                                                         json.loads(o).items())
+                                                   for p, o in options.items()) + ".", ""]
         if incomplete:
             out += ["Not complete yet (cells left `…`; `stress-sweep --resume` runs what is missing): " +
                     ", ".join(f"`{n}`" for n in incomplete) + ".", ""]

@@ -21,6 +21,7 @@ import math
 from typing import Dict, List, Optional, Sequence, Tuple
 
 from ..config import SCENARIOS, TEST_SEED_START, VALIDATION_SEED_START
+from ..core.types import OUTCOMES
 from .records import collision_free_rate, success_time
 
 
@@ -115,9 +116,6 @@ def select(rows: Sequence[Dict]) -> str:
 def ranked(rows: Sequence[Dict]) -> List[str]:
     """The candidates' names, best first (select's order)."""
     return [r["candidate"] for r in sorted(rows, key=_rank_key, reverse=True)]
-
-
-OUTCOMES = ("success", "collision", "timeout", "offroad", "fault")
 
 
 def pooled(a: Dict, b: Dict) -> Dict:

@@ -201,6 +201,16 @@ def test_sweep_table_gives_the_points_lost_and_judges_the_goal():
     noise["records"]["gat-hrl+response@0.3"]["weights"] = {"planner": {"path": "p.pt", "sha256": "new"}}
     with pytest.raises(ValueError, match="different weights"):
         format_sweeps([("n", noise)])
+    # a level run with other options than the series' other levels (its options changed, rerun in part)
+    del noise["records"]["gat-hrl+response@0.3"]["weights"]
+    for key, run in noise["records"].items():
+        if key.startswith("gat-hrl+response@"):
+            run["risk_response"] = True
+    assert any(ln.startswith("Series options: `gat-hrl+response` risk_response=True")
+               for ln in format_sweeps([("n", noise)]))
+    noise["records"]["gat-hrl+response@0.3"]["aeb_hold"] = "queue"
+    with pytest.raises(ValueError, match="different options in different records"):
+        format_sweeps([("n", noise)])
 
 
 def test_spread_table_groups_the_training_seeds_of_a_recipe():
