@@ -241,7 +241,9 @@ def format_rows(rec: Dict) -> str:
     conf = rec.get("confirmation")
     if conf and conf["rows"]:
         n = rec["episodes_per_scenario"] + conf["episodes_per_scenario"]
-        lines += ["", f"Confirmation: the {len(conf['rows'])} leading candidates also on "
+        k = len(conf["rows"])
+        lead = f"the {k} leading candidates" if k > 1 else "the leading candidate"
+        lines += ["", f"Confirmation: {lead} also on "
                       f"{conf['episodes_per_scenario']} episodes per scenario from seed {conf['seed_start']}; "
                       f"figures over all {n} validation episodes per scenario, the selection made on them:", ""]
         pool = {"scenarios": scen, "records": {r["candidate"]: {s: pooled(rec["records"][r["candidate"]][s],

@@ -165,7 +165,7 @@ def test_the_cli_runs_the_confirmation_stage(monkeypatch, tmp_path, capsys):
                  "--json", str(out)]) == 0
     conf = json.loads(out.read_text())["confirmation"]
     assert (conf["seed_start"], conf["episodes_per_scenario"], len(conf["rows"])) == (50010, 20, 1)
-    assert "Confirmation: the 1 leading candidates" in capsys.readouterr().out
+    assert "Confirmation: the leading candidate also on 20 episodes" in capsys.readouterr().out
 
 
 def test_sign_test_of_paired_episodes():
