@@ -7,7 +7,8 @@
 Arguments: scenario, policy, sensor, mode ('' = the parameter file's), episodes, seed_start,
 namespace, params_file (extra parameter files, ':'-separated, applied last), json (the
 evaluation record), record (a rosbag2 directory; see ros/README.md), camera (true/false),
-risk_response (on/off: the anomaly guard of core/anomaly.py in risk_node).
+risk_response (on/off: the risk-constrained response: core/anomaly.py's guard in risk_node and the
+AEB hold behind a queued car in controller_node), aeb_hold (off/always/queue: that hold alone).
 The launch ends when the bridge exits (its episodes are done). DDS stays on this machine:
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless already set (as stgat-hrl-launch).
 
@@ -26,20 +27,27 @@ ARGUMENTS = {   # name: (default, description)
     "json": ("", "path of the evaluation record the bridge writes ('' = none)"),
     "record": ("", "rosbag2 (MCAP) directory to record every topic into ('' = no recording)"),
     "camera": ("", "true | false: render /sim/camera/image ('' = the parameter file's)"),
-    "risk_response": ("", "on | off: the learned stacks' risk-constrained response (core.anomaly; '' = off)"),
+    "risk_response": ("", "on | off: the learned stacks' risk-constrained response (core.anomaly and the AEB "
+                          "hold behind a queued car; '' = off)"),
+    "aeb_hold": ("", "off | always | queue: the learned stacks' AEB hold ('' = off, queue with the response)"),
 }
 
 
 def table(scenario=SCENARIOS[0], policy=DEFAULT_POLICY, sensor=SENSORS[0], mode="", episodes="1",
           seed_start=str(TEST_SEED_START), params_file="", json="", camera="", record="", namespace="",
-          risk_response="", **_):
+          risk_response="", aeb_hold="", **_):
     """The node table for these launch arguments (strings, as launch gives them)."""
     from stgat_hrl_ros.ros.launcher import graph_table
 
     cam = None if camera == "" else camera.lower() in ("1", "true", "yes")
     if risk_response not in ("", "on", "off"):
         raise ValueError(f"risk_response must be on or off, got {risk_response!r}")
-    options = {"risk_response": risk_response == "on"} if risk_response else None
+    from stgat_hrl_ros.drivers.registry import AEB_HOLDS
+
+    if aeb_hold not in ("",) + AEB_HOLDS:
+        raise ValueError(f"aeb_hold must be one of {', '.join(AEB_HOLDS)}, got {aeb_hold!r}")
+    options = {k: v for k, v in (("risk_response", risk_response == "on" if risk_response else None),
+                                 ("aeb_hold", aeb_hold or None)) if v is not None} or None
     return graph_table(scenario, [p for p in params_file.split(":") if p], namespace=namespace, policy=policy,
                        sensor=sensor,
                        mode=mode or None, episodes=int(episodes), seed_start=int(seed_start),

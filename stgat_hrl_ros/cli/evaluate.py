@@ -48,12 +48,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "lane (core.planning.blocked; default: on with a rig that sees the lane behind, the "
                         "surround one; off with the front camera)")
     p.add_argument("--risk-response", choices=("on", "off"), default=None,
-                   help=f"{takes('risk_response')}: also check the constant-velocity boxes of vehicles that do not "
-                        "move as ST-GAT predicted (core.anomaly; default off)")
+                   help=f"{takes('risk_response')}: the risk-constrained response: also check the constant-velocity "
+                        "boxes of vehicles that do not move as ST-GAT predicted (core.anomaly) and, with the AEB, "
+                        "hold its brake behind a queued car (--aeb-hold queue, unless --aeb-hold says otherwise); "
+                        "default off")
     p.add_argument("--aeb-hold", choices=AEB_HOLDS, default=None,
                    help=f"{takes('aeb_hold')}: hold the AEB's brake until it has been quiet "
                         f"{AEB_HOLD_S:g} s, after every act (always) or after stops behind a vehicle standing "
-                        "in the ego's lane (queue); default off")
+                        "in the ego's lane (queue); default off, queue with --risk-response on")
     p.add_argument("--stress", action="append", metavar="NAME[=LEVEL]",
                    help="a seeded stress (repeatable; evaluation/stress.py): traffic violators=p, hard_brake=p "
                         "[1/min], stalled=p, speeders=p; sensing noise=sigma [m], misses=p, latency=k [frames], "

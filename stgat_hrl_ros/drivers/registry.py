@@ -26,6 +26,11 @@ STALL_S = 4.0
 # "always" after every AEB act, "queue" only after stops behind a vehicle standing in the ego's lane
 AEB_HOLDS = ("off", "always", "queue")
 AEB_HOLD_S = 1.0   # [s] how long the AEB must have been quiet before the policy has the pedals again
+# the risk-constrained response (risk_response) is two parts: the risk stage's anomaly guard
+# (core.anomaly) and, in the learned stacks with the AEB, this hold (docs/FINDINGS.md § 26: it keeps
+# the car from creeping into a queued car while noisy detections make the AEB flicker); an aeb_hold
+# given beside risk_response replaces it (e.g. "off": the response without the hold)
+RESPONSE_AEB_HOLD = "queue"
 
 
 # the options that only some policies take: option -> the policies it applies to
@@ -59,7 +64,8 @@ def pass_blocked_on(policy: str, sensor: str = "front", fov_deg: float = FRONT_F
 def check_options(name: str, **options) -> Dict[str, object]:
     """The policy options given (not None), checked: each must apply to policy `name`
     (OPTION_POLICIES) and context / risk_prediction must be known values; ValueError naming the
-    option otherwise."""
+    option otherwise. risk_response on brings its AEB hold (RESPONSE_AEB_HOLD) where the policy has
+    one and no aeb_hold is given, so the options returned are those the policy runs with."""
     given = {k: v for k, v in options.items() if v is not None}
     for key in given:
         if key not in OPTION_POLICIES:
@@ -73,6 +79,8 @@ def check_options(name: str, **options) -> Dict[str, object]:
                          f"got {given['risk_prediction']!r}")
     if given.get("aeb_hold") is not None and given["aeb_hold"] not in AEB_HOLDS:
         raise ValueError(f"aeb_hold must be one of {', '.join(AEB_HOLDS)}, got {given['aeb_hold']!r}")
+    if given.get("risk_response") and "aeb_hold" not in given and name in OPTION_POLICIES["aeb_hold"]:
+        given["aeb_hold"] = RESPONSE_AEB_HOLD       # the response's own hold (recorded as given)
     return given
 
 
@@ -100,9 +108,11 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
     pass_blocked: the planner's pass of a vehicle that blocks the route lane (core.planning.blocked)
     for classical, gat-hrl and hrl-mlp, default: pass_blocked_on (gat-hrl-noaeb is the learned
     stack alone and gat-hrl-mapless reads no map, so neither has it);
-    risk_response: the hierarchical stacks' response to vehicles that do not move as predicted
-    (core.anomaly; default off);
-    aeb_hold: the AEB hold of the learned stacks with the AEB (AEB_HOLDS; default off)."""
+    risk_response: the hierarchical stacks' risk-constrained response: vehicles that do not move as
+    predicted are checked at constant velocity too (core.anomaly), and the learned stacks with the
+    AEB hold its brake behind a queued car (RESPONSE_AEB_HOLD); default off;
+    aeb_hold: the AEB hold of the learned stacks with the AEB (AEB_HOLDS; default off, or the
+    response's)."""
     if name not in POLICIES:
         raise ValueError(f"unknown policy {name!r}; known: {', '.join(POLICIES)}")
     opts = check_options(name, planner_weights=planner_weights, controller_weights=controller_weights,

@@ -51,6 +51,7 @@ from ..config import (
     private_domain_id,
 )
 from .node import FAULT_RESTART_EXIT, STANDBY_ENV, STANDBY_GO
+from ..drivers.registry import AEB_HOLDS, check_options
 from .policy_params import policy_params
 from .transport import EXECUTORS
 
@@ -534,7 +535,7 @@ def run_graph(scenario: str, policy: str, episodes: int, seed_start: int, json_p
     with open(json_path) as fh:
         rec = json.load(fh)
     rec.setdefault("graph", {})["restarts"] = dict(lau.restarts)
-    rec.update(options or {})          # recorded as the in-process evaluation records them
+    rec.update(check_options(policy, **(options or {})))   # recorded as the in-process evaluation records them
     return rec
 
 
@@ -573,12 +574,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--record", default=None, metavar="DIR",
                    help="record every topic into a new rosbag2 (MCAP) directory DIR (ros/bag.py; needs rosbags)")
     p.add_argument("--risk-response", default=None, choices=("on", "off"),
-                   help="the learned stacks' response to vehicles that do not move as predicted (core.anomaly; "
-                        "risk_node anomaly.enabled; default off)")
+                   help="the learned stacks' risk-constrained response: vehicles that do not move as predicted "
+                        "checked at constant velocity too (core.anomaly; risk_node anomaly.enabled) and the AEB's "
+                        "brake held behind a queued car (controller_node wcsac.aeb_hold_queue); default off")
+    p.add_argument("--aeb-hold", default=None, choices=AEB_HOLDS,
+                   help="the AEB hold of the learned stacks with the AEB (controller_node wcsac.aeb_hold_s / "
+                        "aeb_hold_queue): after every act (always) or behind a queued car (queue); default off, "
+                        "queue with --risk-response on")
     p.add_argument("--executor", default=None, choices=EXECUTORS,
                    help="every node's event loop: dataloop (ros/dataloop.py, the default) or rclpy (rclpy's "
                         "SingleThreadedExecutor)")
     return p
+
+
+def launch_options(args: argparse.Namespace) -> Optional[Dict[str, object]]:
+    """The policy options (make_driver) stgat-hrl-launch's flags give, None for none."""
+    options: Dict[str, object] = {}
+    if args.risk_response:
+        options["risk_response"] = args.risk_response == "on"
+    if args.aeb_hold:
+        options["aeb_hold"] = args.aeb_hold
+    return options or None
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -598,7 +614,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                             max_restarts=args.max_restarts, log_dir=args.log_dir, container=args.container,
                             memory_s=args.memory_s, busy_poll_us=args.busy_poll_us, fov_deg=args.fov_deg,
                             executor=args.executor, record_dir=args.record, namespace=args.namespace,
-                            options={"risk_response": args.risk_response == "on"} if args.risk_response else None,
+                            options=launch_options(args),
                             warm_standby=args.warm_standby)
     except ValueError as e:
         print(f"stgat-hrl-launch: {e}", file=sys.stderr)

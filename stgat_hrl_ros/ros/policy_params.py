@@ -17,7 +17,7 @@ from ..config import CONTROLLER_NODE, GRAPH_POLICIES, PLANNER_NODE, PREDICTION_N
 NodeParams = Dict[str, Dict[str, object]]
 GRAPH_CONTEXTS = (None, "stgat", "none")   # c_t the nodes carry: /prediction/latent (or nothing)
 # the policy options (drivers.registry.OPTION_POLICIES) the graph takes: their node parameters come from the driver
-GRAPH_OPTIONS = ("risk_response",)
+GRAPH_OPTIONS = ("risk_response", "aeb_hold")
 
 
 def stage_params(driver, scenario: str) -> NodeParams:

@@ -431,11 +431,16 @@ def test_the_aeb_hold_option_builds_the_hold_for_the_stacks_with_the_aeb():
         make_driver("gat-hrl", scenario="fiveway", aeb_hold="sometimes")
 
 
-def test_the_aeb_hold_reaches_controller_node_and_is_off_in_every_policy():
-    from stgat_hrl_ros.drivers.registry import AEB_TIME_S, STALL_S, make_driver
+def test_the_aeb_hold_reaches_controller_node_and_is_part_of_the_response_only():
+    from stgat_hrl_ros.drivers.registry import AEB_HOLD_S, AEB_TIME_S, STALL_S, make_driver
     from stgat_hrl_ros.ros.policy_params import stage_params
 
     held = GatHrlStack(scenario="fiveway", aeb_time=AEB_TIME_S, stall_s=STALL_S, aeb_hold_s=1.0)
     assert stage_params(held, "fiveway")["controller_node"]["wcsac"]["aeb_hold_s"] == 1.0
-    for options in ({}, {"risk_response": True}):
-        assert make_driver("gat-hrl", scenario="fiveway", **options).controller.p.aeb_hold_s == 0.0
+    assert make_driver("gat-hrl", scenario="fiveway").controller.p.aeb_hold_s == 0.0          # in no policy
+    for policy in ("gat-hrl", "gat-hrl-mapless", "hrl-mlp"):       # the risk-constrained response brings it
+        p = make_driver(policy, scenario="fiveway", risk_response=True).controller.p
+        assert (p.aeb_hold_s, p.aeb_hold_queue) == (AEB_HOLD_S, True), policy
+    p = make_driver("gat-hrl", scenario="fiveway", risk_response=True, aeb_hold="off").controller.p
+    assert p.aeb_hold_s == 0.0                                               # the response without its hold
+    assert make_driver("gat-hrl-noaeb", scenario="fiveway", risk_response=True).controller.p.aeb_hold_s == 0.0

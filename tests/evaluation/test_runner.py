@@ -156,7 +156,8 @@ def test_a_record_names_its_episodes_exactly():
     rec = evaluate("fiveway", "gat-hrl", 1, 50007, progress=False, time_limit_s=9.0, risk_response=True,
                    stress={"speeders": 0.5, "noise": 0.3})
     spec = spec_from_record(rec, 50007)
-    assert dict(spec.options) == {"risk_response": True, "pass_blocked": False}
+    assert dict(spec.options) == {"risk_response": True, "aeb_hold": "queue", "pass_blocked": False}
+    assert rec["aeb_hold"] == "queue"                     # the response's hold, recorded as given
     assert dict(spec.stress) == {"speeders": 0.5, "noise": 0.3} and spec.time_limit_s == 9.0
     assert run_episode(spec) == rec["episodes_detail"][0]
     other = run_episode(dataclasses.replace(spec, stress=(("speeders", 0.5),)))
@@ -190,9 +191,10 @@ def test_evaluate_records_the_policy_options_and_the_cli_exposes_them(tmp_path):
     r = subprocess.run(base + ["--policy", "gat-hrl", "--graph", "--context", "mlp"], capture_output=True,
                        text=True, timeout=120)
     assert r.returncode != 0 and "--context: in-process only" in r.stderr
-    r = subprocess.run(base + ["--policy", "gat-hrl", "--graph", "--aeb-hold", "queue"], capture_output=True,
+    r = subprocess.run(base + ["--policy", "gat-hrl", "--graph", "--stgat-weights", "x.pt"], capture_output=True,
                        text=True, timeout=120)
-    assert r.returncode != 0 and "--aeb-hold: in-process only (the graph takes --risk-response" in r.stderr
+    assert r.returncode != 0 and "--stgat-weights: in-process only (the graph takes --risk-response, --aeb-hold" \
+        in r.stderr
     r = subprocess.run(base + ["--policy", "gat-hrl-noaeb", "--risk-prediction", "cv"], capture_output=True,
                        text=True, timeout=120)
     assert r.returncode == 0, r.stderr

@@ -53,8 +53,16 @@ def test_launch_file_takes_the_risk_response():
     risk = next(s for s in got if s.name == "risk_node")
     assert risk.parameters["anomaly"]["enabled"] is True
     assert next(s for s in mod.table() if s.name == "risk_node").parameters["anomaly"] == {"enabled": False}
+    wcsac = lambda t: next(s for s in t if s.name == "controller_node").parameters["wcsac"]   # noqa: E731
+    assert wcsac(got)["aeb_hold_queue"] is True and wcsac(got)["aeb_hold_s"] > 0     # the response's hold
+    no_hold = mod.table(scenario="fiveway", policy="gat-hrl", risk_response="on", aeb_hold="off")
+    assert wcsac(no_hold)["aeb_hold_s"] == 0.0
+    assert no_hold == GraphLauncher("fiveway", 1, 100_000, None, verbose=False,
+                                    options={"risk_response": True, "aeb_hold": "off"}).table()
     with pytest.raises(ValueError, match="risk_response"):
         mod.table(risk_response="yes")
+    with pytest.raises(ValueError, match="aeb_hold must be one of"):
+        mod.table(aeb_hold="sometimes")
 
 
 def test_launch_file_defaults_are_the_launchers_defaults():
