@@ -90,14 +90,15 @@ def test_a_record_made_with_other_options_is_not_kept(monkeypatch, capsys):
     assert sweep("fiveway", ["gat-hrl+response"], "misses", [0, 0.3], 1, 50000, resume=first, **kw) and calls == []
     real_series = stress.series_policy
     monkeypatch.setattr(stress, "series_policy", lambda s: (real_series(s)[0], dict(real_series(s)[1],
-                                                                                    aeb_hold="queue")))
+                                                                                    aeb_hold="always")))
     again = sweep("fiveway", ["gat-hrl+response"], "misses", [0, 0.3], 1, 50000, resume=first, **kw)
-    assert calls == [({"misses": 0.0}, "queue"), ({"misses": 0.3}, "queue")]
-    assert all(r["aeb_hold"] == "queue" for r in again["records"].values())
-    assert "gat-hrl+response@0.3: the resumed record was made with gat-hrl risk_response=True" in capsys.readouterr().err
+    assert calls == [({"misses": 0.0}, "always"), ({"misses": 0.3}, "always")]
+    assert all(r["aeb_hold"] == "always" for r in again["records"].values())
+    assert ("gat-hrl+response@0.3: the resumed record was made with gat-hrl risk_response=True aeb_hold=queue, "
+            "the series is gat-hrl risk_response=True aeb_hold=always now") in capsys.readouterr().err
     calls.clear()
     sweep("fiveway", ["gat-hrl+response"], "noise", [0], 1, 50000, baseline=first, **kw)   # baseline: the same
-    assert calls == [({"noise": 0.0}, "queue")]
+    assert calls == [({"noise": 0.0}, "always")]
     assert "the baseline's record was made with" in capsys.readouterr().err
 
 
