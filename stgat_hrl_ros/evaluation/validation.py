@@ -172,9 +172,14 @@ def validate(policy: str, candidates: Sequence[str], episodes: int = 100, seed_s
             raise ValueError(f"the earlier validation record differs in {', '.join(differ)}: start a new one")
         rows, records = list(previous["rows"]), dict(previous["records"])
     done = {r["candidate"]: r for r in rows}
-    conf = {"episodes_per_scenario": confirm_episodes, "seed_start": confirm_start, "rows": [], "records": {}}
-    if previous is not None and previous.get("confirmation") and confirm:
+    conf = {"episodes_per_scenario": confirm_episodes, "seed_start": confirm_start, "leaders": confirm,
+            "rows": [], "records": {}}
+    if previous is not None and previous.get("confirmation"):
         old = previous["confirmation"]
+        if not confirm:
+            raise ValueError(f"the earlier record has a confirmation stage ({old['episodes_per_scenario']} episodes "
+                             "per scenario): resume it with --confirm K --confirm-episodes "
+                             f"{old['episodes_per_scenario']}")
         if (old["episodes_per_scenario"], old["seed_start"]) != (confirm_episodes, confirm_start):
             raise ValueError(f"the earlier record's confirmation drove {old['episodes_per_scenario']} episodes "
                              f"from seed {old['seed_start']}: start a new record for another")
@@ -250,7 +255,7 @@ def format_rows(rec: Dict) -> str:
                                                                           conf["records"][r["candidate"]][s])
                                                                  for s in scen} for r in conf["rows"]},
                 "rows": conf["rows"], "selected": rec["selected"], "episodes_per_scenario": n}
-        lines += format_rows({k: v for k, v in pool.items()}).split("\n")
+        lines += format_rows(pool).split("\n")
     return "\n".join(lines)
 
 

@@ -216,6 +216,8 @@ def test_a_confirmation_stage_selects_among_the_leaders_on_all_their_episodes(mo
                                    [(s, "d.pt", 50100, 50) for s in ("roundabout", "fiveway")])
     assert [r["candidate"] for r in more["confirmation"]["rows"]] == ["d", "b"]
     assert more["selected"] == "b"                      # the screen's leader d: 137 / 150
+    with pytest.raises(ValueError, match="has a confirmation stage .50 episodes per scenario.: resume it with"):
+        validate("gat-hrl", cands, progress=False, previous=rec)          # not dropped by a resume without it
     with pytest.raises(ValueError, match="confirmation drove 50 episodes"):
         validate("gat-hrl", cands, progress=False, previous=rec, confirm=2, confirm_episodes=60)
     with pytest.raises(ValueError, match="confirm >= 1 and confirm_episodes >= 1 together"):
