@@ -50,8 +50,8 @@ from ..config import (
     params_file,
     private_domain_id,
 )
-from .node import FAULT_RESTART_EXIT, STANDBY_ENV, STANDBY_GO
 from ..drivers.registry import AEB_HOLDS, check_options
+from .node import FAULT_RESTART_EXIT, STANDBY_ENV, STANDBY_GO
 from .policy_params import policy_params
 from .transport import EXECUTORS
 

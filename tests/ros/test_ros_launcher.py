@@ -314,3 +314,22 @@ def test_shutdown_stops_the_bridge_first_the_stage_nodes_together_and_the_record
     assert len(calls) == 3 and set(calls[1]) == set(STAGE_NODES) | {sb}
     assert calls[2] == ["recorder"]
     assert sb.stdin.closed and lau.standbys == {}
+
+
+def test_the_launchers_response_flags_reach_risk_node_and_controller_node(tmp_path):
+    """stgat-hrl-launch --risk-response on [--aeb-hold off]: the response's anomaly guard in risk_node
+    and its AEB hold in controller_node, or the guard without the hold."""
+    from stgat_hrl_ros.ros.launcher import GraphLauncher, build_parser, launch_options
+
+    def nodes(*flags):
+        opts = launch_options(build_parser().parse_args(["--scenario", "fiveway", *flags]))
+        table = GraphLauncher("fiveway", 1, 0, str(tmp_path / "x.json"), verbose=False, options=opts).table()
+        return opts, {s.name: s.parameters for s in table}
+
+    opts, n = nodes("--risk-response", "on")
+    assert opts == {"risk_response": True}
+    assert n["risk_node"]["anomaly"]["enabled"] is True and n["controller_node"]["wcsac"]["aeb_hold_queue"] is True
+    opts, n = nodes("--risk-response", "on", "--aeb-hold", "off")
+    assert opts == {"risk_response": True, "aeb_hold": "off"}
+    assert n["risk_node"]["anomaly"]["enabled"] is True and n["controller_node"]["wcsac"]["aeb_hold_s"] == 0.0
+    assert nodes()[0] is None and nodes()[1]["controller_node"]["wcsac"]["aeb_hold_s"] == 0.0
