@@ -59,7 +59,8 @@ def _check_exits(procs, timeout=60):
         out = p.stdout.read().decode(errors="replace")
         if rc != 0 or "Traceback" in out:
             bad.append((name, rc, out[-2500:]))
-    assert not bad, bad
+    # each failing node's output in full (a repr of the list would be cut where the traceback is)
+    assert not bad, "\n".join(f"--- {name}: exit {rc}\n{out}" for name, rc, out in bad)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
