@@ -210,7 +210,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[List[str]]
     finally:
         # a second SIGINT / SIGTERM (a launch parent signals the process group, then each process)
         # must not interrupt the teardown: it raised KeyboardInterrupt out of destroy_node before
-        _ignore_stop_signals()
+        transport.ignore_stop_signals()
         for node in nodes:
             try:
                 node.destroy_node()
@@ -218,15 +218,6 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[List[str]]
                 pass
         rclpy.try_shutdown()
     return rc
-
-
-def _ignore_stop_signals() -> None:
-    import signal
-    import threading
-
-    if threading.current_thread() is threading.main_thread():
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, signal.SIG_IGN)
 
 
 def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,

@@ -267,6 +267,19 @@ class LoopNode(Node):
         super().destroy_node()
 
 
+def ignore_stop_signals() -> None:
+    """SIGINT / SIGTERM ignored from here on (main thread only): once a node process stops, a second
+    signal (a launch parent signals the process group, then each process) must not interrupt its
+    teardown -- it raised out of destroy_node, and could leave the event loop's entities half
+    forgotten so that rclpy's destroy_node waited on them for good."""
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+
+
 def spin_node(nodes, body: Optional[Callable[[], int]] = None) -> int:
     """Run `nodes` on the process's event loop: their services answered from it, then the loop
     until shutdown -- or `body` (the bridge's episode loop, which spins the loop itself)."""
@@ -280,6 +293,7 @@ def spin_node(nodes, body: Optional[Callable[[], int]] = None) -> int:
         loop.spin()
         return 0
     finally:
+        ignore_stop_signals()      # before the loop forgets the nodes: the stop has begun
         for n in nodes:
             loop.forget(node=n)
 
