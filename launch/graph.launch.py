@@ -42,10 +42,7 @@ def table(scenario=SCENARIOS[0], policy=DEFAULT_POLICY, sensor=SENSORS[0], mode=
     cam = None if camera == "" else camera.lower() in ("1", "true", "yes")
     if risk_response not in ("", "on", "off"):
         raise ValueError(f"risk_response must be on or off, got {risk_response!r}")
-    from stgat_hrl_ros.drivers.registry import AEB_HOLDS
-
-    if aeb_hold not in ("",) + AEB_HOLDS:
-        raise ValueError(f"aeb_hold must be one of {', '.join(AEB_HOLDS)}, got {aeb_hold!r}")
+    # aeb_hold's value is checked where every policy option is (drivers.registry.check_options)
     options = {k: v for k, v in (("risk_response", risk_response == "on" if risk_response else None),
                                  ("aeb_hold", aeb_hold or None)) if v is not None} or None
     return graph_table(scenario, [p for p in params_file.split(":") if p], namespace=namespace, policy=policy,
