@@ -118,25 +118,40 @@ def stop_process(proc: subprocess.Popen, timeout: float = 5.0) -> Optional[int]:
     return proc.returncode
 
 
+def _signal_group(proc: subprocess.Popen, sig: int) -> bool:
+    """`sig` to the process group `proc` leads, or to `proc` alone where it leads none (it was
+    started in another's group, as a launch parent's children are); never by name. False once
+    the process is gone."""
+    try:
+        os.killpg(proc.pid, sig)
+        return True
+    except ProcessLookupError:
+        pass
+    if proc.poll() is not None:
+        return False
+    try:
+        os.kill(proc.pid, sig)
+        return True
+    except ProcessLookupError:
+        return False
+
+
 def stop_processes(procs: Sequence[subprocess.Popen], timeout: float = 5.0) -> None:
     """SIGINT (and SIGCONT, so that a frozen one can take it) to each process group, then SIGKILL
-    to those still running `timeout` [s] later, all together; never by name."""
+    to those still running `timeout` [s] later, all together. A process that leads no group of
+    its own is signalled alone (before, the group signal's ESRCH left it running and the wait for
+    it hung)."""
     live = [p for p in procs if p.poll() is None]
     for p in live:
         for sig in (signal.SIGINT, signal.SIGCONT):
-            try:
-                os.killpg(p.pid, sig)
-            except ProcessLookupError:
+            if not _signal_group(p, sig):
                 break
     end = time.monotonic() + timeout
     for p in live:
         try:
             p.wait(timeout=max(end - time.monotonic(), 0.0))
         except subprocess.TimeoutExpired:
-            try:
-                os.killpg(p.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
+            _signal_group(p, signal.SIGKILL)
             p.wait()
 
 

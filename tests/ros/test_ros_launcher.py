@@ -288,6 +288,27 @@ def test_sigterm_to_a_tool_stops_the_process_groups_it_started(tmp_path, sig):
         raise AssertionError("the tool's child outlived the SIGTERM")
 
 
+def test_stop_processes_stops_a_process_that_leads_no_process_group():
+    """A node started in another's process group (as a launch parent's children share its group):
+    the group signal finds no group of its pid, so it is signalled alone, and SIGKILLed when it
+    ignores SIGINT (mutation: with the group signal only, the wait for it hangs)."""
+    from stgat_hrl_ros.ros.launcher import stop_processes
+    child = subprocess.Popen([sys.executable, "-c", "import signal, time; "
+                              "signal.signal(signal.SIGINT, signal.SIG_IGN); print('ready', flush=True); "
+                              "time.sleep(120)"], stdout=subprocess.PIPE, text=True)   # in this test's group
+    try:
+        assert child.stdout.readline().strip() == "ready"
+        t = threading.Thread(target=stop_processes, args=([child],), kwargs={"timeout": 0.5}, daemon=True)
+        t.start()
+        t.join(timeout=20)
+        assert not t.is_alive(), "stop_processes hung on a process that leads no group"
+        assert child.returncode == -signal.SIGKILL
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+
+
 def test_shutdown_stops_the_bridge_first_the_stage_nodes_together_and_the_recorder_last(monkeypatch):
     """One stop timeout for all stage nodes and standbys, not one each; the bridge stops producing
     frames before them, the bag recorder takes what they publish until they are gone."""
