@@ -37,19 +37,14 @@ def table(scenario=SCENARIOS[0], policy=DEFAULT_POLICY, sensor=SENSORS[0], mode=
           seed_start=str(TEST_SEED_START), params_file="", json="", camera="", record="", namespace="",
           risk_response="", aeb_hold="", **_):
     """The node table for these launch arguments (strings, as launch gives them)."""
-    from stgat_hrl_ros.ros.launcher import graph_table
+    from stgat_hrl_ros.ros.launcher import graph_table, launch_options
 
     cam = None if camera == "" else camera.lower() in ("1", "true", "yes")
-    if risk_response not in ("", "on", "off"):
-        raise ValueError(f"risk_response must be on or off, got {risk_response!r}")
-    # aeb_hold's value is checked where every policy option is (drivers.registry.check_options)
-    options = {k: v for k, v in (("risk_response", risk_response == "on" if risk_response else None),
-                                 ("aeb_hold", aeb_hold or None)) if v is not None} or None
     return graph_table(scenario, [p for p in params_file.split(":") if p], namespace=namespace, policy=policy,
                        sensor=sensor,
                        mode=mode or None, episodes=int(episodes), seed_start=int(seed_start),
                        json_path=os.path.abspath(json) if json else "", camera=cam, record=bool(record),
-                       options=options)
+                       options=launch_options(risk_response, aeb_hold))
 
 
 def _nodes(context, *_, **__):

@@ -602,13 +602,17 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def launch_options(args: argparse.Namespace) -> Optional[Dict[str, object]]:
-    """The policy options (make_driver) stgat-hrl-launch's flags give, None for none."""
+def launch_options(risk_response: Optional[str] = None, aeb_hold: Optional[str] = None) -> Optional[Dict[str, object]]:
+    """The policy options (make_driver) from the strings stgat-hrl-launch's flags and
+    graph.launch.py's arguments give ('' or None = not set); None for none. aeb_hold's value is
+    checked where every policy option is (drivers.registry.check_options)."""
+    if risk_response not in (None, "", "on", "off"):
+        raise ValueError(f"risk_response must be on or off, got {risk_response!r}")
     options: Dict[str, object] = {}
-    if args.risk_response:
-        options["risk_response"] = args.risk_response == "on"
-    if args.aeb_hold:
-        options["aeb_hold"] = args.aeb_hold
+    if risk_response:
+        options["risk_response"] = risk_response == "on"
+    if aeb_hold:
+        options["aeb_hold"] = aeb_hold
     return options or None
 
 
@@ -629,7 +633,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                             max_restarts=args.max_restarts, log_dir=args.log_dir, container=args.container,
                             memory_s=args.memory_s, busy_poll_us=args.busy_poll_us, fov_deg=args.fov_deg,
                             executor=args.executor, record_dir=args.record, namespace=args.namespace,
-                            options=launch_options(args),
+                            options=launch_options(args.risk_response, args.aeb_hold),
                             warm_standby=args.warm_standby)
     except ValueError as e:
         print(f"stgat-hrl-launch: {e}", file=sys.stderr)

@@ -343,7 +343,8 @@ def test_the_launchers_response_flags_reach_risk_node_and_controller_node(tmp_pa
     from stgat_hrl_ros.ros.launcher import GraphLauncher, build_parser, launch_options
 
     def nodes(*flags):
-        opts = launch_options(build_parser().parse_args(["--scenario", "fiveway", *flags]))
+        args = build_parser().parse_args(["--scenario", "fiveway", *flags])
+        opts = launch_options(args.risk_response, args.aeb_hold)
         table = GraphLauncher("fiveway", 1, 0, str(tmp_path / "x.json"), verbose=False, options=opts).table()
         return opts, {s.name: s.parameters for s in table}
 
