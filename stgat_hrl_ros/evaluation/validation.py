@@ -13,7 +13,9 @@ With a confirmation stage (`confirm` > 0) the screen above ranks the candidates,
 screen's), and the selection is made among them on all their validation episodes, screen and
 confirmation pooled: 100 episodes per scenario give a mean success a standard error of 1.2-1.5
 points, so the largest of many candidates within that of each other overstates the winner, and
-the second stage measures the leaders again on seeds that did not rank them.
+the second stage measures the leaders again on seeds that did not rank them. A confirmation
+refuses to pool episodes of different weight files (a candidate that kept a packaged file which
+has changed since its screen): name the files.
 """
 from __future__ import annotations
 
@@ -120,11 +122,18 @@ def ranked(rows: Sequence[Dict]) -> List[str]:
 
 def pooled(a: Dict, b: Dict) -> Dict:
     """Two evaluation records of one candidate and scenario on different seeds as one: their
-    episodes together, the rates recomputed from the outcomes."""
+    episodes together, the rates recomputed from the outcomes. Refused when the records drove
+    different weight files (their `weights` sha256s)."""
     details = list(a["episodes_detail"]) + list(b["episodes_detail"])
     seeds = [d["seed"] for d in details]
     if len(set(seeds)) != len(seeds):
         raise ValueError("pooled records must not share seeds")
+    wa, wb = ({k: f["sha256"] for k, f in (r.get("weights") or {}).items()} for r in (a, b))
+    changed = [f"{k} {wa.get(k, '-')[:12]} -> {wb.get(k, '-')[:12]}"
+               for k in sorted(set(wa) | set(wb)) if wa.get(k) != wb.get(k)]
+    if changed:   # a candidate that keeps a packaged file drives what the package holds now
+        raise ValueError(f"pooled records must be of the same weight files; {', '.join(changed)} "
+                         "(sha256): name the screen's files in the candidate")
     n = len(details)
     out = {"episodes": n, "episodes_detail": details}
     out.update({f"{o}_rate": sum(d["outcome"] == o for d in details) / n for o in OUTCOMES})

@@ -8,8 +8,9 @@ from stgat_hrl_ros.evaluation.validation import (
     check_validation_seeds,
     format_rows,
     paired_difference,
-    plot_rows,
     parse_candidate,
+    plot_rows,
+    pooled,
     row,
     select,
     standard_error,
@@ -224,3 +225,17 @@ def test_a_confirmation_stage_selects_among_the_leaders_on_all_their_episodes(mo
         validate("gat-hrl", cands, progress=False, confirm=2)
     with pytest.raises(ValueError, match="validation seeds are"):          # the confirmation's seeds too
         validate("gat-hrl", cands, progress=False, confirm=1, confirm_episodes=49_901)
+
+
+def test_pooled_records_must_be_of_the_same_weight_files():
+    """A candidate that keeps a packaged file drives what the package holds now: a confirmation after
+    that file changed is refused, not pooled with the screen's episodes (mutation: without the check
+    the two controllers' episodes are counted as one candidate's)."""
+    def rec(seed, controller_sha, path="hrl_controller_stgat_both.pt"):
+        return {"episodes_detail": [{"seed": seed, "outcome": "success", "sim_time_s": 20.0}],
+                "weights": {"controller": {"path": path, "sha256": controller_sha},
+                            "planner": {"path": "p.pt", "sha256": "b" * 64}}}
+
+    assert pooled(rec(1, "a" * 64), rec(2, "a" * 64, path="/elsewhere/c.pt"))["episodes"] == 2   # same files
+    with pytest.raises(ValueError, match="same weight files; controller aaaaaaaaaaaa -> cccccccccccc"):
+        pooled(rec(1, "a" * 64), rec(2, "c" * 64))
