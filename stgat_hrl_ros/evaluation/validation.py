@@ -20,6 +20,7 @@ has changed since its screen): name the files.
 from __future__ import annotations
 
 import math
+import os
 from typing import Dict, List, Optional, Sequence, Tuple
 
 from ..config import SCENARIOS, TEST_SEED_START, VALIDATION_SEED_START
@@ -140,6 +141,24 @@ def pooled(a: Dict, b: Dict) -> Dict:
     return out
 
 
+def same_files(row: Dict, records: Dict[str, Dict], planner: Optional[str], controller: Optional[str]) -> bool:
+    """Whether the named files are those a candidate's row and evaluation records drove, by sha256
+    (the records' `weights`): a candidate screened with a packaged file can be named by a copy of
+    that file. A part named as in the row matches; one left empty (the packaged file) matches
+    only a part left empty."""
+    from ..core.files import sha256_file
+
+    for part, path in (("planner", planner), ("controller", controller)):
+        if path == row[f"{part}_weights"]:
+            continue
+        if path is None:
+            return False
+        sha = sha256_file(path) if os.path.isfile(path) else None
+        if sha is None or any((r.get("weights") or {}).get(part, {}).get("sha256") != sha for r in records.values()):
+            return False
+    return True
+
+
 def validate(policy: str, candidates: Sequence[str], episodes: int = 100, seed_start: int = VALIDATION_SEED_START,
              scenarios: Sequence[str] = SCENARIOS, workers: int = 1, progress: bool = True,
              previous: Optional[Dict] = None, on_candidate=None, confirm: int = 0, confirm_episodes: int = 0,
@@ -204,7 +223,10 @@ def validate(policy: str, candidates: Sequence[str], episodes: int = 100, seed_s
     for name, planner, controller in parsed:
         if name in done:
             if (done[name]["planner_weights"], done[name]["controller_weights"]) != (planner, controller):
-                raise ValueError(f"candidate {name!r} is in the earlier record with other files")
+                if not same_files(done[name], records[name], planner, controller):
+                    raise ValueError(f"candidate {name!r} is in the earlier record with other files")
+                i = rows.index(done[name])       # the same files by content, named now: a confirmation drives these
+                rows[i] = done[name] = {**done[name], "planner_weights": planner, "controller_weights": controller}
             continue
         records[name] = {scen: evaluate(scen, policy, episodes, seed_start, workers=workers, progress=progress,
                                         planner_weights=planner, controller_weights=controller, **evaluate_kw)

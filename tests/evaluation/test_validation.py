@@ -239,3 +239,43 @@ def test_pooled_records_must_be_of_the_same_weight_files():
     assert pooled(rec(1, "a" * 64), rec(2, "a" * 64, path="/elsewhere/c.pt"))["episodes"] == 2   # same files
     with pytest.raises(ValueError, match="same weight files; controller aaaaaaaaaaaa -> cccccccccccc"):
         pooled(rec(1, "a" * 64), rec(2, "c" * 64))
+
+
+def test_a_candidate_screened_with_a_packaged_file_is_confirmed_with_a_copy_of_it(monkeypatch, tmp_path):
+    """A resumed candidate may name its files differently if their contents (sha256) are what its
+    screen drove: a screen that kept the packaged controller is confirmed with a copy of that
+    controller after the package changed; a different file is refused (mutation: without the
+    content check the copy is refused; with the paths alone trusted, the other file is accepted)."""
+    import hashlib
+
+    import stgat_hrl_ros.evaluation.runner as runner
+
+    ctrl, other = tmp_path / "ctrl.pt", tmp_path / "other.pt"
+    ctrl.write_bytes(b"controller screened")
+    other.write_bytes(b"another controller")
+    packaged = {"sha": hashlib.sha256(ctrl.read_bytes()).hexdigest()}
+    calls = []
+
+    def fake_evaluate(scen, policy, episodes, seed_start, planner_weights=None, controller_weights=None, **kw):
+        calls.append((scen, controller_weights, seed_start))
+        sha = hashlib.sha256(open(controller_weights, "rb").read()).hexdigest() if controller_weights \
+            else packaged["sha"]
+        det = [{"outcome": "success", "sim_time_s": 20.0, "seed": seed_start + i} for i in range(episodes)]
+        return {"episodes": episodes, "success_rate": 1.0, "collision_rate": 0.0, "timeout_rate": 0.0,
+                "episodes_detail": det, "weights": {"controller": {"path": "c", "sha256": sha}}}
+
+    monkeypatch.setattr(runner, "evaluate", fake_evaluate)
+    screen = validate("gat-hrl", ["a=p.pt"], episodes=10, progress=False)
+    packaged["sha"] = "0" * 64                                   # the package's controller changed since
+    with pytest.raises(ValueError, match="same weight files"):
+        validate("gat-hrl", ["a=p.pt"], episodes=10, progress=False, previous=screen, confirm=1, confirm_episodes=5)
+    with pytest.raises(ValueError, match="other files"):
+        validate("gat-hrl", [f"a=p.pt,{other}"], episodes=10, progress=False, previous=screen)
+    with pytest.raises(ValueError, match="other files"):              # a named part does not match an empty one
+        validate("gat-hrl", ["a=,"], episodes=10, progress=False, previous=screen)
+    calls.clear()
+    rec = validate("gat-hrl", [f"a=p.pt,{ctrl}"], episodes=10, progress=False, previous=screen,
+                   confirm=1, confirm_episodes=5)
+    assert sorted(calls) == [("fiveway", str(ctrl), 50010), ("roundabout", str(ctrl), 50010)]
+    assert rec["rows"][0]["controller_weights"] == str(ctrl)
+    assert rec["confirmation"]["rows"][0]["scenarios"]["fiveway"]["episodes"] == 15
