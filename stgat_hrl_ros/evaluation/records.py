@@ -423,12 +423,12 @@ def format_sweeps(named: Sequence[Tuple[str, Dict]]) -> List[str]:
                     base.setdefault(pol, run)
                 files.setdefault(pol, {}).setdefault(_weights_key(run), n)
                 made.setdefault(pol, {}).setdefault(_options_key(run), n)
-        mixed = {p: sorted(f.values()) for p, f in files.items() if len(f) > 1}
-        if mixed:     # a sweep resumed after the shipped files changed: its levels would not compare
-            raise ValueError(f"{scen}: a series drove different weights in different records: {mixed}")
-        mixed = {p: sorted(f.values()) for p, f in made.items() if len(f) > 1}
-        if mixed:     # a series whose options changed, rerun in some cells only
-            raise ValueError(f"{scen}: a series ran with different options in different records: {mixed}")
+        # a sweep resumed after the shipped files changed, or a series whose options changed and was
+        # rerun in some cells only: its levels would not compare
+        for what, keyed in (("drove different weights", files), ("ran with different options", made)):
+            mixed = {p: sorted(f.values()) for p, f in keyed.items() if len(f) > 1}
+            if mixed:
+                raise ValueError(f"{scen}: a series {what} in different records: {mixed}")
         cols = ("stress", "level") + tuple(series) + (("classical lost", f"{resp} lost", "goal") if goal else ())
         incomplete = [n for n, r in recs if not r.get("complete", True)]
         episodes = sorted({r["episodes"] for _, r in recs})

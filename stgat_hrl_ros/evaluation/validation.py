@@ -213,6 +213,11 @@ def validate(policy: str, candidates: Sequence[str], episodes: int = 100, seed_s
                              f"from seed {old['seed_start']}: start a new record for another")
         conf["records"] = dict(old["records"])
 
+    def drive(planner: Optional[str], controller: Optional[str], n: int, start: int) -> Dict[str, Dict]:
+        """A candidate's evaluation records on n seeds per scenario from start."""
+        return {scen: evaluate(scen, policy, n, start, workers=workers, progress=progress, planner_weights=planner,
+                               controller_weights=controller, **evaluate_kw) for scen in scenarios}
+
     def record() -> Dict:
         out = {**head, "rows": rows, "selected": select(rows), "records": records}
         if conf["rows"]:
@@ -228,9 +233,7 @@ def validate(policy: str, candidates: Sequence[str], episodes: int = 100, seed_s
                 i = rows.index(done[name])       # the same files by content, named now: a confirmation drives these
                 rows[i] = done[name] = {**done[name], "planner_weights": planner, "controller_weights": controller}
             continue
-        records[name] = {scen: evaluate(scen, policy, episodes, seed_start, workers=workers, progress=progress,
-                                        planner_weights=planner, controller_weights=controller, **evaluate_kw)
-                         for scen in scenarios}
+        records[name] = drive(planner, controller, episodes, seed_start)
         r = row(name, records[name])
         r.update(planner_weights=planner, controller_weights=controller)
         rows.append(r)
@@ -240,10 +243,8 @@ def validate(policy: str, candidates: Sequence[str], episodes: int = 100, seed_s
         for name in ranked(rows)[:confirm]:
             if name not in conf["records"]:
                 r = next(x for x in rows if x["candidate"] == name)
-                conf["records"][name] = {
-                    scen: evaluate(scen, policy, confirm_episodes, confirm_start, workers=workers, progress=progress,
-                                   planner_weights=r["planner_weights"], controller_weights=r["controller_weights"],
-                                   **evaluate_kw) for scen in scenarios}
+                conf["records"][name] = drive(r["planner_weights"], r["controller_weights"], confirm_episodes,
+                                              confirm_start)
             conf["rows"] = [dict(row(n, {s: pooled(records[n][s], conf["records"][n][s]) for s in scenarios}),
                                  confirmed=True) for n in ranked(rows)[:confirm] if n in conf["records"]]
             if on_candidate is not None:
