@@ -306,7 +306,7 @@ class _Run:
 
     def __init__(self, stage: str, scenario: str, steps: int, out: str, resume: bool, config: str,
                  overrides: Optional[Dict], controller_weights: Optional[str], progress: bool,
-                 max_wall_s: Optional[float]):
+                 max_wall_s: Optional[float], command: Optional[str] = None):
         from tqdm import tqdm
 
         from .config import load_config
@@ -359,7 +359,7 @@ class _Run:
             meta["controller_weights_sha256"] = (env.controller_policy.sha256 if env.controller_policy else None)
             meta["yield_range"] = planner_yield_range(cfg)
         self.meta = meta
-        self.command: Optional[str] = None     # set by train(): the command line, for the manifests
+        self.command = command     # the command line that started the run, for the manifests
         tb = _tensorboard(out)
         self.train_csv = _CSV(out / "train.csv", ["env_step", "episode", "phase", "scenario", "seed", "outcome",
                                                   "return", "cost", "length", "replayed", "wall_s"], tb, "train")
@@ -590,8 +590,8 @@ def train(stage: str, scenario: str, steps: int, out: str, resume: bool = False,
     import signal
     import threading
 
-    run = _Run(stage, scenario, steps, out, resume, config, overrides, controller_weights, progress, max_wall_s)
-    run.command = command
+    run = _Run(stage, scenario, steps, out, resume, config, overrides, controller_weights, progress, max_wall_s,
+               command)
 
     def _on_term(signum, frame):  # graceful kill: checkpoint + export, resumable with --resume
         run.stop = True
