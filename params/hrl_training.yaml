@@ -117,6 +117,9 @@ configs:
   controller_v2_bc0:           # controller_v2 with the BC pull annealed to zero by the end of the RL phase
     extends: controller_v2     # (is the expert needed to the end? chosen on validation)
     bc_weight_final: 0.0
+  controller_v2_bc0_surround:  # the shipped front-camera controller recipe (controller_v2_bc0) with the 360 deg
+    extends: controller_v2_bc0 # sensor: the surround pair retrained with the recipe gat-hrl ships, three seeds
+    sensor: surround
   controller_v2_bc0_long:      # controller_v2_bc0 at a budget that can learn (500k+ RL frames, rollouts on Ray):
     extends: controller_v2_bc0 # evaluation every 50k frames on 10 validation episodes per scenario
     eval_every: 50000

@@ -43,3 +43,5 @@ def test_shipped_recipes_resolve_to_their_parents_plus_what_they_change():
     assert {k for k in v2 if v2[k] != bc0[k]} == {"bc_weight_final", "name"}
     near = load_config("planner_v3_near")
     assert near["planner_yield_range"] == 20.0 and near["planner_terminal"]["timeout"] == 20.0
+    sur = load_config("controller_v2_bc0_surround")     # the surround pair's controller: the shipped recipe, 360 deg rig
+    assert sur["sensor"] == "surround" and {k for k in bc0 if bc0[k] != sur[k]} == {"sensor", "name"}
