@@ -28,7 +28,8 @@ def register(sub) -> None:
     p.add_argument("--resume", action="store_true",
                    help="keep the candidates already in --json (same protocol), evaluate the others")
     p.add_argument("--confirm", type=int, default=0, metavar="K",
-                   help="a confirmation stage: the K leading candidates of the screen also drive "
+                   help="a confirmation stage: the K leading candidates of the screen (and the one that keeps "
+                        "every packaged file, whatever its rank) also drive "
                         "--confirm-episodes more validation seeds per scenario (after the screen's), and the "
                         "selection is made among them on all their episodes (default 0: the screen selects)")
     p.add_argument("--confirm-episodes", type=int, default=0, metavar="N",

@@ -9,9 +9,9 @@ the packaged file); selection: the highest mean strict success over the scenario
 higher mean collision-free rate, then the lower mean t50.
 
 With a confirmation stage (`confirm` > 0) the screen above ranks the candidates, the leading
-`confirm` of them drive `confirm_episodes` more validation seeds per scenario (the seeds after the
-screen's), and the selection is made among them on all their validation episodes, screen and
-confirmation pooled: 100 episodes per scenario give a mean success a standard error of 1.2-1.5
+`confirm` of them, and the packaged baseline whatever its rank, drive `confirm_episodes` more
+validation seeds per scenario (the seeds after the screen's), and the selection is made among them
+on all their validation episodes, screen and confirmation pooled: 100 episodes per scenario give a mean success a standard error of 1.2-1.5
 points, so the largest of many candidates within that of each other overstates the winner, and
 the second stage measures the leaders again on seeds that did not rank them. A confirmation
 refuses to pool episodes of different weight files (a candidate that kept a packaged file which
@@ -121,6 +121,15 @@ def ranked(rows: Sequence[Dict]) -> List[str]:
     return [r["candidate"] for r in sorted(rows, key=_rank_key, reverse=True)]
 
 
+def confirmed(rows: Sequence[Dict], confirm: int) -> List[str]:
+    """The candidates a confirmation stage drives: the packaged baseline (the candidate that keeps
+    every packaged file), first, whatever its rank, so that the leaders are measured against what
+    ships on the same seeds, then the `confirm` leading candidates of the screen (ranked)."""
+    base = [r["candidate"] for r in rows if r["planner_weights"] is None and r["controller_weights"] is None]
+    leaders = ranked(rows)[:confirm]
+    return base[:1] + [n for n in leaders if n not in base[:1]]
+
+
 def pooled(a: Dict, b: Dict) -> Dict:
     """Two evaluation records of one candidate and scenario on different seeds as one: their
     episodes together, the rates recomputed from the outcomes. Refused when the records drove
@@ -170,7 +179,7 @@ def validate(policy: str, candidates: Sequence[str], episodes: int = 100, seed_s
     same files), the new ones added, the selection made over all. on_candidate(record): called after
     each candidate, e.g. to write the record so far.
     confirm, confirm_episodes: the confirmation stage (module docstring): the `confirm` leading
-    candidates of the screen also drive `confirm_episodes` seeds per scenario from seed_start +
+    candidates of the screen and the packaged baseline (`confirmed`) also drive `confirm_episodes` seeds per scenario from seed_start +
     episodes; the record's `confirmation` holds those records and the pooled rows, `selected` the
     choice among them. A confirmation in `previous` is kept for the candidates it has (same
     confirm_episodes) and run for the new leaders."""
@@ -240,13 +249,14 @@ def validate(policy: str, candidates: Sequence[str], episodes: int = 100, seed_s
         if on_candidate is not None:
             on_candidate(record())
     if confirm:
-        for name in ranked(rows)[:confirm]:
+        chosen = confirmed(rows, confirm)
+        for name in chosen:
             if name not in conf["records"]:
                 r = next(x for x in rows if x["candidate"] == name)
                 conf["records"][name] = drive(r["planner_weights"], r["controller_weights"], confirm_episodes,
                                               confirm_start)
             conf["rows"] = [dict(row(n, {s: pooled(records[n][s], conf["records"][n][s]) for s in scenarios}),
-                                 confirmed=True) for n in ranked(rows)[:confirm] if n in conf["records"]]
+                                 confirmed=True) for n in chosen if n in conf["records"]]
             if on_candidate is not None:
                 on_candidate(record())
     return record()

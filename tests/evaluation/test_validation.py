@@ -6,6 +6,7 @@ import pytest
 
 from stgat_hrl_ros.evaluation.validation import (
     check_validation_seeds,
+    confirmed,
     format_rows,
     paired_difference,
     parse_candidate,
@@ -225,6 +226,33 @@ def test_a_confirmation_stage_selects_among_the_leaders_on_all_their_episodes(mo
         validate("gat-hrl", cands, progress=False, confirm=2)
     with pytest.raises(ValueError, match="validation seeds are"):          # the confirmation's seeds too
         validate("gat-hrl", cands, progress=False, confirm=1, confirm_episodes=49_901)
+
+
+def test_a_confirmation_measures_the_packaged_baseline_whatever_its_rank(monkeypatch):
+    """The candidate that keeps every packaged file is confirmed beside the leaders even when the
+    screen ranks it below them (a tie broken against it), first in the confirmation's rows, so the
+    leaders are compared with what ships on the same seeds."""
+    import stgat_hrl_ros.evaluation.runner as runner
+
+    rates = {None: 90, "b.pt": 96, "c.pt": 95}
+    calls = []
+
+    def fake_evaluate(scen, policy, episodes, seed_start, planner_weights=None, **kw):
+        calls.append((planner_weights, seed_start))
+        k = round(rates[planner_weights] * episodes / 100)
+        det = [{"outcome": "success" if i < k else "collision", "sim_time_s": 20.0, "seed": seed_start + i}
+               for i in range(episodes)]
+        return {"episodes": episodes, "success_rate": k / episodes, "collision_rate": 1 - k / episodes,
+                "timeout_rate": 0.0, "episodes_detail": det}
+
+    monkeypatch.setattr(runner, "evaluate", fake_evaluate)
+    rec = validate("gat-hrl", ["packaged=", "b=b.pt", "c=c.pt"], progress=False, confirm=1, confirm_episodes=50)
+    assert [r["candidate"] for r in rec["confirmation"]["rows"]] == ["packaged", "b"]
+    assert sorted((str(f) for f, start in calls if start == 50100)) == ["None", "None", "b.pt", "b.pt"]
+    assert rec["selected"] == "b"
+    assert "paired difference to packaged" in format_rows(rec).split("Confirmation")[1]
+    assert confirmed(rec["rows"], 2) == ["packaged", "b", "c"]
+    assert confirmed([r for r in rec["rows"] if r["candidate"] != "packaged"], 1) == ["b"]    # no baseline: leaders only
 
 
 def test_pooled_records_must_be_of_the_same_weight_files():
