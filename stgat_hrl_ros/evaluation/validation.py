@@ -11,11 +11,11 @@ higher mean collision-free rate, then the lower mean t50.
 With a confirmation stage (`confirm` > 0) the screen above ranks the candidates, the leading
 `confirm` of them, and the packaged baseline whatever its rank, drive `confirm_episodes` more
 validation seeds per scenario (the seeds after the screen's), and the selection is made among them
-on all their validation episodes, screen and confirmation pooled: 100 episodes per scenario give a mean success a standard error of 1.2-1.5
-points, so the largest of many candidates within that of each other overstates the winner, and
-the second stage measures the leaders again on seeds that did not rank them. A confirmation
-refuses to pool episodes of different weight files (a candidate that kept a packaged file which
-has changed since its screen): name the files.
+on all their validation episodes, screen and confirmation pooled: 100 episodes per scenario give a
+mean success a standard error of 1.2-1.5 points, so the largest of many candidates within that of
+each other overstates the winner, and the second stage measures the leaders again on seeds that
+did not rank them. A confirmation refuses to pool episodes of different weight files (a candidate
+that kept a packaged file which has changed since its screen): name the files.
 """
 from __future__ import annotations
 
@@ -125,9 +125,9 @@ def confirmed(rows: Sequence[Dict], confirm: int) -> List[str]:
     """The candidates a confirmation stage drives: the packaged baseline (the candidate that keeps
     every packaged file), first, whatever its rank, so that the leaders are measured against what
     ships on the same seeds, then the `confirm` leading candidates of the screen (ranked)."""
-    base = [r["candidate"] for r in rows if r["planner_weights"] is None and r["controller_weights"] is None]
-    leaders = ranked(rows)[:confirm]
-    return base[:1] + [n for n in leaders if n not in base[:1]]
+    base = next((r["candidate"] for r in rows if r["planner_weights"] is None and r["controller_weights"] is None),
+                None)
+    return ([base] if base else []) + [n for n in ranked(rows)[:confirm] if n != base]
 
 
 def pooled(a: Dict, b: Dict) -> Dict:
@@ -179,8 +179,8 @@ def validate(policy: str, candidates: Sequence[str], episodes: int = 100, seed_s
     same files), the new ones added, the selection made over all. on_candidate(record): called after
     each candidate, e.g. to write the record so far.
     confirm, confirm_episodes: the confirmation stage (module docstring): the `confirm` leading
-    candidates of the screen and the packaged baseline (`confirmed`) also drive `confirm_episodes` seeds per scenario from seed_start +
-    episodes; the record's `confirmation` holds those records and the pooled rows, `selected` the
+    candidates of the screen and the packaged baseline (`confirmed`) also drive `confirm_episodes`
+    seeds per scenario from seed_start + episodes; the record's `confirmation` holds those records and the pooled rows, `selected` the
     choice among them. A confirmation in `previous` is kept for the candidates it has (same
     confirm_episodes) and run for the new leaders."""
     from .runner import evaluate

@@ -65,6 +65,15 @@ def _seeded(outcomes):
             "episodes_detail": det}
 
 
+def _at_rate(pct, episodes, seed_start):
+    """An evaluation record of `episodes` seeds from seed_start: the first pct % successes, the rest collisions."""
+    k = round(pct * episodes / 100)
+    det = [{"outcome": "success" if i < k else "collision", "sim_time_s": 20.0, "seed": seed_start + i}
+           for i in range(episodes)]
+    return {"episodes": episodes, "success_rate": k / episodes, "collision_rate": 1 - k / episodes,
+            "timeout_rate": 0.0, "episodes_detail": det}
+
+
 def test_paired_difference_over_the_same_seeds(tmp_path):
     """Two candidates that differ in 3 of 200 episodes: the paired SE is far below the rates' own."""
     base = ["success"] * 95 + ["collision"] * 5
@@ -191,11 +200,7 @@ def test_a_confirmation_stage_selects_among_the_leaders_on_all_their_episodes(mo
 
     def fake_evaluate(scen, policy, episodes, seed_start, planner_weights=None, **kw):
         calls.append((scen, planner_weights, seed_start, episodes))
-        k = round(rates[planner_weights, seed_start] * episodes / 100)
-        det = [{"outcome": "success" if i < k else "collision", "sim_time_s": 20.0, "seed": seed_start + i}
-               for i in range(episodes)]
-        return {"episodes": episodes, "success_rate": k / episodes, "collision_rate": 1 - k / episodes,
-                "timeout_rate": 0.0, "episodes_detail": det}
+        return _at_rate(rates[planner_weights, seed_start], episodes, seed_start)
 
     monkeypatch.setattr(runner, "evaluate", fake_evaluate)
     cands = ["a=a.pt", "b=b.pt", "c=c.pt"]
@@ -239,11 +244,7 @@ def test_a_confirmation_measures_the_packaged_baseline_whatever_its_rank(monkeyp
 
     def fake_evaluate(scen, policy, episodes, seed_start, planner_weights=None, **kw):
         calls.append((planner_weights, seed_start))
-        k = round(rates[planner_weights] * episodes / 100)
-        det = [{"outcome": "success" if i < k else "collision", "sim_time_s": 20.0, "seed": seed_start + i}
-               for i in range(episodes)]
-        return {"episodes": episodes, "success_rate": k / episodes, "collision_rate": 1 - k / episodes,
-                "timeout_rate": 0.0, "episodes_detail": det}
+        return _at_rate(rates[planner_weights], episodes, seed_start)
 
     monkeypatch.setattr(runner, "evaluate", fake_evaluate)
     rec = validate("gat-hrl", ["packaged=", "b=b.pt", "c=c.pt"], progress=False, confirm=1, confirm_episodes=50)
