@@ -59,7 +59,7 @@ class Pipeline:
         if self.risk_prediction is not None:
             self.risk_prediction.reset()
         self.planner.reset(route)
-        self.risk.reset()
+        self.risk.reset(route)
         self.controller.reset(route)
 
     def context_of(self, kind: Optional[str], graph: Graph, pred: Prediction) -> np.ndarray:

@@ -31,12 +31,13 @@ from typing import Optional, Tuple
 import numpy as np
 
 from .anomaly import AnomalyGuard, AnomalyParams
+from .frenet import FrenetFrame
 from .geometry import wrap_angle
 from .perception.features import FEAT, Graph
 from .planning.trajectory import PlannedTrajectory
 from .prediction import kinematic as predictors
 from .prediction.stage import Prediction
-from .types import DT, EGO, T_F
+from .types import DT, EGO, T_F, Route
 
 A_LAUNCH = 1.0   # [m/s^2] least acceleration the AEB assumes (a car at rest may be about to pull away):
                  #     motion_poses' floor, and the StallBreaker's creep (core.control.shield)
@@ -78,6 +79,12 @@ class RiskAssessment:
     constant-velocity extrapolation (inf if none): what an AEB checks, whatever the plan intends.
     motion_conflict_queued: that overlap's vehicle stands in the ego's lane ahead (standing_ahead:
     a queue, not traffic crossing or merging at a yield line); False when there is none.
+    crossing_conflict_time: [s] first overlap of the ego *going on along its route now*
+    (route_poses: from its current speed at A_CROSS up to V_CROSS, CROSS_STEPS frames) with the
+    predicted and constant-velocity boxes (inf if none, or no crossing check): the yield gate's
+    test of a gap before the ego enters a zone where it must yield (core.control.shield.YieldGate).
+    crossing_conflict_standing: that overlap's vehicle stands (standing: slower than QUEUE_SPEED_MPS),
+    e.g. a car waiting in or just past the junction, which the ego would stop behind inside it.
     """
     t: float = 0.0
     risk: float = 0.0
@@ -91,6 +98,8 @@ class RiskAssessment:
     min_gap: float = float("inf")
     motion_conflict_time: float = float("inf")
     motion_conflict_queued: bool = False
+    crossing_conflict_time: float = float("inf")
+    crossing_conflict_standing: bool = False
 
     @property
     def conflict(self) -> bool:
@@ -320,21 +329,29 @@ class RiskStage:
     motion_check: compute that AEB time (two more box sweeps, the risk stage's main cost); off, it
     stays inf -- for drivers without an AEB (the classical tracker brakes on the plan's conflict).
     anomaly: the risk-constrained response (core.anomaly.AnomalyGuard; None = off): vehicles that
-    do not move as predicted are checked with their constant-velocity boxes too (needs the graph)."""
+    do not move as predicted are checked with their constant-velocity boxes too (needs the graph).
+    crossing_check: compute RiskAssessment.crossing_conflict_time, the ego going on along the route
+    given to reset (route_poses) against the same boxes: the yield gate's gap test (needs the graph
+    and the route; without a route it stays inf)."""
 
     def __init__(self, params: RiskParams = RiskParams(), T_f: int = T_F, dt: float = DT,
-                 motion_check: bool = False, anomaly: Optional[AnomalyParams] = None):
+                 motion_check: bool = False, anomaly: Optional[AnomalyParams] = None, crossing_check: bool = False):
         self.params, self.T_f, self.dt = params, T_f, dt
         self.motion_check = bool(motion_check)
+        self.crossing_check = bool(crossing_check)
         self.guard = None if anomaly is None else AnomalyGuard(anomaly, T_f=T_f, dt=dt)
+        self._frame, self._s = None, None
 
     @property
     def needs_graph(self) -> bool:
-        return self.motion_check or self.guard is not None
+        return self.motion_check or self.crossing_check or self.guard is not None
 
-    def reset(self) -> None:
+    def reset(self, route: Optional[Route] = None) -> None:
+        """route: the episode's (the crossing check follows its centre line; None = no crossing check)."""
         if self.guard is not None:
             self.guard.reset()
+        self._frame = FrenetFrame(route.centerline) if self.crossing_check and route is not None else None
+        self._s = None
 
     def step(self, plan: PlannedTrajectory, pred: Prediction, ego: np.ndarray,
              graph: Optional[Graph] = None) -> RiskAssessment:
@@ -348,6 +365,13 @@ class RiskStage:
         if self.motion_check:
             out.motion_conflict_time, oid = aeb_conflict(ego, graph, pred, self.params, self.T_f, self.dt)
             out.motion_conflict_queued = standing_ahead(ego, graph, oid)
+        if self._frame is not None:
+            s, _ = self._frame.to_frenet(ego[[EGO["x"], EGO["y"]]], s_hint=self._s)
+            self._s = float(s)
+            poses = route_poses(self._frame, self._s, float(ego[EGO["speed"]]), dt=self.dt)
+            out.crossing_conflict_time, cid = first_overlap(poses, ego[[EGO["length"], EGO["width"]]], graph, pred,
+                                                            self.params, self.dt)
+            out.crossing_conflict_standing = standing(graph, cid)
         return out
 
 
@@ -356,18 +380,56 @@ def aeb_conflict(ego: np.ndarray, graph: Optional[Graph], pred: Optional[Predict
     """([s] time, id) of the first overlap of the ego's current motion (motion_poses) with the
     predicted boxes and, given the graph, with the constant-velocity boxes of the graph's objects;
     (inf, -1) if none (the predicted boxes win a tie)."""
-    motion = motion_poses(ego, T_f, dt)
-    size = ego[[EGO["length"], EGO["width"]]]
+    return first_overlap(motion_poses(ego, T_f, dt), ego[[EGO["length"], EGO["width"]]], graph, pred, params, dt)
+
+
+def first_overlap(poses: np.ndarray, size: np.ndarray, graph: Optional[Graph], pred: Optional[Prediction],
+                  params: RiskParams = RiskParams(), dt: float = DT) -> Tuple[float, int]:
+    """([s] time, id) of the first overlap of the ego poses (T, 3) at t + dt .. t + T*dt with the
+    predicted boxes (over their horizon, at most T) and, given the graph, with the graph's objects'
+    constant-velocity boxes over all T; (inf, -1) if none (the predicted boxes win a tie)."""
     t_hit, oid = float("inf"), -1
     if pred is not None and len(pred.ids):
-        r = assess_risk(motion, size, pred.traj, pred.sizes, params=params, ids=pred.ids)
+        k = min(len(poses), pred.traj.shape[1])
+        r = assess_risk(poses[:k], size, pred.traj[:, :k], pred.sizes, params=params, ids=pred.ids)
         t_hit, oid = float(r.first_conflict_time), int(r.first_conflict_id)
     if graph is not None and graph.feats.shape[1] > 1:
-        cv = predictors.PREDICTORS["cv"](graph.feats, graph.mask, T_f=T_f, dt=dt)[1:]
-        r = assess_risk(motion, size, cv, graph.sizes[1:].astype(np.float64), params=params, ids=graph.ids[1:])
+        cv = predictors.PREDICTORS["cv"](graph.feats, graph.mask, T_f=len(poses), dt=dt)[1:]
+        r = assess_risk(poses, size, cv, graph.sizes[1:].astype(np.float64), params=params, ids=graph.ids[1:])
         if r.first_conflict_time < t_hit:
             t_hit, oid = float(r.first_conflict_time), int(r.first_conflict_id)
     return t_hit, oid
+
+
+A_CROSS = 1.5     # [m/s^2] route_poses: the crossing check's acceleration (a brisk start from a stop line)
+V_CROSS = 6.0     # [m/s] the speed it accelerates to (a junction crossing), or the ego's if faster
+CROSS_STEPS = 60  # [frames] its horizon: 6 s, longer than the predictor's (constant velocity beyond),
+                  #     because an ego that starts from a stop line needs some 4 s to clear the lanes it
+                  #     crosses, and one still approaching the line needs the time to reach it on top
+
+
+def crossing_time(distance: float, v: float, a: float = A_CROSS, v_max: float = V_CROSS) -> float:
+    """[s] the time route_poses' motion takes to cover `distance` [m] from speed v [m/s]."""
+    d, v0 = max(float(distance), 0.0), max(float(v), 0.0)
+    vm = max(float(v_max), v0)
+    d_up = (vm * vm - v0 * v0) / (2.0 * a)
+    if d <= d_up:
+        return (np.sqrt(v0 * v0 + 2.0 * a * d) - v0) / a
+    return (vm - v0) / a + (d - d_up) / vm
+
+
+def route_poses(frame: FrenetFrame, s: float, v: float, steps: int = CROSS_STEPS, dt: float = DT,
+                a: float = A_CROSS, v_max: float = V_CROSS) -> np.ndarray:
+    """Poses (steps, 3) [x, y, yaw] of the ego going on along its route (frame: the route's
+    centre line) from arc length s [m] and speed v [m/s], accelerating at a [m/s^2] up to v_max
+    (or keeping v if faster), at t + dt .. t + steps*dt: where the car would be if it went now."""
+    v0 = max(float(v), 0.0)
+    vm = max(float(v_max), v0)
+    tau = dt * np.arange(1, steps + 1)
+    t_up = (vm - v0) / a if a > 0 else np.inf
+    up = np.minimum(tau, t_up)
+    ss = float(s) + v0 * up + 0.5 * a * up ** 2 + vm * (tau - up)
+    return np.column_stack([frame.point_at(ss), frame.heading_at(ss)])
 
 
 def aeb_conflict_time(ego: np.ndarray, graph: Optional[Graph], pred: Optional[Prediction] = None,
@@ -381,24 +443,35 @@ QUEUE_HEADING_RAD = np.radians(35.0)  # [rad] heading within this of the ego's
 QUEUE_SPEED_MPS = 1.5                 # [m/s] slower than this (noisy speeds of a standing car stay below)
 
 
+def newest_features(graph: Optional[Graph], oid: int) -> Optional[np.ndarray]:
+    """The features (N_FEATURES,) of object `oid` in its newest observed frame of the graph, None
+    if the graph has no such object (or never saw it)."""
+    if graph is None or oid < 0:
+        return None
+    rows = np.flatnonzero(graph.ids == oid)
+    if len(rows) == 0:
+        return None
+    seen = np.flatnonzero(graph.mask[:, rows[0]])
+    return graph.feats[seen[-1], rows[0]] if len(seen) else None
+
+
+def standing(graph: Optional[Graph], oid: int) -> bool:
+    """Whether object `oid` of the graph (its newest observed frame) is slower than QUEUE_SPEED_MPS."""
+    f = newest_features(graph, oid)
+    return f is not None and float(np.hypot(f[FEAT["vx"]], f[FEAT["vy"]])) < QUEUE_SPEED_MPS
+
+
 def standing_ahead(ego: np.ndarray, graph: Optional[Graph], oid: int) -> bool:
     """Whether object `oid` of the graph (its newest observed frame) stands in the ego's lane ahead:
     in front of the ego, within QUEUE_LATERAL_M of its heading line, heading the same way
     (QUEUE_HEADING_RAD) and slower than QUEUE_SPEED_MPS -- the car ahead in a queue, as opposed to
     a car crossing or merging at a yield line. Reads the sensor's graph only (no map)."""
-    if graph is None or oid < 0:
+    f = newest_features(graph, oid)
+    if f is None or not standing(graph, oid):
         return False
-    rows = np.flatnonzero(graph.ids == oid)
-    if len(rows) == 0:
-        return False
-    seen = np.flatnonzero(graph.mask[:, rows[0]])
-    if len(seen) == 0:
-        return False
-    f = graph.feats[seen[-1], rows[0]]
     x, y, yaw = (float(ego[EGO[k]]) for k in ("x", "y", "yaw"))
     dx, dy = float(f[FEAT["x"]]) - x, float(f[FEAT["y"]]) - y
     ahead = dx * np.cos(yaw) + dy * np.sin(yaw)
     lateral = -dx * np.sin(yaw) + dy * np.cos(yaw)
     return bool(ahead > 0.0 and abs(lateral) < QUEUE_LATERAL_M
-                and abs(float(wrap_angle(float(f[FEAT["yaw"]]) - yaw))) < QUEUE_HEADING_RAD
-                and float(np.hypot(f[FEAT["vx"]], f[FEAT["vy"]])) < QUEUE_SPEED_MPS)
+                and abs(float(wrap_angle(float(f[FEAT["yaw"]]) - yaw))) < QUEUE_HEADING_RAD)

@@ -235,3 +235,85 @@ def test_the_risk_stage_marks_an_aeb_conflict_with_a_queued_car():
         assert out.motion_conflict_time < 1.0 and out.motion_conflict_queued is queued
     assert aeb_conflict(ego, _graph([(9, -20.0, 0.0, 0.0, 0.0)])) == (np.inf, -1)     # nothing in the way
     assert RiskStage().step(plan, pred, ego, g).motion_conflict_queued is False        # no motion check
+
+
+def test_route_poses_follow_the_route_at_a_brisk_start_capped_at_the_crossing_speed():
+    """route_poses: along the route's centre line (here a right-angle turn), speed rising from v
+    at A_CROSS to V_CROSS (kept when the ego is faster); headings those of the line."""
+    from stgat_hrl_ros.core.frenet import FrenetFrame
+    from stgat_hrl_ros.core.risk import A_CROSS, CROSS_STEPS, V_CROSS, route_poses
+
+    line = np.concatenate([np.stack([np.arange(0.0, 20.0), np.zeros(20)], 1),
+                           np.stack([np.full(30, 20.0), np.arange(0.0, 30.0)], 1)])
+    frame = FrenetFrame(line)
+    p = route_poses(frame, 5.0, 3.0)
+    assert p.shape == (CROSS_STEPS, 3)
+    step = np.hypot(*np.diff(p[:, :2], axis=0).T)
+    t_up = (V_CROSS - 3.0) / A_CROSS
+    assert step[5] == pytest.approx((3.0 + A_CROSS * 0.65) * 0.1, rel=1e-6)   # accelerating (t = 0.6 .. 0.7 s)
+    assert step[-1] == pytest.approx(V_CROSS * 0.1, rel=1e-6) and t_up < CROSS_STEPS * 0.1
+    d_end = 5.0 + 3.0 * t_up + 0.5 * A_CROSS * t_up ** 2 + V_CROSS * (CROSS_STEPS * 0.1 - t_up)
+    assert np.allclose(p[-1, :2], frame.point_at(d_end)) and d_end > 20.0 and p[-1, 0] == pytest.approx(20.0)
+    assert p[-1, 2] == pytest.approx(np.pi / 2, abs=0.05)                   # heading up the second leg
+    slow = route_poses(frame, 5.0, 0.0, steps=40)                            # from a stop: 12 m in 4 s
+    assert np.allclose(slow[-1, :2], frame.point_at(5.0 + 0.5 * A_CROSS * 4.0 ** 2))
+
+
+def test_crossing_time_inverts_the_crossing_motion():
+    """crossing_time(d, v): when route_poses' motion has covered d [m] from speed v."""
+    from stgat_hrl_ros.core.frenet import FrenetFrame
+    from stgat_hrl_ros.core.risk import crossing_time, route_poses
+
+    assert crossing_time(12.0, 0.0) == pytest.approx(4.0)                     # 0.5 * 1.5 * 4^2 = 12 m
+    assert crossing_time(24.0, 0.0) == pytest.approx(4.0 + 2.0)               # then 12 m at 6 m/s
+    assert crossing_time(18.0, 9.0) == pytest.approx(2.0)                     # faster than V_CROSS: kept
+    assert crossing_time(-3.0, 5.0) == 0.0
+    frame = FrenetFrame(np.stack([np.arange(0.0, 100.0), np.zeros(100)], 1))
+    for v in (0.0, 2.0, 5.0):
+        p = route_poses(frame, 0.0, v, steps=60)
+        k = 37                                                                # pose k is at t = 3.8 s
+        assert crossing_time(p[k, 0], v) == pytest.approx(0.1 * (k + 1), abs=1e-9)
+    fast = route_poses(frame, 0.0, 9.0, steps=5)
+    assert np.allclose(np.hypot(*np.diff(fast[:, :2], axis=0).T), 0.9)       # faster than V_CROSS: kept
+
+
+def test_the_crossing_check_sees_a_car_the_ego_meets_only_by_going_on_into_the_junction():
+    """RiskStage(crossing_check): a car that crosses the ego's route 12 m ahead in 3.5 s (beyond
+    the predictor's 3 s: the constant-velocity boxes cover the check's 6 s) meets the ego going on
+    at A_CROSS from the stop line (crossing_conflict_time), while the AEB's motion check at the
+    1 m/s^2 launch and the standing plan see nothing; without a route, or without the check, the
+    time stays inf."""
+    from stgat_hrl_ros.core.planning.trajectory import PlannedTrajectory
+    from stgat_hrl_ros.core.prediction import kinematic
+    from stgat_hrl_ros.core.prediction.stage import Prediction
+    from stgat_hrl_ros.core.risk import RiskStage
+    from stgat_hrl_ros.core.types import Route
+
+    ego = _ego_state(v=0.0)
+    times = 0.1 * np.arange(31)
+    plan = PlannedTrajectory(t0=0.0, times=times, xy=np.zeros((31, 2)), yaw=np.zeros(31), v=np.zeros(31))
+    g = _graph([(5, 12.0, -35.0, np.pi / 2, 10.0)])     # from the right, 35 m away at 10 m/s
+    cv = kinematic.PREDICTORS["cv"](g.feats, g.mask, T_f=30, dt=0.1)[1:]
+    pred = Prediction(t=0.0, ids=g.ids[1:], traj=cv, sizes=g.sizes[1:].astype(float))
+    route = Route(centerline=np.stack([np.arange(-10.0, 80.0), np.zeros(90)], 1), lane_width=3.5, speed_limit=10.0,
+                  route_id=0, turn=0, entry="west", exit="east")
+    stage = RiskStage(motion_check=True, crossing_check=True)
+    stage.reset(route)
+    out = stage.step(plan, pred, ego, g)
+    assert 3.0 < out.crossing_conflict_time < 4.0 and out.crossing_conflict_standing is False
+    assert out.motion_conflict_time == np.inf and out.first_conflict_time == np.inf
+    waiting = _graph([(6, 14.0, 1.0, 0.3, 0.2)])        # a car standing on the way through, 14 m on
+    stage.reset(route)
+    blocked = stage.step(plan, Prediction(t=0.0, ids=np.zeros(0, np.int64), traj=np.zeros((0, 30, 3)),
+                                          sizes=np.zeros((0, 2))), ego, waiting)
+    assert blocked.crossing_conflict_time == np.inf                  # no predicted object: nothing checked
+    pw = Prediction(t=0.0, ids=waiting.ids[1:], traj=np.tile(np.array([14.0, 1.0, 0.3]), (1, 30, 1)),
+                    sizes=waiting.sizes[1:].astype(float))
+    blocked = stage.step(plan, pw, ego, waiting)
+    assert blocked.crossing_conflict_time < 4.0 and blocked.crossing_conflict_standing is True
+    stage.reset(None)
+    assert stage.step(plan, pred, ego, g).crossing_conflict_time == np.inf
+    plain = RiskStage(motion_check=True)
+    plain.reset(route)
+    assert plain.step(plan, pred, ego, g).crossing_conflict_time == np.inf and plain.needs_graph
+    assert RiskStage(crossing_check=True).needs_graph

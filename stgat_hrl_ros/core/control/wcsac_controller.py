@@ -24,7 +24,7 @@ from ..planning.trajectory import PlannedTrajectory
 from ..prediction.context import context_dim, with_context
 from ..risk import RiskAssessment
 from ..types import A_SCALE, CMD, DT, EGO, MAX_STEER, V_SCALE, Route
-from .shield import StallBreaker, StallBreakerParams, aeb_override
+from .shield import StallBreaker, StallBreakerParams, YieldGate, YieldGateParams, aeb_override
 from .tracker import tracking_errors
 
 CONTROLLER_FIELDS = (
@@ -81,6 +81,11 @@ class WCSACControllerParams:
                                   #     rest; 0 = off. Needs the AEB (its motion check is the release test)
     breaker_reads_map: bool = True  # the StallBreaker keeps still in the last 30 m before a zone where
                                     #     the ego must yield (the route's map); False: the mapless stack
+    yield_gate_s: float = 0.0     # [s] gap acceptance at yield lines (core.control.shield.YieldGate): hold
+                                  #     the ego before a zone where it must yield while its crossing check
+                                  #     (RiskAssessment.crossing_conflict_time) meets a box sooner than this
+                                  #     after the ego would have cleared the junction; 0 = off.
+                                  #     Reads the route's map: not with breaker_reads_map False
 
     def __post_init__(self):
         if not (np.isfinite(self.aeb_hold_s) and self.aeb_hold_s >= 0.0):
@@ -89,6 +94,8 @@ class WCSACControllerParams:
             raise ValueError(f"aeb_hold_s={self.aeb_hold_s} holds the AEB's brake: it needs the AEB (aeb_time > 0)")
         if self.aeb_hold_queue and not self.aeb_hold_s > 0.0:
             raise ValueError("aeb_hold_queue limits the AEB hold: it needs aeb_hold_s > 0")
+        if self.yield_gate_s > 0.0 and not self.breaker_reads_map:
+            raise ValueError("the yield gate reads the map's yield zones: not in a mapless stack")
         if self.stall_s > 0.0 and not self.aeb_time > 0.0:
             raise ValueError(f"stall_s={self.stall_s} needs the AEB (aeb_time > 0): the release is "
                              "tested on the AEB's motion check")
@@ -151,14 +158,16 @@ class WCSACController:
         self.aeb_active = self.aeb_held = False
         self._aeb_last_t = -np.inf     # [s] when the AEB last acted (the hold's clock)
         self.breaker = StallBreaker(StallBreakerParams(stall_s=params.stall_s), dt)
+        self.gate = YieldGate(YieldGateParams(gap_s=params.yield_gate_s))
 
     def reset(self, route: Optional[Route] = None) -> None:
         self._plan_id, self._frame, self._plan_dv = None, None, None
         self.last_obs, self.last_errors = None, None
         self.aeb_active = self.aeb_held = False
         self._aeb_last_t = -np.inf
-        self.breaker.reset(None if route is None else route.centerline,
-                           [] if route is None or not self.p.breaker_reads_map else yield_zones(route))
+        zones = [] if route is None or not self.p.breaker_reads_map else yield_zones(route)
+        self.breaker.reset(None if route is None else route.centerline, zones)
+        self.gate.reset(None if route is None else route.centerline, zones)
 
     def _path(self, plan: PlannedTrajectory) -> FrenetFrame:
         if self._plan_id is not plan:
@@ -210,6 +219,7 @@ class WCSACController:
             self.aeb_held = True
         self.breaker.apply(cmd, t, ego, float(np.max(plan.v)), float(risk.motion_conflict_time),
                            self.aeb_active or self.aeb_held)
+        self.gate.apply(cmd, ego, float(risk.crossing_conflict_time), bool(risk.crossing_conflict_standing))
         return cmd
 
     def brake(self) -> np.ndarray:
