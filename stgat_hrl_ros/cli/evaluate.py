@@ -8,7 +8,7 @@ import argparse
 from ..config import BRIDGE_NODE, POLICIES, SCENARIOS, SENSORS, TEST_SEED_START
 from ..core.files import atomic_write_json, check_writable
 from ..core.prediction.context import CONTEXTS
-from ..drivers.registry import AEB_HOLD_S, AEB_HOLDS, OPTION_POLICIES, RISK_PREDICTIONS
+from ..drivers.registry import AEB_HOLD_S, AEB_HOLDS, OPTION_POLICIES, RISK_PREDICTIONS, YIELD_GATE_S
 from ..ros.policy_params import GRAPH_OPTIONS
 from ..sim.signals import INTENTS
 
@@ -56,6 +56,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"{takes('aeb_hold')}: hold the AEB's brake until it has been quiet "
                         f"{AEB_HOLD_S:g} s, after every act (always) or after stops behind a vehicle standing "
                         "in the ego's lane (queue); default off, queue with --risk-response on")
+    p.add_argument("--yield-gate", choices=("on", "off"), default=None,
+                   help=f"{takes('yield_gate')}: gap acceptance at yield lines: hold the ego short of a zone "
+                        "where it must yield while going on along its route would meet a car sooner than "
+                        f"{YIELD_GATE_S:g} s after the ego has cleared the junction, or a standing car "
+                        "(core.control.shield.YieldGate; reads the map's yield zones); default off "
+                        "(drivers.registry.YIELD_GATE_DEFAULT; docs/FINDINGS.md section 30)")
     p.add_argument("--stress", action="append", metavar="NAME[=LEVEL]",
                    help="a seeded stress (repeatable; evaluation/stress.py): traffic violators=p, hard_brake=p "
                         "[1/min], stalled=p, speeders=p; sensing noise=sigma [m], misses=p, latency=k [frames], "
@@ -107,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
             raise SystemExit(f"--fov-deg must be in (0, 360] with --sensor front, got {args.fov_deg} "
                              f"with --sensor {args.sensor} ({e})")
     options = {k: getattr(args, k) for k in OPTION_POLICIES if getattr(args, k) is not None}
-    for key in ("pass_blocked", "risk_response"):
+    for key in ("pass_blocked", "risk_response", "yield_gate"):
         if key in options:
             options[key] = options[key] == "on"
     in_process_only = [k for k in options if k not in GRAPH_OPTIONS]

@@ -174,7 +174,8 @@ class GatHrlStack(ClassicalStack):
                  risk_prediction: Optional[str] = None, aeb_time: float = 0.0,
                  memory_s: float = TRACK_MEMORY_S, stall_s: float = 0.0, fov_deg: float = FRONT_FOV_DEG,
                  sensing: Optional[SensingStress] = None, mapless: bool = False, pass_blocked: bool = False,
-                 anomaly: Optional[AnomalyParams] = None, aeb_hold_s: float = 0.0, aeb_hold_queue: bool = False):
+                 anomaly: Optional[AnomalyParams] = None, aeb_hold_s: float = 0.0, aeb_hold_queue: bool = False,
+                 yield_gate_s: float = 0.0):
         prediction = prediction or ("stgat" if context == "stgat" else "cv")
         self.name = {"stgat": "gat-hrl", "mlp": "hrl-mlp"}.get(context, f"hrl-{context}")
         self.scenario = scenario
@@ -203,10 +204,11 @@ class GatHrlStack(ClassicalStack):
             self, PerceptionStage(sensor=sensor, memory_s=memory_s, fov_deg=fov_deg, sensing=sensing),
             PredictionStage(prediction, weights=cfg.stgat_weights),
             planner,
-            RiskStage(motion_check=aeb_time > 0, anomaly=anomaly),
+            RiskStage(motion_check=aeb_time > 0, anomaly=anomaly, crossing_check=yield_gate_s > 0),
             load_wcsac_controller(cfg.controller_context, cfg.controller_weights, scenario,
                                   WCSACControllerParams(aeb_time=aeb_time, stall_s=stall_s, aeb_hold_s=aeb_hold_s,
-                                                        aeb_hold_queue=aeb_hold_queue, breaker_reads_map=not mapless)),
+                                                        aeb_hold_queue=aeb_hold_queue, breaker_reads_map=not mapless,
+                                                        yield_gate_s=yield_gate_s)),
             planner_context=context, controller_context=cfg.controller_context,
             risk_prediction=(None if self.risk_prediction_kind == prediction
                              else PredictionStage(self.risk_prediction_kind, weights=cfg.stgat_weights)))

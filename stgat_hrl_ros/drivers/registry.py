@@ -31,6 +31,11 @@ AEB_HOLD_S = 1.0   # [s] how long the AEB must have been quiet before the policy
 # the car from creeping into a queued car while noisy detections make the AEB flicker); an aeb_hold
 # given beside risk_response replaces it (e.g. "off": the response without the hold)
 RESPONSE_AEB_HOLD = "queue"
+# [s] the yield gate of the map-aware learned stacks (core.control.shield.YieldGate): gap acceptance at
+# a yield line, the ego held short of the zone while its crossing check meets a box sooner than this
+# after the ego would have cleared the junction
+YIELD_GATE_S = 1.0
+YIELD_GATE_DEFAULT = False   # whether those stacks drive with it when the yield_gate option is not given
 
 
 # the options that only some policies take: option -> the policies it applies to
@@ -44,6 +49,7 @@ OPTION_POLICIES: Dict[str, Tuple[str, ...]] = {
     "pass_blocked": ("classical", "gat-hrl", "hrl-mlp"),
     "risk_response": HIERARCHICAL,
     "aeb_hold": ("gat-hrl", "gat-hrl-mapless", "hrl-mlp"),     # the learned stacks with the AEB shield
+    "yield_gate": ("gat-hrl", "hrl-mlp"),                       # those that may read the map's yield zones
 }
 RISK_PREDICTIONS = PredictionStage.KINDS     # the risk module's predictor option
 
@@ -59,6 +65,14 @@ def pass_blocked_on(policy: str, sensor: str = "front", fov_deg: float = FRONT_F
     if pass_blocked is not None:
         return bool(pass_blocked)
     return SensorRig(sensor, fov_deg=float(fov_deg)).sees_behind
+
+
+def yield_gate_on(policy: str, yield_gate: Optional[bool] = None) -> Optional[bool]:
+    """Whether `policy` drives with the yield gate: None for the policies without one, else
+    `yield_gate`, by default YIELD_GATE_DEFAULT."""
+    if policy not in OPTION_POLICIES["yield_gate"]:
+        return None
+    return YIELD_GATE_DEFAULT if yield_gate is None else bool(yield_gate)
 
 
 def check_options(name: str, **options) -> Dict[str, object]:
@@ -90,7 +104,7 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
                 context: Optional[str] = None, risk_prediction: Optional[str] = None,
                 stgat_weights: Optional[str] = None, flat_weights: Optional[str] = None,
                 pass_blocked: Optional[bool] = None, risk_response: Optional[bool] = None,
-                aeb_hold: Optional[str] = None):
+                aeb_hold: Optional[str] = None, yield_gate: Optional[bool] = None):
     """Build the driver called `name` for `scenario` with a 'front' (fov_deg [deg] wide) or
     'surround' sensor rig and memory_s [s] of track coasting (core.perception.sensor.TrackMemory; 0 = the
     paper's memoryless camera).
@@ -112,19 +126,23 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
     predicted are checked at constant velocity too (core.anomaly), and the learned stacks with the
     AEB hold its brake behind a queued car (RESPONSE_AEB_HOLD); default off;
     aeb_hold: the AEB hold of the learned stacks with the AEB (AEB_HOLDS; default off, or the
-    response's)."""
+    response's);
+    yield_gate: gap acceptance at yield lines for gat-hrl and hrl-mlp (core.control.shield.YieldGate,
+    YIELD_GATE_S; default: yield_gate_on)."""
     if name not in POLICIES:
         raise ValueError(f"unknown policy {name!r}; known: {', '.join(POLICIES)}")
     opts = check_options(name, planner_weights=planner_weights, controller_weights=controller_weights,
                          risk_prediction=risk_prediction, context=context, stgat_weights=stgat_weights,
                          flat_weights=flat_weights, pass_blocked=pass_blocked, risk_response=risk_response,
-                         aeb_hold=aeb_hold)
+                         aeb_hold=aeb_hold, yield_gate=yield_gate)
     rig = SensorRig(sensor, fov_deg=float(fov_deg))   # checks fov_deg for every policy
     m, f = float(memory_s), rig.fov_deg
     w = {k: opts.get(k) for k in ("planner_weights", "controller_weights", "risk_prediction", "stgat_weights")}
     w["anomaly"] = AnomalyParams() if opts.get("risk_response") else None
     if opts.get("aeb_hold", "off") != "off":       # only the policies with the AEB get here (OPTION_POLICIES)
         w.update(aeb_hold_s=AEB_HOLD_S, aeb_hold_queue=opts["aeb_hold"] == "queue")
+    if yield_gate_on(name, opts.get("yield_gate")):
+        w["yield_gate_s"] = YIELD_GATE_S
     ctx = opts.get("context", "stgat")
     pb = bool(pass_blocked_on(name, sensor, f, opts.get("pass_blocked")))
     builders: Dict[str, Callable] = {

@@ -55,8 +55,12 @@ OPTION_VALUES = ("context", "risk_prediction", "risk_response", "aeb_hold")
 
 
 def option_values(rec: Dict) -> Dict:
-    """{option: value} of the OPTION_VALUES a record's evaluation was given (none: {})."""
-    return {k: rec[k] for k in OPTION_VALUES if rec.get(k) is not None}
+    """{option: value} of the OPTION_VALUES a record's evaluation was given (none: {}), and
+    yield_gate "on" where the policy drove with the yield gate (recorded for every policy that has it)."""
+    out = {k: rec[k] for k in OPTION_VALUES if rec.get(k) is not None}
+    if rec.get("yield_gate"):
+        out["yield_gate"] = "on"
+    return out
 
 
 def policy_variant(rec: Dict) -> tuple:

@@ -97,6 +97,8 @@ def spec_from_record(rec: Dict, seed: int) -> EpisodeSpec:
     from .stress import check_stress
 
     opts = {k: (v["path"] if isinstance(v, dict) else v) for k, v in rec.items() if k in OPTION_POLICIES}
+    if rec["policy"] in OPTION_POLICIES["yield_gate"]:
+        opts.setdefault("yield_gate", False)      # a record written before the yield gate drove without it
     return EpisodeSpec(rec["scenario"], rec["policy"], int(seed), rec.get("vehicles"), rec.get("sensor", "front"),
                        rec.get("memory_s", TRACK_MEMORY_S), rec.get("time_limit_s"),
                        opts.pop("planner_weights", None), opts.pop("controller_weights", None), rec.get("fov_deg"),
@@ -179,7 +181,7 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
              context: Optional[str] = None, risk_prediction: Optional[str] = None,
              stgat_weights: Optional[str] = None, flat_weights: Optional[str] = None,
              pass_blocked: Optional[bool] = None, risk_response: Optional[bool] = None,
-             aeb_hold: Optional[str] = None) -> Dict:
+             aeb_hold: Optional[str] = None, yield_gate: Optional[bool] = None) -> Dict:
     """Run `episodes` seeds starting at `seed_start`; `workers` > 1 uses separate processes.
     backend "ray": the episodes run as Ray tasks (scaleout.ray_map; a local cluster of `workers`
     cores, or the cluster at ray_address), the record identical to the local backend's.
@@ -188,7 +190,7 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
     intent: what the other vehicles' turn_signal carries (sim.make_env: "signal" = their indicators,
     "oracle" = their route's turn, "none" = 0; recorded when not "signal").
     planner_weights / controller_weights / stgat_weights / flat_weights, context, risk_prediction,
-    pass_blocked, risk_response, aeb_hold:
+    pass_blocked, risk_response, aeb_hold, yield_gate:
     the policy options of drivers.registry.make_driver (refused for the policies they do not
     apply to); when given they are checked by building one driver before any episode runs and
     recorded (a file with its sha256).
@@ -196,7 +198,7 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
     when given, with the stalled-car results counted (`stalled_counts`) when it has `stalled`."""
     from tqdm import tqdm
 
-    from ..drivers.registry import check_options, pass_blocked_on
+    from ..drivers.registry import check_options, pass_blocked_on, yield_gate_on
     from .stress import check_stress, stall_counts
 
     try:    # what the run is given, checked before its first episode
@@ -210,7 +212,7 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
         given = check_options(policy, planner_weights=planner_weights, controller_weights=controller_weights,
                               context=context, risk_prediction=risk_prediction, stgat_weights=stgat_weights,
                               flat_weights=flat_weights, pass_blocked=pass_blocked, risk_response=risk_response,
-                              aeb_hold=aeb_hold)
+                              aeb_hold=aeb_hold, yield_gate=yield_gate)
         if given:
             from ..core.files import sha256_file
 
@@ -219,6 +221,9 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
         pb = pass_blocked_on(policy, sensor, extra.get("fov_deg", FRONT_FOV_DEG), given.get("pass_blocked"))
         if pb is not None:
             extra["pass_blocked"] = pb       # recorded for every policy that has the pass, default or not
+        gate = yield_gate_on(policy, given.get("yield_gate"))
+        if gate is not None:
+            extra["yield_gate"] = gate       # the same for the yield gate (spec_from_record: absent = off)
         files = driver_files(policy, scenario, sensor, memory_s, given)    # builds one driver: options checked
         if files:
             extra["weights"] = files

@@ -151,12 +151,14 @@ def test_a_record_names_its_episodes_exactly():
     replay of a record's episode (stgat-hrl collisions) is that episode."""
     import dataclasses
 
+    from stgat_hrl_ros.drivers.registry import YIELD_GATE_DEFAULT
     from stgat_hrl_ros.evaluation.runner import evaluate, run_episode, spec_from_record
 
     rec = evaluate("fiveway", "gat-hrl", 1, 50007, progress=False, time_limit_s=9.0, risk_response=True,
                    stress={"speeders": 0.5, "noise": 0.3})
     spec = spec_from_record(rec, 50007)
-    assert dict(spec.options) == {"risk_response": True, "aeb_hold": "queue", "pass_blocked": False}
+    assert dict(spec.options) == {"risk_response": True, "aeb_hold": "queue", "pass_blocked": False,
+                                  "yield_gate": YIELD_GATE_DEFAULT}
     assert rec["aeb_hold"] == "queue"                     # the response's hold, recorded as given
     assert dict(spec.stress) == {"speeders": 0.5, "noise": 0.3} and spec.time_limit_s == 9.0
     assert run_episode(spec) == rec["episodes_detail"][0]
@@ -182,7 +184,10 @@ def test_evaluate_records_the_policy_options_and_the_cli_exposes_them(tmp_path):
     assert rec["risk_prediction"] == "ctrv" and "hrl-mlp*" in format_table([rec])
     rec = evaluate("fiveway", "gat-hrl", 1, 100047, progress=False, time_limit_s=1.0, aeb_hold="queue")
     assert rec["aeb_hold"] == "queue" and "gat-hrl*" in format_table([rec])
-    assert policy_variant(rec) == (False, ["aeb_hold=queue"])
+    assert policy_variant(rec) == (False, ["aeb_hold=queue"]) and rec["yield_gate"] is False
+    rec = evaluate("fiveway", "gat-hrl", 1, 100047, progress=False, time_limit_s=1.0, yield_gate=True)
+    assert rec["yield_gate"] is True and policy_variant(rec) == (False, ["yield_gate=on"])
+    assert "yield_gate" not in evaluate("fiveway", "classical", 1, 100047, progress=False, time_limit_s=1.0)
     base = [sys.executable, "-m", "stgat_hrl_ros", "evaluate", "--scenario", "fiveway", "--episodes", "1",
             "--time-limit-s", "1", "--json", str(tmp_path / "x.json")]
     r = subprocess.run(base + ["--policy", "idm", "--flat-weights", str(flat)], capture_output=True, text=True,
