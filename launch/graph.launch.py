@@ -8,7 +8,8 @@ Arguments: scenario, policy, sensor, mode ('' = the parameter file's), episodes,
 namespace, params_file (extra parameter files, ':'-separated, applied last), json (the
 evaluation record), record (a rosbag2 directory; see ros/README.md), camera (true/false),
 risk_response (on/off: the risk-constrained response: core/anomaly.py's guard in risk_node and the
-AEB hold behind a queued car in controller_node), aeb_hold (off/always/queue: that hold alone).
+AEB hold behind a queued car in controller_node), aeb_hold (off/always/queue: that hold alone),
+yield_gate (on/off: gap acceptance at yield lines, core.control.shield.YieldGate).
 The launch ends when the bridge exits (its episodes are done). DDS stays on this machine:
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless already set (as stgat-hrl-launch).
 
@@ -30,12 +31,13 @@ ARGUMENTS = {   # name: (default, description)
     "risk_response": ("", "on | off: the learned stacks' risk-constrained response (core.anomaly and the AEB "
                           "hold behind a queued car; '' = off)"),
     "aeb_hold": ("", "off | always | queue: the learned stacks' AEB hold ('' = off, queue with the response)"),
+    "yield_gate": ("", "on | off: gap acceptance at yield lines for gat-hrl / hrl-mlp ('' = the policy's default)"),
 }
 
 
 def table(scenario=SCENARIOS[0], policy=DEFAULT_POLICY, sensor=SENSORS[0], mode="", episodes="1",
           seed_start=str(TEST_SEED_START), params_file="", json="", camera="", record="", namespace="",
-          risk_response="", aeb_hold="", **_):
+          risk_response="", aeb_hold="", yield_gate="", **_):
     """The node table for these launch arguments (strings, as launch gives them)."""
     from stgat_hrl_ros.ros.launcher import graph_table, launch_options
 
@@ -44,7 +46,7 @@ def table(scenario=SCENARIOS[0], policy=DEFAULT_POLICY, sensor=SENSORS[0], mode=
                        sensor=sensor,
                        mode=mode or None, episodes=int(episodes), seed_start=int(seed_start),
                        json_path=os.path.abspath(json) if json else "", camera=cam, record=bool(record),
-                       options=launch_options(risk_response, aeb_hold))
+                       options=launch_options(risk_response, aeb_hold, yield_gate))
 
 
 def _nodes(context, *_, **__):

@@ -6,7 +6,7 @@ type: sensor_msgs/msg/PointCloud2
 encoding: records
 frame: map
 publisher: perception_node
-subscribers: [prediction_node, risk_node, planner_node]   # risk_node only with motion_check (the AEB) or anomaly.enabled (the risk-constrained response), planner_node only with pass_blocked
+subscribers: [prediction_node, risk_node, planner_node]   # risk_node only with motion_check (the AEB), crossing_check (the yield gate) or anomaly.enabled (the risk-constrained response), planner_node only with pass_blocked
 rate: {hz_sim: 10.0, doc: one per frame}
 qos: {history: keep_last, depth: 10, reliability: reliable, durability: volatile}
 layout: {height: T_h, width: "N graph nodes (>= 1)"}

@@ -23,3 +23,5 @@ fields:
   - {name: min_gap, dtype: float64, unit: m, allow_inf: true, doc: "smallest SAT separation (<= 0 on overlap), inf if none"}
   - {name: motion_conflict_time, dtype: float64, unit: s, allow_inf: true, range: [0, .inf], doc: "first overlap of the ego at its current yaw rate, speed, accel (AEB view); inf if none"}
   - {name: motion_conflict_queued, dtype: float64, unit: "1", integer: true, range: [0, 1], doc: "1: that overlap's vehicle stands in the ego's lane ahead (a queue; core.risk.standing_ahead)"}
+  - {name: crossing_conflict_time, dtype: float64, unit: s, allow_inf: true, range: [0, .inf], doc: "first overlap of the ego going on along its route now (core.risk.route_poses; the yield gate's gap test); inf if none or no crossing check"}
+  - {name: crossing_conflict_standing, dtype: float64, unit: "1", integer: true, range: [0, 1], doc: "1: that overlap's vehicle stands (core.risk.standing): the way through the junction is blocked"}

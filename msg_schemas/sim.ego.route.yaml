@@ -4,7 +4,7 @@ type: nav_msgs/msg/Path
 encoding: route_path
 frame: map
 publisher: sim_bridge_node
-subscribers: [planner_node, controller_node]
+subscribers: [planner_node, controller_node, risk_node]   # risk_node only with crossing_check (the yield gate)
 rate: {per_episode: true, doc: "once per episode, before its frame 0; header.stamp = stamp of frame 0"}
 qos: {history: keep_last, depth: 1, reliability: reliable, durability: transient_local}
 fields:

@@ -64,6 +64,7 @@
     use_sim_time: true
     T_f: 30                        # [frames]
     motion_check: true             # AEB time (motion_conflict_time), read by wcsac.aeb_time
+    crossing_check: false          # the yield gate's gap test (crossing_conflict_time, needs the route), read by wcsac.yield_gate_s
     anomaly:
       enabled: false               # the risk-constrained response (core.anomaly): vehicles that do not move as
                                    # predicted are checked at constant velocity too; stgat-hrl-launch --risk-response on
@@ -82,3 +83,4 @@
       aeb_hold_s: 0.0              # [s] AEB hold after the AEB acted (0 = off; off in every policy, FINDINGS §26)
       aeb_hold_queue: false        # the hold only after stops behind a vehicle standing in the ego's lane ahead
       breaker_reads_map: true      # StallBreaker keeps still before yield zones (false: gat-hrl-mapless)
+      yield_gate_s: 0.0            # [s] gap acceptance at yield lines (core.control.shield.YieldGate; 0 = off)

@@ -50,7 +50,7 @@ from ..config import (
     params_file,
     private_domain_id,
 )
-from ..drivers.registry import AEB_HOLDS, check_options
+from ..drivers.registry import AEB_HOLDS, check_options, yield_gate_on
 from .node import FAULT_RESTART_EXIT, STANDBY_ENV, STANDBY_GO
 from .policy_params import policy_params
 from .transport import EXECUTORS
@@ -551,6 +551,9 @@ def run_graph(scenario: str, policy: str, episodes: int, seed_start: int, json_p
         rec = json.load(fh)
     rec.setdefault("graph", {})["restarts"] = dict(lau.restarts)
     rec.update(check_options(policy, **(options or {})))   # recorded as the in-process evaluation records them
+    gate = yield_gate_on(policy, (options or {}).get("yield_gate"))
+    if gate is not None:
+        rec["yield_gate"] = gate
     return rec
 
 
@@ -596,21 +599,26 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the AEB hold of the learned stacks with the AEB (controller_node wcsac.aeb_hold_s / "
                         "aeb_hold_queue): after every act (always) or behind a queued car (queue); default off, "
                         "queue with --risk-response on")
+    p.add_argument("--yield-gate", default=None, choices=("on", "off"),
+                   help="gap acceptance at yield lines for gat-hrl / hrl-mlp (core.control.shield.YieldGate: "
+                        "risk_node crossing_check, controller_node wcsac.yield_gate_s); default: the policy's")
     p.add_argument("--executor", default=None, choices=EXECUTORS,
                    help="every node's event loop: dataloop (ros/dataloop.py, the default) or rclpy (rclpy's "
                         "SingleThreadedExecutor)")
     return p
 
 
-def launch_options(risk_response: Optional[str] = None, aeb_hold: Optional[str] = None) -> Optional[Dict[str, object]]:
+def launch_options(risk_response: Optional[str] = None, aeb_hold: Optional[str] = None,
+                   yield_gate: Optional[str] = None) -> Optional[Dict[str, object]]:
     """The policy options (make_driver) from the strings stgat-hrl-launch's flags and
     graph.launch.py's arguments give ('' or None = not set); None for none. aeb_hold's value is
     checked where every policy option is (drivers.registry.check_options)."""
-    if risk_response not in (None, "", "on", "off"):
-        raise ValueError(f"risk_response must be on or off, got {risk_response!r}")
     options: Dict[str, object] = {}
-    if risk_response:
-        options["risk_response"] = risk_response == "on"
+    for name, value in (("risk_response", risk_response), ("yield_gate", yield_gate)):
+        if value not in (None, "", "on", "off"):
+            raise ValueError(f"{name} must be on or off, got {value!r}")
+        if value:
+            options[name] = value == "on"
     if aeb_hold:
         options["aeb_hold"] = aeb_hold
     return options or None
@@ -633,7 +641,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                             max_restarts=args.max_restarts, log_dir=args.log_dir, container=args.container,
                             memory_s=args.memory_s, busy_poll_us=args.busy_poll_us, fov_deg=args.fov_deg,
                             executor=args.executor, record_dir=args.record, namespace=args.namespace,
-                            options=launch_options(args.risk_response, args.aeb_hold),
+                            options=launch_options(args.risk_response, args.aeb_hold, args.yield_gate),
                             warm_standby=args.warm_standby)
     except ValueError as e:
         print(f"stgat-hrl-launch: {e}", file=sys.stderr)

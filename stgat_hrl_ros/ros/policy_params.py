@@ -1,9 +1,10 @@
 """The stage nodes' parameters that make the node graph run an in-process policy, read off the
 driver the policy registry builds (drivers.registry.make_driver): the stage kinds, the planner's
 period, the weight files (drivers.learned.resolve_hrl, through GatHrlStack.files), the AEB and
-standoff times (registry.AEB_TIME_S / STALL_S, through the controller's parameters) and the risk
-stage's motion check. So the policies are defined once, in drivers/, and the graph cannot run
-other stages or files than `stgat-hrl evaluate` does. A driver the five stage nodes cannot host
+standoff times (registry.AEB_TIME_S / STALL_S, through the controller's parameters), the yield
+gate (registry.YIELD_GATE_S) and the risk stage's motion and crossing checks. So the policies are
+defined once, in drivers/, and the graph cannot run other stages or files than `stgat-hrl
+evaluate` does. A driver the five stage nodes cannot host
 (no Pipeline, a second predictor for the risk stage, a c_t the nodes do not carry, parameters
 the nodes do not expose) is refused.
 """
@@ -17,7 +18,7 @@ from ..config import CONTROLLER_NODE, GRAPH_POLICIES, PLANNER_NODE, PREDICTION_N
 NodeParams = Dict[str, Dict[str, object]]
 GRAPH_CONTEXTS = (None, "stgat", "none")   # c_t the nodes carry: /prediction/latent (or nothing)
 # the policy options (drivers.registry.OPTION_POLICIES) the graph takes: their node parameters come from the driver
-GRAPH_OPTIONS = ("risk_response", "aeb_hold")
+GRAPH_OPTIONS = ("risk_response", "aeb_hold", "yield_gate")
 
 
 def stage_params(driver, scenario: str) -> NodeParams:
@@ -63,19 +64,21 @@ def stage_params(driver, scenario: str) -> NodeParams:
 
     if risk.params != RiskParams():
         raise refuse("its risk parameters differ from risk_node's")
-    out[RISK_NODE].update(T_f=risk.T_f, motion_check=bool(risk.motion_check))
+    out[RISK_NODE].update(T_f=risk.T_f, motion_check=bool(risk.motion_check),
+                          crossing_check=bool(risk.crossing_check))
     guard = getattr(risk, "guard", None)          # core.anomaly.AnomalyGuard: the risk-constrained response
     out[RISK_NODE]["anomaly"] = ({"enabled": True, **dataclasses.asdict(guard.p)} if guard is not None
                                    else {"enabled": False})
 
     if isinstance(ctrl, WCSACController) and files is not None and ctrl.context == driver.controller_context \
             and dataclasses.replace(ctrl.p, aeb_time=0.0, stall_s=0.0, aeb_hold_s=0.0, aeb_hold_queue=False,
-                                    breaker_reads_map=True) == WCSACControllerParams():
+                                    breaker_reads_map=True, yield_gate_s=0.0) == WCSACControllerParams():
         out[CONTROLLER_NODE].update(kind="wcsac", wcsac={"weights": str(files.controller_weights),
                                                            "context": ctrl.context, "aeb_time": ctrl.p.aeb_time,
                                                            "stall_s": ctrl.p.stall_s, "aeb_hold_s": ctrl.p.aeb_hold_s,
                                                            "aeb_hold_queue": ctrl.p.aeb_hold_queue,
-                                                           "breaker_reads_map": ctrl.p.breaker_reads_map})
+                                                           "breaker_reads_map": ctrl.p.breaker_reads_map,
+                                                           "yield_gate_s": ctrl.p.yield_gate_s})
     elif isinstance(ctrl, ControllerStage) and (ctrl.p, ctrl.stanley, ctrl.speed.p) == (
             TrackerParams(), StanleyParams(), SpeedParams()):
         out[CONTROLLER_NODE].update(kind=ctrl.kind)

@@ -158,6 +158,11 @@ def test_prediction_plan_risk_command_round_trip_bit_exact():
     queue = RiskAssessment(t=1.5, motion_conflict_time=0.4, motion_conflict_queued=True)
     bq = codec.decode_risk(codec.encode_risk(STAMP, queue), t=1.5)
     assert bq.motion_conflict_time == 0.4 and bq.motion_conflict_queued is True
+    assert free.crossing_conflict_time == math.inf
+    gate = codec.decode_risk(codec.encode_risk(STAMP, RiskAssessment(t=1.5, crossing_conflict_time=2.7,
+                                                                     crossing_conflict_standing=True)), t=1.5)
+    assert gate.crossing_conflict_time == 2.7 and gate.crossing_conflict_standing is True
+    assert free.crossing_conflict_standing is False
 
     cmd = np.array([-0.3, 0.2, 0.0, -1.0])
     mc = codec.encode_command(STAMP, cmd)

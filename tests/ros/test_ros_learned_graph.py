@@ -97,11 +97,18 @@ def test_the_risk_constrained_response_runs_in_the_graph(tmp_path):
     ref = command_digest(make_env(scenario, time_limit_s=limit), drv, seed)
     plain = command_digest(make_env(scenario, time_limit_s=limit), make_driver("gat-hrl", scenario=scenario), seed)
     assert ref[0] != plain[0], "the guard did not act in this episode: the digest cannot show the graph ran it"
+    rec = _one_graph_episode(tmp_path, scenario, seed, limit, ["--risk-response", "on"],
+                             f"risk_node:\n  ros__parameters:\n    anomaly:\n      threshold: {low.threshold}\n")
+    assert rec["graph"]["command_sha256"][str(seed)] == ref[0]
+
+
+def _one_graph_episode(tmp_path, scenario, seed, limit, flags, params=""):
+    """The record of one gat-hrl episode through stgat-hrl-launch with `flags`, a time limit and
+    extra parameter-file text; asserts the launcher exited 0."""
     over = tmp_path / "over.yaml"
-    over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {limit}\n"
-                    f"risk_node:\n  ros__parameters:\n    anomaly:\n      threshold: {low.threshold}\n")
+    over.write_text(f"sim_bridge_node:\n  ros__parameters:\n    time_limit_s: {limit}\n" + params)
     cmd = [sys.executable, "-m", "stgat_hrl_ros.ros.launcher", "--scenario", scenario, "--policy", "gat-hrl",
-           "--episodes", "1", "--seed-start", str(seed), "--json", str(tmp_path / "g.json"), "--risk-response", "on",
+           "--episodes", "1", "--seed-start", str(seed), "--json", str(tmp_path / "g.json"), *flags,
            "--params-file", str(over), "--no-camera", "--log-dir", str(tmp_path / "logs")]
     p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
@@ -109,7 +116,25 @@ def test_the_risk_constrained_response_runs_in_the_graph(tmp_path):
     finally:
         stop_process(p)
     assert p.returncode == 0, out[-3000:]
-    rec = json.loads((tmp_path / "g.json").read_text())
+    return json.loads((tmp_path / "g.json").read_text())
+
+
+def test_the_yield_gate_runs_in_the_graph(tmp_path):
+    """--yield-gate on: risk_node runs the crossing check along the route (it subscribes to it
+    then) and controller_node the gate, as the in-process stack does: in this episode the gate
+    holds the ego before a yield zone (the commands differ from the stack without it), and the
+    graph's commands equal the in-process ones."""
+    from stgat_hrl_ros.drivers.registry import make_driver
+    from stgat_hrl_ros.sim import make_env
+
+    scenario, seed, limit = "fiveway", 22, 10.0
+    drv = make_driver("gat-hrl", scenario=scenario, yield_gate=True)
+    ref = command_digest(make_env(scenario, time_limit_s=limit), drv, seed)
+    plain = command_digest(make_env(scenario, time_limit_s=limit),
+                           make_driver("gat-hrl", scenario=scenario, yield_gate=False), seed)
+    assert drv.controller.gate.holds > 0 and ref[0] != plain[0], \
+        "the gate did not act in this episode: the digest cannot show the graph ran it"
+    rec = _one_graph_episode(tmp_path, scenario, seed, limit, ["--yield-gate", "on"])
     assert rec["graph"]["command_sha256"][str(seed)] == ref[0]
 
 

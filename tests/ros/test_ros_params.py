@@ -70,7 +70,7 @@ def test_policy_params_give_the_graph_the_in_process_policy():
     AEB (gat-hrl), the same weight files as GatHrlStack, the stage kinds -- for classical all of them
     explicitly, since the parameter files run gat-hrl."""
     from stgat_hrl_ros.drivers.learned import resolve_hrl
-    from stgat_hrl_ros.drivers.registry import AEB_TIME_S, STALL_S
+    from stgat_hrl_ros.drivers.registry import AEB_TIME_S, STALL_S, YIELD_GATE_S
     from stgat_hrl_ros.ros.launcher import policy_params
 
     g = policy_params("gat-hrl", "fiveway")
@@ -86,8 +86,14 @@ def test_policy_params_give_the_graph_the_in_process_policy():
 
     assert r == {"enabled": True, **dataclasses.asdict(AnomalyParams())}     # the response, with core's settings
     assert g["risk_node"]["anomaly"] == {"enabled": False}
+    for on in (True, False):     # the yield gate: the risk stage's crossing check and the controller's gate
+        y = policy_params("gat-hrl", "fiveway", options={"yield_gate": on})
+        assert y["risk_node"]["crossing_check"] is on
+        assert y["controller_node"]["wcsac"]["yield_gate_s"] == (YIELD_GATE_S if on else 0.0)
+    assert n["risk_node"]["crossing_check"] is False and n["controller_node"]["wcsac"]["yield_gate_s"] == 0.0
     c = policy_params("classical", "roundabout")
     assert c["risk_node"]["motion_check"] is False and c["controller_node"]["kind"] == "stanley"
+    assert c["risk_node"]["crossing_check"] is False
     assert (c["prediction_node"]["kind"], c["planner_node"]["kind"]) == ("cv", "rule")
 
 

@@ -24,5 +24,6 @@ def decode_risk(msg, t: float):
     kw = {}
     for n, v in zip(sch.names, a.tolist()):
         kw[n] = int(v) if sch.fields[sch.col[n]].integer else float(v)
-    kw["motion_conflict_queued"] = bool(kw.get("motion_conflict_queued", 0))
+    for flag in ("motion_conflict_queued", "crossing_conflict_standing"):
+        kw[flag] = bool(kw.get(flag, 0))
     return RiskAssessment(t=float(t), **kw)

@@ -64,13 +64,17 @@ class ControllerNode(RoutedPipelineNode):
         reads_map = declare(self, "wcsac.breaker_reads_map", True,
                             "the StallBreaker keeps still before a zone where the ego must yield (reads the "
                             "route's map); false: the mapless stack (gat-hrl-mapless)")
+        gate = declare(self, "wcsac.yield_gate_s", 0.0, "[s] yield gate: hold the ego before a zone where it must "
+                       "yield while its crossing check meets a car sooner than this after it would have cleared "
+                       "the junction (core.control.shield.YieldGate; 0 = off; needs risk_node's crossing_check)",
+                       lo=0.0, hi=10.0)
         if kind == "wcsac":
             from ...core.control.wcsac_controller import WCSACControllerParams
             from ...drivers.learned import load_wcsac_controller
 
             params = build_stage("wcsac.stall_s", lambda: WCSACControllerParams(
                 aeb_time=aeb, stall_s=stall, aeb_hold_s=hold, aeb_hold_queue=bool(hold_queue),
-                breaker_reads_map=bool(reads_map)))
+                breaker_reads_map=bool(reads_map), yield_gate_s=gate))
             self.stage = build_stage("wcsac.weights", lambda: load_wcsac_controller(
                 learned["context"], learned["weights"] or None, learned["scenario"], params))
         else:
