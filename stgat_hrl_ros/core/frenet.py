@@ -117,3 +117,23 @@ class FrenetFrame:
         h = np.interp(s, self.s_vertices, self._vertex_heading)
         normal = np.stack([-np.sin(h), np.cos(h)], axis=-1)
         return base + d[..., None] * normal
+
+
+class RouteFollower:
+    """The ego's arc length along its route, frame after frame: FrenetFrame.to_frenet with the last
+    position as the hint (a route that passes near itself, a ring, projects onto the right branch).
+    Asked again for the same position it answers without projecting, so stages that share one
+    follower (the StallBreaker and the YieldGate in one controller step) project once."""
+
+    def __init__(self, centerline: np.ndarray):
+        self.frame = FrenetFrame(centerline)
+        self._s: Optional[float] = None
+        self._xy: Optional[np.ndarray] = None
+
+    def s(self, xy: np.ndarray) -> float:
+        """[m] arc length of position xy (2,)."""
+        xy = np.asarray(xy, dtype=np.float64)
+        if self._xy is None or not np.array_equal(xy, self._xy):
+            s, _ = self.frame.to_frenet(xy, s_hint=self._s)
+            self._s, self._xy = float(s), xy.copy()
+        return self._s

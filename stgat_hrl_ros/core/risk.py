@@ -31,7 +31,7 @@ from typing import Optional, Tuple
 import numpy as np
 
 from .anomaly import AnomalyGuard, AnomalyParams
-from .frenet import FrenetFrame
+from .frenet import FrenetFrame, RouteFollower
 from .geometry import wrap_angle
 from .perception.features import FEAT, Graph
 from .planning.trajectory import PlannedTrajectory
@@ -340,7 +340,7 @@ class RiskStage:
         self.motion_check = bool(motion_check)
         self.crossing_check = bool(crossing_check)
         self.guard = None if anomaly is None else AnomalyGuard(anomaly, T_f=T_f, dt=dt)
-        self._frame, self._s = None, None
+        self._route: Optional[RouteFollower] = None
 
     @property
     def needs_graph(self) -> bool:
@@ -350,8 +350,7 @@ class RiskStage:
         """route: the episode's (the crossing check follows its centre line; None = no crossing check)."""
         if self.guard is not None:
             self.guard.reset()
-        self._frame = FrenetFrame(route.centerline) if self.crossing_check and route is not None else None
-        self._s = None
+        self._route = RouteFollower(route.centerline) if self.crossing_check and route is not None else None
 
     def step(self, plan: PlannedTrajectory, pred: Prediction, ego: np.ndarray,
              graph: Optional[Graph] = None) -> RiskAssessment:
@@ -365,10 +364,9 @@ class RiskStage:
         if self.motion_check:
             out.motion_conflict_time, oid = aeb_conflict(ego, graph, pred, self.params, self.T_f, self.dt)
             out.motion_conflict_queued = standing_ahead(ego, graph, oid)
-        if self._frame is not None:
-            s, _ = self._frame.to_frenet(ego[[EGO["x"], EGO["y"]]], s_hint=self._s)
-            self._s = float(s)
-            poses = route_poses(self._frame, self._s, float(ego[EGO["speed"]]), dt=self.dt)
+        if self._route is not None:
+            poses = route_poses(self._route.frame, self._route.s(ego[[EGO["x"], EGO["y"]]]), float(ego[EGO["speed"]]),
+                                dt=self.dt)
             out.crossing_conflict_time, cid = first_overlap(poses, ego[[EGO["length"], EGO["width"]]], graph, pred,
                                                             self.params, self.dt)
             out.crossing_conflict_standing = standing(graph, cid)

@@ -54,3 +54,27 @@ def test_heading_error_and_wrap():
 def test_bad_centerline_refused(bad):
     with pytest.raises(ValueError):
         FrenetFrame(bad)
+
+
+def test_the_route_follower_keeps_to_the_branch_it_is_on_and_projects_a_position_once():
+    """RouteFollower: on a ring route (it ends where it began) an ego that has driven the lap and
+    goes on past the start still projects onto the end of the route (the last position is the
+    hint), where a projection without one lands on its start; the same position asked twice is
+    not projected again (the StallBreaker and the YieldGate share one follower per step)."""
+    from unittest import mock
+
+    from stgat_hrl_ros.core.frenet import RouteFollower
+
+    th = np.linspace(0.0, 2 * np.pi, 400)
+    follower = RouteFollower(np.stack([20 * np.cos(th), 20 * np.sin(th)], 1))
+    lap = follower.frame.length
+    for f in np.linspace(0.0, 0.99, 100):                              # drive the lap
+        follower.s(follower.frame.point_at(f * lap))
+    past = np.array([20 * np.cos(0.01), 20 * np.sin(0.01)])            # 0.2 m past the start
+    assert follower.s(past) > 0.99 * lap
+    assert follower.frame.to_frenet(past)[0] < 0.01 * lap              # what no hint gives
+    with mock.patch.object(follower.frame, "to_frenet", wraps=follower.frame.to_frenet) as proj:
+        assert follower.s(past) == follower.s(past.copy()) and proj.call_count == 0
+        xy = follower.frame.point_at(0.5)
+        follower.s(xy), follower.s(xy.copy())
+        assert proj.call_count == 1

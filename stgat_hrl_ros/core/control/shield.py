@@ -7,7 +7,7 @@ from typing import Optional
 
 import numpy as np
 
-from ..frenet import FrenetFrame
+from ..frenet import RouteFollower
 from ..risk import A_LAUNCH, crossing_time
 from ..types import CMD, EGO, MAX_ACCEL, MAX_BRAKE
 from .tracker import stop_short_accel
@@ -27,21 +27,18 @@ def aeb_override(cmd: np.ndarray, v: float, t_hit: float, aeb_time: float, margi
 
 class _RouteShield:
     """What the StallBreaker and the YieldGate share: they follow the ego along its route (a
-    Frenet frame of the centre line, projected with the last position as hint) and read the
-    route's yield zones (the map). `enabled` decides whether reset builds the frame."""
+    core.frenet.RouteFollower, which one controller gives both) and read the route's yield zones
+    (the map). `enabled` decides whether reset keeps the follower."""
 
     enabled = False
 
-    def _reset_route(self, centerline: Optional[np.ndarray], yield_zones) -> None:
-        self._frame = FrenetFrame(centerline) if centerline is not None and self.enabled else None
+    def _reset_route(self, route: Optional[RouteFollower], yield_zones) -> None:
+        self._route = route if self.enabled else None
         self._zones = sorted((float(s0), float(s1)) for s0, s1 in yield_zones)
-        self._s = None
 
     def _route_s(self, ego: np.ndarray) -> float:
         """[m] the ego's arc length along the route now."""
-        s, _ = self._frame.to_frenet(ego[[EGO["x"], EGO["y"]]], s_hint=self._s)
-        self._s = float(s)
-        return self._s
+        return self._route.s(ego[[EGO["x"], EGO["y"]]])
 
 
 @dataclass
@@ -85,9 +82,10 @@ class StallBreaker(_RouteShield):
     def enabled(self) -> bool:
         return self.p.stall_s > 0.0
 
-    def reset(self, centerline: Optional[np.ndarray], yield_zones) -> None:
-        """centerline: (M, 2) [m] of the route; yield_zones: [(s_start, s_end)] [m] along it."""
-        self._reset_route(centerline, yield_zones)
+    def reset(self, route: Optional[RouteFollower], yield_zones) -> None:
+        """route: the episode's route to follow (None: no route, the shield is idle); yield_zones:
+        [(s_start, s_end)] [m] along it."""
+        self._reset_route(route, yield_zones)
         self._stall, self._until = 0.0, -np.inf
         self.releases = 0
 
@@ -95,7 +93,7 @@ class StallBreaker(_RouteShield):
               motion_conflict_time: float, aeb_active: bool) -> bool:
         """Update the stall clock and, in a standoff, replace cmd's pedals by the creep (in place).
         t [s], plan_v_max [m/s], motion_conflict_time [s] (RiskAssessment's). Returns whether it acted."""
-        if self._frame is None:
+        if self._route is None:
             return False
         v = float(ego[EGO["speed"]])
         self._stall = self._stall + self.dt if v < self.STALL_V else 0.0
@@ -161,9 +159,10 @@ class YieldGate(_RouteShield):
     def enabled(self) -> bool:
         return self.p.gap_s > 0.0
 
-    def reset(self, centerline: Optional[np.ndarray], yield_zones) -> None:
-        """centerline: (M, 2) [m] of the route; yield_zones: [(s_start, s_end)] [m] along it."""
-        self._reset_route(centerline, yield_zones)
+    def reset(self, route: Optional[RouteFollower], yield_zones) -> None:
+        """route: the episode's route to follow (None: no route, the shield is idle); yield_zones:
+        [(s_start, s_end)] [m] along it."""
+        self._reset_route(route, yield_zones)
         self._held = None
         self.holds = 0          # frames held this episode
         self.active = False
@@ -183,7 +182,7 @@ class YieldGate(_RouteShield):
         crossing_conflict_standing: that conflict's vehicle stands (RiskAssessment's): the way
         through is blocked, whenever the ego would meet it. Returns whether it acted."""
         self.active = False
-        if self._frame is None:
+        if self._route is None:
             return False
         front = self._route_s(ego) + 0.5 * float(ego[EGO["length"]])
         if any(s0 <= front <= s1 for s0, s1 in self._zones):

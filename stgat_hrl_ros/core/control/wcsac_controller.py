@@ -17,7 +17,7 @@ from typing import Optional
 
 import numpy as np
 
-from ..frenet import FrenetFrame
+from ..frenet import FrenetFrame, RouteFollower
 from ..geometry import wrap_angle
 from ..planning.sac_planner import field_index, yield_zones
 from ..planning.trajectory import PlannedTrajectory
@@ -166,8 +166,10 @@ class WCSACController:
         self.aeb_active = self.aeb_held = False
         self._aeb_last_t = -np.inf
         zones = [] if route is None or not self.p.breaker_reads_map else yield_zones(route)
-        self.breaker.reset(None if route is None else route.centerline, zones)
-        self.gate.reset(None if route is None else route.centerline, zones)
+        follower = RouteFollower(route.centerline) if route is not None and (
+            self.breaker.enabled or self.gate.enabled) else None    # one projection per step for both
+        self.breaker.reset(follower, zones)
+        self.gate.reset(follower, zones)
 
     def _path(self, plan: PlannedTrajectory) -> FrenetFrame:
         if self._plan_id is not plan:

@@ -6,6 +6,7 @@ import pytest
 
 from stgat_hrl_ros.core.control.shield import GATE_HOLD_BRAKE, YieldGate, YieldGateParams
 from stgat_hrl_ros.core.control.tracker import make_command
+from stgat_hrl_ros.core.frenet import RouteFollower
 from stgat_hrl_ros.core.risk import A_LAUNCH
 from stgat_hrl_ros.core.types import CMD, EGO, EGO_FIELDS, MAX_ACCEL, MAX_BRAKE
 
@@ -21,7 +22,7 @@ def _ego(x, v):
 
 def _gate(zones=(ZONE,), **kw):
     g = YieldGate(YieldGateParams(**{"gap_s": 1.0, **kw}))
-    g.reset(np.stack([np.arange(0.0, 200.0), np.zeros(200)], axis=1), list(zones))
+    g.reset(RouteFollower(np.stack([np.arange(0.0, 200.0), np.zeros(200)], axis=1)), list(zones))
     return g
 
 

@@ -10,7 +10,7 @@ from stgat_hrl_ros.core.control.tracker import (
     stanley_steer,
     tracking_errors,
 )
-from stgat_hrl_ros.core.frenet import FrenetFrame
+from stgat_hrl_ros.core.frenet import FrenetFrame, RouteFollower
 from stgat_hrl_ros.core.types import CMD, EGO, EGO_FIELDS, MAX_ACCEL, MAX_BRAKE, MAX_STEER
 
 
@@ -77,7 +77,7 @@ def _breaker(**kw):
 
     b = StallBreaker(StallBreakerParams(**{"stall_s": 4.0, **kw}))
     line = np.stack([np.arange(0.0, 200.0), np.zeros(200)], axis=1)     # straight route along +x
-    b.reset(line, [(100.0, 120.0)])                                     # one yield zone at 100-120 m
+    b.reset(RouteFollower(line), [(100.0, 120.0)])                      # one yield zone at 100-120 m
     return b
 
 
