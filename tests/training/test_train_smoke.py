@@ -3,6 +3,8 @@ logs, learning-curve PNG, checkpoint, exported weights + manifest, and resume af
 import csv
 import hashlib
 import json
+import os
+import signal
 
 import pytest
 
@@ -20,12 +22,36 @@ def _rows(p):
         return list(csv.DictReader(fh))
 
 
-def test_controller_smoke_outputs_and_resume(tmp_path):
+def _term_at(monkeypatch, n):
+    """SIGTERM to this process at the n-th environment step of the training loop: a kill at a
+    fixed point (a wall-time budget would stop at a different step on every machine)."""
+    import stgat_hrl_ros.training.loop as loop
+
+    real, calls = loop.store_step, [0]
+
+    def step(*a, **k):
+        calls[0] += 1
+        if calls[0] == n:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return real(*a, **k)
+
+    monkeypatch.setattr(loop, "store_step", step)
+
+
+def test_wall_time_budget_stops_checkpointed(tmp_path):
+    man = train("controller", "both", 60, str(tmp_path), config="smoke", progress=False, max_wall_s=0.0)
+    st = json.loads((tmp_path / "ckpt" / "state.json").read_text())
+    assert man["complete"] is False and st["env_steps"] == 0
+
+
+def test_controller_smoke_outputs_and_resume(tmp_path, monkeypatch):
     out = tmp_path / "ctrl"
-    # killed (here: stopped by a wall-time budget) part-way ...
-    man = train("controller", "both", 60, str(out), config="smoke", progress=False, max_wall_s=1.0)
+    # killed (SIGTERM) part-way, in the demo phase ...
+    _term_at(monkeypatch, 80)
+    man = train("controller", "both", 60, str(out), config="smoke", progress=False)
+    monkeypatch.undo()
     st = json.loads((out / "ckpt" / "state.json").read_text())
-    assert man["complete"] is False and 0 < st["env_steps"] < 150 + 60
+    assert man["complete"] is False and st["env_steps"] == 80 and st["phase"] == "demo"
     # ... resumed to completion from the checkpoint ...
     man = train("controller", "both", 60, str(out), resume=True, config="smoke", progress=False)
     st1 = json.loads((out / "ckpt" / "state.json").read_text())
