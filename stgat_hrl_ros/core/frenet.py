@@ -123,17 +123,24 @@ class RouteFollower:
     """The ego's arc length along its route, frame after frame: FrenetFrame.to_frenet with the last
     position as the hint (a route that passes near itself, a ring, projects onto the right branch).
     Asked again for the same position it answers without projecting, so stages that share one
-    follower (the StallBreaker and the YieldGate in one controller step) project once."""
+    follower (the StallBreaker and the YieldGate in one controller step) project once. Everything
+    that follows the ego along its route uses one: the planners, the shields, the risk stage's
+    crossing check, the baselines, the flat policy's observation and the bridge's MRM."""
 
     def __init__(self, centerline: np.ndarray):
         self.frame = FrenetFrame(centerline)
         self._s: Optional[float] = None
+        self._d = 0.0
         self._xy: Optional[np.ndarray] = None
+
+    def sd(self, xy: np.ndarray) -> Tuple[float, float]:
+        """([m] arc length, [m] lateral offset, left +) of position xy (2,)."""
+        xy = np.asarray(xy, dtype=np.float64)
+        if self._xy is None or not np.array_equal(xy, self._xy):
+            s, d = self.frame.to_frenet(xy, s_hint=self._s)
+            self._s, self._d, self._xy = float(s), float(d), xy.copy()
+        return self._s, self._d
 
     def s(self, xy: np.ndarray) -> float:
         """[m] arc length of position xy (2,)."""
-        xy = np.asarray(xy, dtype=np.float64)
-        if self._xy is None or not np.array_equal(xy, self._xy):
-            s, _ = self.frame.to_frenet(xy, s_hint=self._s)
-            self._s, self._xy = float(s), xy.copy()
-        return self._s
+        return self.sd(xy)[0]

@@ -13,7 +13,7 @@ from typing import Optional
 import numpy as np
 
 from ..core.control.tracker import SpeedController, SpeedParams, StanleyParams, make_command, stanley_steer
-from ..core.frenet import FrenetFrame
+from ..core.frenet import FrenetFrame, RouteFollower
 from ..core.perception.stage import detect_and_track
 from ..core.perception.sensor import TRACK_MEMORY_S, SensorRig, TrackMemory
 from ..core.perception.stress import Detector, SensingStress
@@ -81,7 +81,8 @@ class IDMDriver:
 
     def reset(self, route: Route, seed: int = 0) -> None:
         self.route = route
-        self.frame = FrenetFrame(route.centerline)
+        self.follow = RouteFollower(route.centerline)
+        self.frame = self.follow.frame
         self.s = None
         self.speed_ctrl.reset()
         self.memory.reset()
@@ -123,8 +124,7 @@ class IDMDriver:
     def _perceive(self, obs: Observation):
         ego = obs.ego
         objs = detect_and_track(self.detector, self.memory, obs)
-        s_ego, _ = self.frame.to_frenet(ego[[EGO["x"], EGO["y"]]], s_hint=self.s)
-        self.s = float(s_ego)
+        self.s = self.follow.s(ego[[EGO["x"], EGO["y"]]])
         if len(objs):
             s_obj, d_obj, v_obj = self._project(objs, self.s)
         else:

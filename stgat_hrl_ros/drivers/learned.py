@@ -17,14 +17,12 @@ from ..config import MAPLESS_WEIGHTS_DIR, SENSOR_WEIGHTS_DIRS, STGAT_CONTEXT_WEI
 from ..core.anomaly import AnomalyParams
 from ..core.control.shield import aeb_override
 from ..core.control.wcsac_controller import CONTROLLER_FIELDS, WCSACController, WCSACControllerParams, action_to_command
-from ..core.flat import FLAT_OBS_DIM, flat_state
-from ..core.frenet import FrenetFrame
+from ..core.flat import FLAT_OBS_DIM, FlatObserver
 from ..core.perception.sensor import FRONT_FOV_DEG, TRACK_MEMORY_S
 from ..core.perception.stage import PerceptionStage
 from ..core.perception.stress import SensingStress
 from ..core.pipeline import Pipeline
 from ..core.planning.blocked import BlockedLanePass
-from ..core.planning.rule import PlannerStage
 from ..core.planning.sac_planner import MAPLESS_PLANNER_FIELDS, PLANNER_FIELDS, SACPlanner, SACPlannerParams
 from ..core.prediction.context import CONTEXTS
 from ..core.prediction.stage import PredictionStage
@@ -231,20 +229,16 @@ class FlatSacDriver:
         self.net = PolicyNet(weights or default_weights("flat", "mlp", scenario, sensor), expect={"stage": "flat"})
         if self.net.obs_dim != FLAT_OBS_DIM:
             raise HRLWeightsError(f"flat weights expect obs {self.net.obs_dim}, need {FLAT_OBS_DIM}")
-        self._rule = PlannerStage("rule", period=1)
+        self.observer = FlatObserver(scenario)
 
     def reset(self, route: Route, seed: int = 0) -> None:
-        self.route, self.frame = route, FrenetFrame(route.centerline)
+        self.route = route
         self.perception.reset(seed)
-        self._rule.reset(route)
-        self._s = None
+        self.observer.reset(route)
 
     def observe(self, obs: Observation) -> np.ndarray:
         graph = self._graph = self.perception.step(obs)
-        s_guess, _ = self.frame.to_frenet(obs.ego[[EGO["x"], EGO["y"]]], s_hint=self._s)
-        o, self._s = flat_state(self.frame, self.route, self.scenario, obs.ego, graph,
-                                self._rule.target_speed(float(s_guess)), self._s)
-        return o
+        return self.observer(obs.ego, graph)[0]
 
     def act(self, obs: Observation) -> np.ndarray:
         cmd = action_to_command(self.net(self.observe(obs)))

@@ -10,7 +10,7 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 
 from ..core.control.tracker import StanleyParams, stanley_steer
-from ..core.frenet import FrenetFrame
+from ..core.frenet import RouteFollower
 from ..core.types import CMD, EGO, EGO_LENGTH_M, MAX_BRAKE, MAX_STEER, OBJ, ConflictZone, Route
 
 STANDSTILL_MPS = 0.1    # [m/s] below this the MRM holds the full brake
@@ -38,13 +38,13 @@ class RouteFallback:
     stop in). A vehicle interface keeps this from the route it was given; no planner needed."""
 
     def __init__(self, route: Route):
-        self.frame = FrenetFrame(route.centerline)
+        self.follow = RouteFollower(route.centerline)
+        self.frame = self.follow.frame
         self.zones: Sequence[ConflictZone] = tuple(route.conflict_zones)
         self.s: Optional[float] = None
 
     def locate(self, ego: np.ndarray) -> float:
-        s, _ = self.frame.to_frenet(ego[[EGO["x"], EGO["y"]]], s_hint=self.s)
-        self.s = float(s)
+        self.s = self.follow.s(ego[[EGO["x"], EGO["y"]]])
         return self.s
 
     def zone_to_clear(self, s: float, speed: float, brake_mps2: float, margin: float) -> Optional[ConflictZone]:

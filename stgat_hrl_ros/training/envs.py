@@ -31,12 +31,10 @@ from ..core.control.wcsac_controller import (
     command_to_action,
     plan_frame,
 )
-from ..core.flat import FLAT_OBS_DIM, flat_state
-from ..core.frenet import FrenetFrame
+from ..core.flat import FLAT_OBS_DIM, FlatObserver
 from ..core.perception.stage import PerceptionStage
 from ..core.pipeline import Pipeline
 from ..core.planning.lanes import lane_speed_gain
-from ..core.planning.rule import PlannerStage
 from ..core.planning.sac_planner import PLANNER_ACT_DIM, PLANNER_FIELDS, SACPlanner, SACPlannerParams
 from ..core.prediction.stage import PredictionStage
 from ..core.risk import RiskStage
@@ -290,6 +288,7 @@ class FlatEnv(gym.Env):
         self.envs = {sc: make_env(sc, vehicles=vehicles, time_limit_s=time_limit_s) for sc in self.scenarios}
         self.sensor = sensor
         self.perception = PerceptionStage(sensor=sensor)
+        self.observer = FlatObserver(self.scenarios[0])
         self.obs_dim = FLAT_OBS_DIM
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.obs_dim,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (CONTROLLER_ACT_DIM,), np.float32)
@@ -297,10 +296,7 @@ class FlatEnv(gym.Env):
         self.world = self  # the loop reads env.world.scenario
 
     def _observe(self, obs):
-        graph = self.perception.step(obs)
-        s_guess, _ = self.frame.to_frenet(obs.ego[[EGO["x"], EGO["y"]]], s_hint=self._s)
-        v_curve = self._rule.target_speed(float(s_guess))
-        state, self._s = flat_state(self.frame, self.route, self.scenario, obs.ego, graph, v_curve, self._s)
+        state, v_curve = self.observer(obs.ego, self.perception.step(obs))
         expert = command_to_action(self.expert.act(obs))
         return state, expert, v_curve
 
@@ -311,13 +307,10 @@ class FlatEnv(gym.Env):
         self.scenario, self.env = sc, self.envs[sc]
         obs, info = self.env.reset(seed=seed)
         self.route = info["route"]
-        self.frame = FrenetFrame(self.route.centerline)
-        self._rule = PlannerStage("rule", period=1)
-        self._rule.reset(self.route)
+        self.observer.reset(self.route, sc)
         self.expert = ClassicalStack(scenario=sc, sensor=self.sensor)
         self.expert.reset(self.route, seed or 0)
         self.perception.reset()
-        self._s = None
         state, expert, self._v_curve = self._observe(obs)
         self._prev = dict(steer=float(obs.ego[EGO["steer"]]), D=float(state[1] * 2.0))
         self._k = 0

@@ -78,3 +78,8 @@ def test_the_route_follower_keeps_to_the_branch_it_is_on_and_projects_a_position
         xy = follower.frame.point_at(0.5)
         follower.s(xy), follower.s(xy.copy())
         assert proj.call_count == 1
+    # the lateral offset comes with it (left +), also for a position asked again
+    outside = np.array([21.0 * np.cos(-0.3), 21.0 * np.sin(-0.3)])    # 1 m outside a CCW ring: right
+    s_out, d_out = follower.sd(outside)
+    assert d_out == pytest.approx(-1.0, abs=0.01) and follower.sd(outside.copy()) == (s_out, d_out)
+    assert follower.sd(0.95 * outside)[1] == pytest.approx(0.05, abs=0.01)              # 19.95 m: inside, left

@@ -6,7 +6,7 @@ from typing import Optional
 
 import numpy as np
 
-from ..frenet import FrenetFrame
+from ..frenet import FrenetFrame, RouteFollower
 from ..geometry import wrap_angle
 from ..types import DT, EGO, Route
 from .trajectory import PlannedTrajectory, generate_trajectory
@@ -38,12 +38,13 @@ class PlannerStage:
         self.frame: Optional[FrenetFrame] = None
         self._plan: Optional[PlannedTrajectory] = None
         self._k = 0
-        self._s: Optional[float] = None
+        self.follow: Optional[RouteFollower] = None
         self.passer = None     # core.planning.blocked.BlockedLanePass, or None (the route lane only)
 
     def reset(self, route: Route) -> None:
-        self.route, self.frame = route, FrenetFrame(route.centerline)
-        self._plan, self._k, self._s = None, 0, None
+        self.route, self.follow = route, RouteFollower(route.centerline)
+        self.frame = self.follow.frame
+        self._plan, self._k = None, 0
         if self.passer is not None:
             self.passer.reset(route, self.frame)
 
@@ -60,9 +61,8 @@ class PlannerStage:
         self._k += 1
         if not replan:
             return self._plan
-        s, d = self.frame.to_frenet(ego[[EGO["x"], EGO["y"]]], s_hint=self._s)
-        self._s = float(s)
-        heading_err = float(wrap_angle(ego[EGO["yaw"]] - self.frame.heading_at(self._s)))
+        s, d = self.follow.sd(ego[[EGO["x"], EGO["y"]]])
+        heading_err = float(wrap_angle(ego[EGO["yaw"]] - self.frame.heading_at(s)))
         v = float(ego[EGO["speed"]])
         d0, d_dot0 = float(d), v * np.sin(heading_err)
         prev = self._plan
@@ -76,10 +76,10 @@ class PlannerStage:
             if abs(d_ref - d0) < self.p.replan_tolerance:
                 d_dot_ref = float(np.interp(tau, prev.times, np.gradient(prev.d, prev.times)))
                 d0, d_dot0 = d_ref, d_dot_ref
-        d_end, v_target = self.p.d_end, self.target_speed(self._s)
+        d_end, v_target = self.p.d_end, self.target_speed(s)
         if self.passer is not None:
-            d_end, v_target = self.passer.adjust(t, self._s, float(d), graph, d_end, v_target) or (d_end, v_target)
+            d_end, v_target = self.passer.adjust(t, s, d, graph, d_end, v_target) or (d_end, v_target)
         self._plan = generate_trajectory(
-            self.frame, t0=t, s0=self._s, d0=d0, d_dot0=d_dot0, v0=v,
+            self.frame, t0=t, s0=s, d0=d0, d_dot0=d_dot0, v0=v,
             d_end=d_end, v_target=v_target, horizon=self.p.horizon, dt=self.dt)
         return self._plan

@@ -19,7 +19,7 @@ from typing import Optional
 
 import numpy as np
 
-from ..frenet import FrenetFrame
+from ..frenet import FrenetFrame, RouteFollower
 from ..geometry import wrap_angle
 from ..prediction.context import context_dim, with_context
 from ..types import A_SCALE, DT, EGO, SCENARIO_INDEX, V_SCALE, Route
@@ -112,18 +112,19 @@ class SACPlanner:
         self.frame: Optional[FrenetFrame] = None
         self._plan: Optional[PlannedTrajectory] = None
         self._k = 0
-        self._s: Optional[float] = None
+        self.follow: Optional[RouteFollower] = None
         self.last_obs: Optional[np.ndarray] = None
         self.last_action: Optional[np.ndarray] = None
         self.passer = None     # core.planning.blocked.BlockedLanePass, or None (the policy alone)
 
     def reset(self, route: Route) -> None:
-        self.route, self.frame = route, FrenetFrame(route.centerline)
+        self.route, self.follow = route, RouteFollower(route.centerline)
+        self.frame = self.follow.frame
         if self.passer is not None:
             self.passer.reset(route, self.frame)
         self._rule.reset(route)
         self._yield = yield_zones(route)
-        self._plan, self._k, self._s = None, 0, None
+        self._plan, self._k = None, 0
         self.last_obs, self.last_action = None, None
 
     @property
@@ -131,10 +132,8 @@ class SACPlanner:
         return float(self.route.speed_limit)
 
     def state(self, ego: np.ndarray, latent: np.ndarray) -> np.ndarray:
-        """s-bar^p (eq. 7) for the ego now; updates the Frenet s hint."""
-        s, d = self.frame.to_frenet(ego[[EGO["x"], EGO["y"]]], s_hint=self._s)
-        self._s = s = float(s)
-        d = float(d)
+        """s-bar^p (eq. 7) for the ego now."""
+        s, d = self.follow.sd(ego[[EGO["x"], EGO["y"]]])
         yaw = float(ego[EGO["yaw"]])
         phi = float(wrap_angle(yaw - self.frame.heading_at(s)))
         a_lon = float(ego[EGO["ax"]] * np.cos(yaw) + ego[EGO["ay"]] * np.sin(yaw))
@@ -160,17 +159,15 @@ class SACPlanner:
     def rule_action(self, ego: np.ndarray) -> np.ndarray:
         """The rule-based planner's choice (d_end = 0, curve-limited speed) as a policy action:
         the demonstration used to initialise the SAC planner."""
-        s, _ = self.frame.to_frenet(ego[[EGO["x"], EGO["y"]]], s_hint=self._s)
-        return self.targets_to_action(0.0, self._rule.target_speed(float(s)))
+        return self.targets_to_action(0.0, self._rule.target_speed(self.follow.s(ego[[EGO["x"], EGO["y"]]])))
 
     def plan_from_action(self, t: float, ego: np.ndarray, action: np.ndarray) -> PlannedTrajectory:
         """generate_trajectory from the ego's Frenet state with the action's (d_end, v_target)."""
-        s, d = self.frame.to_frenet(ego[[EGO["x"], EGO["y"]]], s_hint=self._s)
-        self._s = s = float(s)
+        s, d = self.follow.sd(ego[[EGO["x"], EGO["y"]]])
         phi = float(wrap_angle(ego[EGO["yaw"]] - self.frame.heading_at(s)))
         v = float(ego[EGO["speed"]])
         d_end, v_target = self.action_to_targets(action)
-        return generate_trajectory(self.frame, t0=t, s0=s, d0=float(d), d_dot0=v * np.sin(phi), v0=v,
+        return generate_trajectory(self.frame, t0=t, s0=s, d0=d, d_dot0=v * np.sin(phi), v0=v,
                                    d_end=d_end, v_target=v_target, horizon=self.p.horizon, dt=self.dt)
 
     def needs_replan(self) -> bool:
@@ -199,6 +196,6 @@ class SACPlanner:
 
     def _pass_blocked(self, t: float, ego: np.ndarray, action: np.ndarray, graph) -> np.ndarray:
         """The action with the blocked-lane pass's lateral end point and speed cap (core.planning.blocked)."""
-        s, d = self.frame.to_frenet(ego[[EGO["x"], EGO["y"]]], s_hint=self._s)
-        targets = self.passer.adjust(t, float(s), float(d), graph, *self.action_to_targets(action))
+        s, d = self.follow.sd(ego[[EGO["x"], EGO["y"]]])
+        targets = self.passer.adjust(t, s, d, graph, *self.action_to_targets(action))
         return action if targets is None else self.targets_to_action(*targets)
