@@ -401,9 +401,11 @@ def first_overlap(poses: np.ndarray, size: np.ndarray, graph: Optional[Graph], p
 
 A_CROSS = 1.5     # [m/s^2] route_poses: the crossing check's acceleration (a brisk start from a stop line)
 V_CROSS = 6.0     # [m/s] the speed it accelerates to (a junction crossing), or the ego's if faster
-CROSS_STEPS = 60  # [frames] its horizon: 6 s, longer than the predictor's (constant velocity beyond),
-                  #     because an ego that starts from a stop line needs some 4 s to clear the lanes it
-                  #     crosses, and one still approaching the line needs the time to reach it on top
+CROSS_STEPS = 100  # [frames] its horizon: 10 s, longer than the predictor's (constant velocity beyond),
+                   #     because it must cover what the YieldGate asks of it: the time to clear a run of
+                   #     yield zones from the line (a five-way run of 30 m and the car's length take some
+                   #     8 s from a standstill) and the gap after it. With 6 s, a car due in the last
+                   #     seconds of a crossing was no conflict (FINDINGS 30)
 
 
 def crossing_time(distance: float, v: float, a: float = A_CROSS, v_max: float = V_CROSS) -> float:

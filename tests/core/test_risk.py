@@ -279,7 +279,7 @@ def test_crossing_time_inverts_the_crossing_motion():
 
 def test_the_crossing_check_sees_a_car_the_ego_meets_only_by_going_on_into_the_junction():
     """RiskStage(crossing_check): a car that crosses the ego's route 12 m ahead in 3.5 s (beyond
-    the predictor's 3 s: the constant-velocity boxes cover the check's 6 s) meets the ego going on
+    the predictor's 3 s: the constant-velocity boxes cover the check's horizon) meets the ego going on
     at A_CROSS from the stop line (crossing_conflict_time), while the AEB's motion check at the
     1 m/s^2 launch and the standing plan see nothing; without a route, or without the check, the
     time stays inf."""
@@ -317,3 +317,14 @@ def test_the_crossing_check_sees_a_car_the_ego_meets_only_by_going_on_into_the_j
     plain.reset(route)
     assert plain.step(plan, pred, ego, g).crossing_conflict_time == np.inf and plain.needs_graph
     assert RiskStage(crossing_check=True).needs_graph
+
+
+def test_the_crossing_horizon_covers_a_junction_crossed_from_a_standstill_and_the_gap():
+    """The YieldGate releases the ego when the crossing check finds no conflict within its horizon,
+    so the horizon must reach past the gate's limit: the rear out of a five-way run of yield zones
+    (about 30 m, plus the car) from a standstill, and the gate's gap after it (FINDINGS 30)."""
+    from stgat_hrl_ros.core.risk import CROSS_STEPS, crossing_time
+    from stgat_hrl_ros.core.types import DT
+    from stgat_hrl_ros.drivers.registry import YIELD_GATE_S
+
+    assert crossing_time(30.0 + 5.0, 0.0) + YIELD_GATE_S <= CROSS_STEPS * DT
