@@ -444,3 +444,47 @@ def test_the_aeb_hold_reaches_controller_node_and_is_part_of_the_response_only()
     p = make_driver("gat-hrl", scenario="fiveway", risk_response=True, aeb_hold="off").controller.p
     assert p.aeb_hold_s == 0.0                                               # the response without its hold
     assert make_driver("gat-hrl-noaeb", scenario="fiveway", risk_response=True).controller.p.aeb_hold_s == 0.0
+
+
+def test_a_pass_plan_is_tracked_by_the_classical_tracker_behind_the_shields():
+    """A plan whose manoeuvre is "pass" (core.planning.blocked) is driven by the classical tracker,
+    not the policy: the commands equal a fresh ControllerStage's on the same inputs (its speed
+    controller restarted at the pass's first frame), the AEB still overrides them, and a "route"
+    plan is the policy's again."""
+    from dataclasses import replace
+
+    from stgat_hrl_ros.core.control.tracker import ControllerStage
+    from stgat_hrl_ros.core.control.wcsac_controller import WCSACControllerParams
+
+    p = SACPlanner(lambda o: np.array([0.0, -0.6]), context="none", scenario="roundabout")
+    p.reset(_route())
+    ego = _ego(x=10.0, y=0.3, v=1.0)
+    route_plan = p.step(0.0, ego, np.zeros(0))
+    assert route_plan.manoeuvre == "route"
+    pass_plan = replace(route_plan, manoeuvre="pass")
+    lat = np.zeros(MLP_K * MLP_OBJ_FEATS)
+    quiet = RiskAssessment(risk=0.0, first_conflict_time=np.inf, first_conflict_index=-1, min_distance=30.0)
+    policy = np.array([0.3, -0.7, 0.0])               # brakes: what the policy did beside a standing car
+    c = WCSACController(lambda o: policy, context="mlp", params=WCSACControllerParams(aeb_time=1.0))
+    c.reset(_route())
+    c.step(0.0, ego, route_plan, lat, quiet)           # the policy's frame before the pass
+    expert = ControllerStage("stanley")
+    expert.reset(_route())
+    for k in range(5):
+        t = 0.1 * (k + 1)
+        cmd = c.step(t, ego, pass_plan, lat, quiet)
+        assert np.array_equal(cmd, expert.step(t, ego, pass_plan, lat, quiet)) and c.tracking_pass
+        assert cmd[CMD["throttle"]] > 0.0 and cmd[CMD["brake"]] == 0.0     # the tracker moves on at 1 m/s
+    assert np.array_equal(c.step(0.6, ego, route_plan, lat, quiet), action_to_command(policy))
+    assert not c.tracking_pass
+    expert.reset()                                      # the next pass starts the tracker afresh
+    for k in range(3):
+        t = 0.65 + 0.1 * k
+        assert np.array_equal(c.step(t, ego, pass_plan, lat, quiet), expert.step(t, ego, pass_plan, lat, quiet))
+    close = RiskAssessment(risk=0.0, first_conflict_time=np.inf, first_conflict_index=-1, min_distance=30.0,
+                           motion_conflict_time=0.2)
+    cmd = c.step(1.0, ego, pass_plan, lat, close)
+    assert cmd[CMD["throttle"]] == 0.0 and cmd[CMD["brake"]] > 0.0 and c.aeb_active   # the AEB over the tracker
+    # training's actions override the plan's manoeuvre (the env drives the policy's own action)
+    assert np.array_equal(c.step(1.1, ego, pass_plan, lat, quiet, action=np.array([0.0, 0.5, 0.0])),
+                          action_to_command(np.array([0.0, 0.5, 0.0])))

@@ -9,6 +9,13 @@ s-bar = concat(s^c, c_t) (eq. 7).
 
 Action a^c = (u^1, u^2, u^3) in [-1, 1]^3: steer (normalised), one throttle(+)/brake(-) axis,
 turn signal (rounded to -1/0/+1) -> core.types CMD_FIELDS command.
+
+A plan whose manoeuvre is "pass" (core.planning.blocked: moving over beside a vehicle that blocks
+the route lane, and back) is tracked by the classical tracker (control.tracker.ControllerStage, the
+expert the policy was cloned from) instead of the policy, behind the same shields. The policy was
+trained on route-lane plans without obstacles: asked to crawl past a standing car at 1 m/s it kept
+braking for the car its risk inputs saw a few metres ahead, and stood behind it to the time limit
+(FINDINGS §22).
 """
 from __future__ import annotations
 
@@ -25,7 +32,7 @@ from ..prediction.context import context_dim, with_context
 from ..risk import RiskAssessment
 from ..types import A_SCALE, CMD, DT, EGO, MAX_STEER, V_SCALE, Route
 from .shield import StallBreaker, StallBreakerParams, YieldGate, YieldGateParams, aeb_override
-from .tracker import tracking_errors
+from .tracker import ControllerStage, tracking_errors
 
 CONTROLLER_FIELDS = (
     "v",               # eq. 6 v / 10
@@ -159,12 +166,16 @@ class WCSACController:
         self._aeb_last_t = -np.inf     # [s] when the AEB last acted (the hold's clock)
         self.breaker = StallBreaker(StallBreakerParams(stall_s=params.stall_s), dt)
         self.gate = YieldGate(YieldGateParams(gap_s=params.yield_gate_s))
+        self.tracker = ControllerStage("stanley", dt=dt)     # drives "pass" plans (module docstring)
+        self.tracking_pass = False
 
     def reset(self, route: Optional[Route] = None) -> None:
         self._plan_id, self._frame, self._plan_dv = None, None, None
         self.last_obs, self.last_errors = None, None
         self.aeb_active = self.aeb_held = False
         self._aeb_last_t = -np.inf
+        self.tracker.reset(route)
+        self.tracking_pass = False
         zones = [] if route is None or not self.p.breaker_reads_map else yield_zones(route)
         follower = RouteFollower(route.centerline) if route is not None and (
             self.breaker.enabled or self.gate.enabled) else None    # one projection per step for both
@@ -205,11 +216,18 @@ class WCSACController:
         """Same contract as ControllerStage.step. `action` (training only) overrides the policy."""
         obs = self.state(t, ego, plan, latent, risk)
         self.last_obs = obs
-        if action is None:
-            if self.policy is None:
-                raise RuntimeError("WCSACController has no policy (load weights or pass action=)")
-            action = self.policy(obs)
-        cmd = action_to_command(action)
+        if action is None and plan.manoeuvre == "pass":      # the classical tracker (module docstring)
+            if not self.tracking_pass:
+                self.tracker.reset()
+            self.tracking_pass = True
+            cmd = self.tracker.step(t, ego, plan, latent, risk)
+        else:
+            if action is None:
+                if self.policy is None:
+                    raise RuntimeError("WCSACController has no policy (load weights or pass action=)")
+                action = self.policy(obs)
+            self.tracking_pass = False
+            cmd = action_to_command(action)
         self.aeb_active = aeb_override(cmd, float(ego[EGO["speed"]]), float(risk.motion_conflict_time),
                                        self.p.aeb_time, self.p.aeb_margin)
         self.aeb_held = False

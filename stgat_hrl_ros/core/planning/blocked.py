@@ -65,6 +65,13 @@ class PassParams:
     crawl_mps: float = 1.0        # [m/s] the least speed cap while moving over
 
 
+def plan_manoeuvre(passer: Optional["BlockedLanePass"]) -> str:
+    """A planner's plan's manoeuvre (core.planning.trajectory.MANOEUVRES) with this pass layer (or
+    none): "pass" from the move over until the ego is back in the route lane, else "route" (also
+    while the ego only keeps its distance behind a vehicle that may block the lane)."""
+    return "route" if passer is None or passer.passing is None else "pass"
+
+
 class BlockedLanePass:
     """step(t, ego_s, ego_d, graph) -> (d_end override or None, speed cap or None), each applied
     by the planner when not None."""

@@ -9,6 +9,7 @@ import numpy as np
 from ..frenet import FrenetFrame, RouteFollower
 from ..geometry import wrap_angle
 from ..types import DT, EGO, Route
+from .blocked import plan_manoeuvre
 from .trajectory import PlannedTrajectory, generate_trajectory
 
 
@@ -81,5 +82,5 @@ class PlannerStage:
             d_end, v_target = self.passer.adjust(t, s, d, graph, d_end, v_target) or (d_end, v_target)
         self._plan = generate_trajectory(
             self.frame, t0=t, s0=s, d0=d0, d_dot0=d_dot0, v0=v,
-            d_end=d_end, v_target=v_target, horizon=self.p.horizon, dt=self.dt)
+            d_end=d_end, v_target=v_target, horizon=self.p.horizon, dt=self.dt, manoeuvre=plan_manoeuvre(self.passer))
         return self._plan

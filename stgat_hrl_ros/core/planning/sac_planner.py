@@ -23,6 +23,7 @@ from ..frenet import FrenetFrame, RouteFollower
 from ..geometry import wrap_angle
 from ..prediction.context import context_dim, with_context
 from ..types import A_SCALE, DT, EGO, SCENARIO_INDEX, V_SCALE, Route
+from .blocked import plan_manoeuvre
 from .rule import PlannerStage, RulePlannerParams
 from .trajectory import PlannedTrajectory, generate_trajectory
 
@@ -161,14 +162,16 @@ class SACPlanner:
         the demonstration used to initialise the SAC planner."""
         return self.targets_to_action(0.0, self._rule.target_speed(self.follow.s(ego[[EGO["x"], EGO["y"]]])))
 
-    def plan_from_action(self, t: float, ego: np.ndarray, action: np.ndarray) -> PlannedTrajectory:
+    def plan_from_action(self, t: float, ego: np.ndarray, action: np.ndarray,
+                         manoeuvre: str = "route") -> PlannedTrajectory:
         """generate_trajectory from the ego's Frenet state with the action's (d_end, v_target)."""
         s, d = self.follow.sd(ego[[EGO["x"], EGO["y"]]])
         phi = float(wrap_angle(ego[EGO["yaw"]] - self.frame.heading_at(s)))
         v = float(ego[EGO["speed"]])
         d_end, v_target = self.action_to_targets(action)
         return generate_trajectory(self.frame, t0=t, s0=s, d0=d, d_dot0=v * np.sin(phi), v0=v,
-                                   d_end=d_end, v_target=v_target, horizon=self.p.horizon, dt=self.dt)
+                                   d_end=d_end, v_target=v_target, horizon=self.p.horizon, dt=self.dt,
+                                   manoeuvre=manoeuvre)
 
     def needs_replan(self) -> bool:
         """True when the next `step` computes a new plan (every `period` frames)."""
@@ -191,7 +194,7 @@ class SACPlanner:
         self.last_obs, self.last_action = obs, np.asarray(action, np.float64)
         if self.passer is not None:
             action = self._pass_blocked(t, ego, action, graph)
-        self._plan = self.plan_from_action(t, ego, action)
+        self._plan = self.plan_from_action(t, ego, action, manoeuvre=plan_manoeuvre(self.passer))
         return self._plan
 
     def _pass_blocked(self, t: float, ego: np.ndarray, action: np.ndarray, graph) -> np.ndarray:

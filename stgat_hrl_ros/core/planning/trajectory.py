@@ -44,6 +44,12 @@ class TrajectoryParams:
             raise ValueError(f"TrajectoryParams.substeps must be >= 1, got {self.substeps}")
 
 
+# What a plan is for: "route" follows the route lane (the planner's own choice); "pass" is shaped by
+# core.planning.blocked while it passes a vehicle that blocks the route lane (moving over, beside it,
+# back), which the WCSAC controller hands to the classical tracker (core.control.wcsac_controller)
+MANOEUVRES = ("route", "pass")
+
+
 @dataclass
 class PlannedTrajectory:
     """Time-stamped reference trajectory in the map frame.
@@ -52,6 +58,7 @@ class PlannedTrajectory:
     xy: (K, 2) [m].  yaw: (K,) [rad].  v: (K,) [m/s] >= 0.
     s, d: (K,) [m] Frenet coordinates along the route (None when decoded from a ROS Path).
     a: (K,) [m/s^2] longitudinal acceleration (None when unknown).
+    manoeuvre: one of MANOEUVRES.
     """
     t0: float
     times: np.ndarray
@@ -61,8 +68,11 @@ class PlannedTrajectory:
     s: Optional[np.ndarray] = None
     d: Optional[np.ndarray] = None
     a: Optional[np.ndarray] = None
+    manoeuvre: str = "route"
 
     def __post_init__(self):
+        if self.manoeuvre not in MANOEUVRES:
+            raise ValueError(f"manoeuvre must be one of {MANOEUVRES}, got {self.manoeuvre!r}")
         K = np.shape(self.times)[0] if np.ndim(self.times) == 1 else -1
         if K < 1:
             raise ValueError(f"times must be (K>=1,), got shape {np.shape(self.times)}")
@@ -140,13 +150,14 @@ def generate_trajectory(
     dt: float = 0.1,
     T_lat: Optional[float] = None,
     params: Optional[TrajectoryParams] = None,
+    manoeuvre: str = "route",
 ) -> PlannedTrajectory:
     """Frenet plan sampled at t0 + k dt, k = 0..round(horizon/dt) (module docstring).
 
     frame: the route's FrenetFrame.  s0, d0 [m]; v0 [m/s] >= 0; d_dot0 [m/s], d_ddot0 [m/s^2]:
     lateral rate/accel; a0 [m/s^2] longitudinal accel.  d_end [m] lateral end point (left +);
     v_target [m/s] >= 0.  horizon [s], dt [s].  T_lat [s]: lateral manoeuvre duration (default
-    horizon).
+    horizon).  manoeuvre: what the plan is for (MANOEUVRES), carried by the plan.
     """
     p = params or TrajectoryParams()
     vals = dict(t0=t0, s0=s0, d0=d0, v0=v0, d_end=d_end, v_target=v_target, d_dot0=d_dot0,
@@ -199,4 +210,4 @@ def generate_trajectory(
     moving = np.hypot(s_dot, d_dot) > 1e-6   # at standstill the heading is the reference heading
     dyaw = np.where(moving, np.arctan2(d_dot, np.where(moving, s_dot, 1.0)), 0.0)
     yaw = wrap_angle(frame.heading_at(s) + dyaw)
-    return PlannedTrajectory(t0=float(t0), times=times, xy=xy, yaw=yaw, v=v, s=s, d=d, a=a)
+    return PlannedTrajectory(t0=float(t0), times=times, xy=xy, yaw=yaw, v=v, s=s, d=d, a=a, manoeuvre=manoeuvre)

@@ -92,3 +92,34 @@ def test_a_pass_not_yet_begun_is_called_off_when_the_lane_beside_fills():
     assert _run(p, [STALLED])[0] == 4.0
     assert p.step(4.5, 10.0, 0.2, _graph([STALLED, (9, 12.0, 4.0, 6.0)])) == (None, None)
     assert p.passing is None
+
+
+def test_plans_say_pass_from_the_move_over_until_back_in_the_lane():
+    """core.planning.blocked.plan_manoeuvre, as both planners stamp it on their plans: "route"
+    without the layer, while waiting behind the car and after the return; "pass" while passing."""
+    from stgat_hrl_ros.core.planning.blocked import plan_manoeuvre
+    from stgat_hrl_ros.core.planning.rule import PlannerStage
+    from stgat_hrl_ros.core.planning.sac_planner import SACPlanner
+    from stgat_hrl_ros.core.types import EGO
+
+    assert plan_manoeuvre(None) == "route"
+    p = BlockedLanePass()
+    p.reset(_route())
+    _run(p, [STALLED], t_end=1.0)
+    assert plan_manoeuvre(p) == "route"                      # keeps its distance: no pass yet
+    _run(p, [STALLED], t0=1.5, t_end=1.5)
+    assert plan_manoeuvre(p) == "pass"
+    p.step(5.0, 38.0, 4.0, _graph([STALLED], 38.0))
+    assert plan_manoeuvre(p) == "pass"                       # returning to the route lane
+    p.step(5.5, 40.0, 0.3, _graph([STALLED], 40.0))
+    assert plan_manoeuvre(p) == "route"
+    # both planners' plans carry it
+    ego = np.zeros(len(EGO_FIELDS))
+    ego[EGO["x"]], ego[EGO["speed"]] = 10.0, 0.0
+    for planner in (PlannerStage("rule", period=1),
+                    SACPlanner(lambda o: np.array([0.0, 1.0]), context="none", scenario="roundabout", period=1)):
+        planner.passer = BlockedLanePass()
+        planner.reset(_route())
+        kinds = [planner.step(t, ego, np.zeros(0), graph=_graph([STALLED])).manoeuvre
+                 for t in np.arange(0.0, 2.01, 0.5)]
+        assert kinds == ["route"] * 3 + ["pass"] * 2, type(planner).__name__
