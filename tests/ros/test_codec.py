@@ -141,6 +141,10 @@ def test_prediction_plan_risk_command_round_trip_bit_exact():
                                 v=np.ones(K), s=np.arange(K) * 1.0, d=np.zeros(K), a=None)
     b2 = codec.decode_plan(codec.encode_plan(STAMP, plan_sd))
     assert np.array_equal(b2.s, plan_sd.s) and np.array_equal(b2.d, plan_sd.d) and b2.a is None
+    assert bp.manoeuvre == b2.manoeuvre == "route"
+    passing = PlannedTrajectory(t0=0.0, times=np.arange(K) * 0.1, xy=np.zeros((K, 2)), yaw=np.zeros(K),
+                                v=np.ones(K), manoeuvre="pass")
+    assert codec.decode_plan(codec.encode_plan(STAMP, passing)).manoeuvre == "pass"
     path = codec.encode_plan_path(STAMP, 1.5, plan)
     pa = codec.decode_plan_path(path)
     assert pa.shape == (K, 4)
@@ -264,6 +268,25 @@ def test_malformed_messages_raise_typed_errors_naming_the_problem():
     bad = PlannedTrajectory(t0=0.0, times=np.arange(K) * 0.1, xy=np.zeros((K, 2)), yaw=np.zeros(K), v=np.ones(K),
                             s=np.array([0, 1, np.nan, 3, 4.0]))
     assert _kind(codec.decode_plan, codec.encode_plan(STAMP, bad)).kind == "nonfinite"
+    # a plan's manoeuvre: one of MANOEUVRES, the same in every point
+    from stgat_hrl_ros.ros.codecs.records import encode_records
+    from stgat_hrl_ros.ros.codecs.schema import schema
+
+    sch = schema("/planning/trajectory/points")
+    tab = np.zeros((K, len(sch.names)))
+    tab[:, sch.names.index("time")] = np.arange(K) * 0.1
+    tab[:, sch.names.index("s"):sch.names.index("a") + 1] = np.nan
+    col = sch.names.index("manoeuvre")
+    assert codec.decode_plan(encode_records(sch, STAMP, tab, width=K)).manoeuvre == "route"
+    from stgat_hrl_ros.core.planning.trajectory import MANOEUVRES
+
+    assert sch.fields[col].hi == len(MANOEUVRES) - 1           # every index names one, no more
+    for values, kind in (([0, 1, 0, 0, 0], "value"), ([2] * K, "range"), ([0.5] * K, "value")):
+        tab[:, col] = values
+        assert _kind(codec.decode_plan, encode_records(sch, STAMP, tab, width=K)).kind == kind, values
+    with pytest.raises(ValueError, match="manoeuvre"):
+        PlannedTrajectory(t0=0.0, times=np.zeros(1), xy=np.zeros((1, 2)), yaw=np.zeros(1), v=np.zeros(1),
+                          manoeuvre="overtake")
     # inf is allowed where documented (no conflict), NaN never
     r = RiskAssessment(t=0.0, first_conflict_time=float("nan"))
     assert _kind(codec.decode_risk, codec.encode_risk(STAMP, r), t=0.0).kind == "nonfinite"

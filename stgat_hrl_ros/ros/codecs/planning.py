@@ -6,6 +6,7 @@ from typing import Optional
 
 import numpy as np
 
+from ...core.planning.trajectory import MANOEUVRES
 from .primitives import NS_PER_S, make_header, pose_list, quaternion_to_yaw, stamp_to_ns
 from .records import decode_records, encode_records
 from .schema import CodecError, check_frame, schema
@@ -26,6 +27,7 @@ def encode_plan(stamp_ns: int, plan, cdr: bool = False):
     for i, name in enumerate(("s", "d", "a"), start=6):
         val = getattr(plan, name, None)
         tab[:, i] = np.nan if val is None else val
+    tab[:, 9] = MANOEUVRES.index(plan.manoeuvre)
     return encode_records(sch, stamp_ns, tab, height=1, width=K, cdr=cdr)
 
 
@@ -41,9 +43,11 @@ def decode_plan(msg):
         raise CodecError(sch.topic, "value", "field 't0' differs between points")
     if len(a) > 1 and np.any(np.diff(a[:, 1]) <= 0):
         raise CodecError(sch.topic, "value", "field 'time' must be strictly increasing")
+    if np.any(a[:, 9] != a[0, 9]):        # an index of MANOEUVRES (the schema checks its range)
+        raise CodecError(sch.topic, "value", "field 'manoeuvre' differs between points")
     opt = {name: (None if np.isnan(a[0, i]) else a[:, i].copy()) for i, name in enumerate(("s", "d", "a"), start=6)}
     return PlannedTrajectory(t0=float(a[0, 0]), times=a[:, 1].copy(), xy=a[:, 2:4].copy(), yaw=a[:, 4].copy(),
-                             v=a[:, 5].copy(), **opt)
+                             v=a[:, 5].copy(), manoeuvre=MANOEUVRES[int(a[0, 9])], **opt)
 
 
 def encode_plan_path(stamp_ns: int, t: float, plan, cache: Optional[dict] = None):
