@@ -65,7 +65,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--stress", action="append", metavar="NAME[=LEVEL]",
                    help="a seeded stress (repeatable; evaluation/stress.py): traffic violators=p, hard_brake=p "
                         "[1/min], stalled=p, speeders=p; sensing noise=sigma [m], misses=p, latency=k [frames], "
-                        "occlusion; recorded in the JSON as stress: {name: level}; in-process only")
+                        "occlusion; recorded in the JSON as stress: {name: level}; with --graph the traffic ones")
     p.add_argument("--graph", action="store_true", help="run through the ROS 2 node graph (launcher)")
     p.add_argument("--backend", choices=("local", "ray"), default="local",
                    help="in-process episodes in local processes (--workers) or as Ray tasks")
@@ -126,19 +126,19 @@ def run(args: argparse.Namespace) -> int:
         stress = parse_stress(args.stress) if args.stress else None
     except ValueError as e:
         raise SystemExit(f"--stress: {e}")
-    if args.graph and stress is not None:
-        raise SystemExit("--stress: in-process only (the node graph's bridge and perception_node have no "
-                         "stress parameters)")
     if args.graph and args.intent != "signal":
         raise SystemExit("--intent is in-process only (the graph's bridge runs the default: signal)")
     if args.graph:
         from ..ros.launcher import run_graph
 
         over = {} if args.time_limit_s is None else {BRIDGE_NODE: {"time_limit_s": args.time_limit_s}}
-        rec = run_graph(scenario=args.scenario, policy=args.policy, episodes=args.episodes,
-                        seed_start=args.seed_start, json_path=args.json, vehicles=args.vehicles,
-                        sensor=args.sensor, memory_s=memory_s, overrides=over, fov_deg=args.fov_deg,
-                        options={k: v for k, v in options.items() if k in GRAPH_OPTIONS})
+        try:
+            rec = run_graph(scenario=args.scenario, policy=args.policy, episodes=args.episodes,
+                            seed_start=args.seed_start, json_path=args.json, vehicles=args.vehicles,
+                            sensor=args.sensor, memory_s=memory_s, overrides=over, fov_deg=args.fov_deg,
+                            options={k: v for k, v in options.items() if k in GRAPH_OPTIONS}, stress=stress)
+        except ValueError as e:      # a stress the graph does not run, found before it starts
+            raise SystemExit(f"stgat-hrl evaluate --graph: {e}")
     else:
         try:
             rec = evaluate(args.scenario, args.policy, args.episodes, args.seed_start, workers=args.workers,

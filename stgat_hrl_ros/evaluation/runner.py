@@ -199,7 +199,7 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
     from tqdm import tqdm
 
     from ..drivers.registry import check_options, pass_blocked_on, yield_gate_on
-    from .stress import check_stress, stall_counts
+    from .stress import check_stress, stress_record
 
     try:    # what the run is given, checked before its first episode
         if backend not in ("local", "ray"):
@@ -253,8 +253,6 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
             _tick(pool.map(run_episode, specs, chunksize=max(1, len(specs) // (workers * 8))))
     bar.close()
     if stress is not None:
-        extra["stress"] = check_stress(stress)
-        if "stalled" in stress:
-            extra["stalled_counts"] = stall_counts(details)
+        extra.update(stress_record(stress, details))
     return summarise(scenario, policy, seed_start, details, sensor=sensor, vehicles=vehicles, memory_s=memory_s,
                      **extra)

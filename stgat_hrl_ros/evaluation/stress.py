@@ -64,6 +64,27 @@ def split_stress(levels: Optional[Mapping[str, float]]) -> Tuple[Dict[str, float
     return ({k: v for k, v in levels.items() if k in TRAFFIC_STRESSES}, SensingStress.from_levels(levels))
 
 
+def stress_record(levels: Mapping[str, float], details: Sequence[Dict]) -> Dict:
+    """What a record says of its stresses (in-process and the graph's bridge alike): `stress`
+    {name: level}, checked, and with `stalled` the stalled-car results counted (`stalled_counts`)."""
+    out: Dict = {"stress": check_stress(levels)}
+    if "stalled" in out["stress"]:
+        out["stalled_counts"] = stall_counts(details)
+    return out
+
+
+def graph_stress(spec: str) -> Dict[str, float]:
+    """sim_bridge_node's `stress` parameter, "NAME=LEVEL,NAME=LEVEL" ('' = none), as {name: level},
+    checked: traffic stresses only (the bridge's simulator runs them; the sensing ones are
+    PerceptionStage's, which perception_node does not take)."""
+    levels = parse_stress([x for x in str(spec).split(",") if x.strip()])
+    sensing = [k for k in levels if k in SENSING_STRESSES]
+    if sensing:
+        raise ValueError(f"{', '.join(sensing)}: sensing stresses run in-process only (perception_node has no "
+                         f"stress parameters); the graph runs the traffic ones: {', '.join(TRAFFIC_STRESSES)}")
+    return levels
+
+
 def stall_counts(details: Sequence[Dict]) -> Dict[str, int]:
     """Per-episode stalled-car results (episodes_detail[i]["stress"]["stalled"]) counted: placed and
     each of sim.stress.STALL_RESULTS."""

@@ -531,13 +531,18 @@ def run_graph(scenario: str, policy: str, episodes: int, seed_start: int, json_p
               overrides: Optional[Dict[str, Dict[str, object]]] = None, camera: bool = False,
               log_dir: Optional[str] = None, verbose: bool = True, max_restarts: int = 3,
               container: bool = False, memory_s: Optional[float] = None, fov_deg: Optional[float] = None,
-              executor: Optional[str] = None, options: Optional[Dict[str, object]] = None) -> dict:
+              executor: Optional[str] = None, options: Optional[Dict[str, object]] = None,
+              stress: Optional[Dict[str, float]] = None) -> dict:
     """Run the evaluation through the node graph; returns the record the bridge wrote to json_path
     (the same record as the in-process `stgat_hrl_ros.evaluation.evaluate`). The camera is off
     by default (nothing consumes it in an evaluation). container: the five stage nodes share one
     process (ros/nodes/container.py). executor: the nodes' event loop (transport.EXECUTORS; None = the
-    parameter files'). options: the policy's options (make_driver). Raises RuntimeError on failure."""
+    parameter files'). options: the policy's options (make_driver). stress: {name: level}, traffic
+    stresses only (the bridge's `stress`). Raises RuntimeError on failure (ValueError on a stress
+    the graph does not run)."""
     ov = {BRIDGE_NODE: {"camera_enabled": bool(camera)}}
+    if stress:
+        ov[BRIDGE_NODE]["stress"] = bridge_stress([f"{k}={v!r}" for k, v in stress.items()])
     for n, kv in (overrides or {}).items():
         ov.setdefault(n, {}).update(kv)
     lau = GraphLauncher(scenario, episodes, seed_start, json_path, policy=policy, params_files=params_files,
@@ -602,10 +607,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--yield-gate", default=None, choices=("on", "off"),
                    help="gap acceptance at yield lines for gat-hrl / hrl-mlp (core.control.shield.YieldGate: "
                         "risk_node crossing_check, controller_node wcsac.yield_gate_s); default: the policy's")
+    p.add_argument("--stress", action="append", metavar="NAME[=LEVEL]",
+                   help="a traffic stress of the run (repeatable; evaluation/stress.py: violators=p, hard_brake=p, "
+                        "stalled=p, speeders=p; the bridge's `stress` parameter), recorded as the in-process "
+                        "evaluation records it")
     p.add_argument("--executor", default=None, choices=EXECUTORS,
                    help="every node's event loop: dataloop (ros/dataloop.py, the default) or rclpy (rclpy's "
                         "SingleThreadedExecutor)")
     return p
+
+
+def bridge_stress(items: Sequence[str]) -> str:
+    """`--stress NAME[=LEVEL]` items as sim_bridge_node's `stress` parameter, checked (ValueError):
+    traffic stresses only (evaluation.stress.graph_stress)."""
+    from ..evaluation.stress import graph_stress
+
+    return ",".join(f"{k}={v!r}" for k, v in graph_stress(",".join(items)).items())
 
 
 def launch_options(risk_response: Optional[str] = None, aeb_hold: Optional[str] = None,
@@ -636,6 +653,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         ov[BRIDGE_NODE]["camera_enabled"] = False
     interrupt_on_stop_signals()
     try:
+        if args.stress:
+            ov[BRIDGE_NODE]["stress"] = bridge_stress(args.stress)
         lau = GraphLauncher(args.scenario, args.episodes, args.seed_start, args.json or None, policy=args.policy,
                             params_files=args.params_file, vehicles=args.vehicles, sensor=args.sensor, overrides=ov,
                             max_restarts=args.max_restarts, log_dir=args.log_dir, container=args.container,

@@ -26,6 +26,22 @@ def test_parse_stress():
     assert split_stress(None) == ({}, None)
 
 
+def test_the_graph_takes_the_traffic_stresses_and_refuses_the_sensing_ones():
+    """evaluation.stress.graph_stress (sim_bridge_node's `stress`) and the launcher's --stress:
+    the traffic stresses parsed as evaluate parses them, exactly; a sensing one refused by name."""
+    from stgat_hrl_ros.evaluation.stress import graph_stress
+    from stgat_hrl_ros.ros.launcher import bridge_stress
+
+    assert graph_stress("") == {} and graph_stress("stalled=1.0, violators") == {"violators": 0.1, "stalled": 1.0}
+    assert graph_stress(bridge_stress(["speeders=0.123456789", "stalled"])) == \
+        parse_stress(["speeders=0.123456789", "stalled"])
+    for bad in ("noise=0.3", "stalled=0.5,occlusion", "bogus=1", "stalled=2"):
+        with pytest.raises(ValueError, match="noise|occlusion|bogus|stalled"):
+            graph_stress(bad)
+    with pytest.raises(ValueError, match="sensing stresses run in-process only"):
+        bridge_stress(["latency=2"])
+
+
 def test_evaluate_records_the_stress_and_level_zero_is_the_plain_run():
     kw = dict(progress=False, time_limit_s=8.0)
     plain = evaluate("fiveway", "idm", 2, 100000, **kw)

@@ -138,6 +138,26 @@ def test_the_yield_gate_runs_in_the_graph(tmp_path):
     assert rec["graph"]["command_sha256"][str(seed)] == ref[0]
 
 
+def test_a_stalled_car_is_passed_in_the_graph_with_the_tracker_driving_the_pass(tmp_path):
+    """--stress stalled=1.0 through the bridge, surround rig: planner_node passes the stalled car
+    (its plans say "pass" on /planning/trajectory/points) and controller_node hands those plans to
+    the classical tracker, as the in-process stack does: the tracker drives in this episode, and the
+    graph's commands equal the in-process ones; the record names the stress as evaluate's does."""
+    from stgat_hrl_ros.drivers.registry import make_driver
+    from stgat_hrl_ros.sim import make_env
+
+    scenario, seed, limit = "roundabout", 1, 6.0
+    drv = make_driver("gat-hrl", scenario=scenario, sensor="surround")
+    tracked = []
+    step = drv.controller.step
+    drv.controller.step = lambda *a, **k: (step(*a, **k), tracked.append(drv.controller.tracking_pass))[0]
+    ref = command_digest(make_env(scenario, time_limit_s=limit, stress={"stalled": 1.0}), drv, seed)
+    assert sum(tracked) >= 20, "the tracker did not drive a pass in this episode: the digest cannot show the graph did"
+    rec = _one_graph_episode(tmp_path, scenario, seed, limit, ["--sensor", "surround", "--stress", "stalled=1.0"])
+    assert rec["stress"] == {"stalled": 1.0} and rec["stalled_counts"]["placed"] == 1
+    assert rec["graph"]["command_sha256"][str(seed)] == ref[0]
+
+
 def _braking_controller(tmp_path, scenario):
     """The shipped WCSAC controller with its throttle/brake output pinned to full brake (its
     steering kept): a controller that keeps braking, as the learned one does when it brakes for a

@@ -177,6 +177,9 @@ class SimBridgeNode(LoopNode):
         self.time_limit_s = p("time_limit_s", 0.0, "[s] episode time limit (0 = the scenario's default)",
                               lo=0.0, hi=3600.0)
         self.episodes = p("episodes", 1, "episodes to run back to back", lo=1, hi=10_000_000)
+        stress = p("stress", "", "traffic stresses of the run, 'NAME=LEVEL,...' (evaluation/stress.py: violators, "
+                   "hard_brake, stalled, speeders; a bare NAME: its default level; '' = none), recorded as the "
+                   "in-process evaluation records them")
         self.seed_start = p("seed_start", TEST_SEED_START, "seed of the first episode (then +1 per episode)",
                             lo=0, hi=2 ** 31 - 1)
         self.mode = p("mode", "synchronous", "synchronous: wait for each frame's command; real_time: wall-clock steps",
@@ -260,12 +263,17 @@ class SimBridgeNode(LoopNode):
         except ValueError as e:
             raise ParameterError("fov_deg", str(e)) from None
 
+        from ...evaluation.stress import graph_stress
         from ...sim import make_env
 
         try:
+            self.stress = graph_stress(stress)
+        except ValueError as e:
+            raise ParameterError("stress", str(e)) from None
+        try:
             self.env = make_env(self.scenario, vehicles=None if self.vehicles < 0 else self.vehicles,
                                 time_limit_s=self.time_limit_s or None,
-                                render_mode="rgb_array" if self.camera_enabled else None)
+                                render_mode="rgb_array" if self.camera_enabled else None, stress=self.stress or None)
         except ValueError as e:
             raise ParameterError("scenario", str(e)) from None
         self.dt = float(self.env.dt)
@@ -658,6 +666,7 @@ class SimBridgeNode(LoopNode):
         after each episode rewrites the record only (the log grows by every frame of the run)."""
         from ...core.files import atomic_write_json
         from ...evaluation.records import summarise
+        from ...evaluation.stress import stress_record
 
         if not self.results_json and not self.latency_log:
             return
@@ -669,6 +678,7 @@ class SimBridgeNode(LoopNode):
             rec = summarise(self.scenario, self.policy, self.seed_start, details, sensor=self.sensor,
                             memory_s=self.memory_s, vehicles=None if self.vehicles < 0 else self.vehicles,
                             mode=self.mode, **self.conditions,
+                            **(stress_record(self.stress, details) if self.stress else {}),
                             graph={"sync_timeouts": c["sync_timeouts"],
                                    "late_commands": c["late_commands"],
                                    "rejected_commands": c["rejected_total"],
