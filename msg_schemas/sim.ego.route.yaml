@@ -4,7 +4,7 @@ type: nav_msgs/msg/Path
 encoding: route_path
 frame: map
 publisher: sim_bridge_node
-subscribers: [planner_node, controller_node, risk_node]   # risk_node only with crossing_check (the yield gate)
+subscribers: [planner_node, controller_node, risk_node, perception_node]   # risk_node only with crossing_check (the yield gate), perception_node only with a sensing stress (the episode seed)
 rate: {per_episode: true, doc: "once per episode, before its frame 0; header.stamp = stamp of frame 0"}
 qos: {history: keep_last, depth: 1, reliability: reliable, durability: transient_local}
 fields:

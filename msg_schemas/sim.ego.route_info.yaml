@@ -6,7 +6,7 @@ type: diagnostic_msgs/msg/DiagnosticArray
 encoding: route_info
 frame: map
 publisher: sim_bridge_node
-subscribers: [planner_node, controller_node, risk_node]   # risk_node only with crossing_check (the yield gate)
+subscribers: [planner_node, controller_node, risk_node, perception_node]   # risk_node only with crossing_check (the yield gate), perception_node only with a sensing stress (the episode seed)
 rate: {per_episode: true, doc: "once per episode with /sim/ego/route, same header.stamp"}
 qos: {history: keep_last, depth: 1, reliability: reliable, durability: transient_local}
 doc: >

@@ -65,7 +65,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--stress", action="append", metavar="NAME[=LEVEL]",
                    help="a seeded stress (repeatable; evaluation/stress.py): traffic violators=p, hard_brake=p "
                         "[1/min], stalled=p, speeders=p; sensing noise=sigma [m], misses=p, latency=k [frames], "
-                        "occlusion; recorded in the JSON as stress: {name: level}; with --graph the traffic ones")
+                        "occlusion; recorded in the JSON as stress: {name: level}; with --graph too")
     p.add_argument("--graph", action="store_true", help="run through the ROS 2 node graph (launcher)")
     p.add_argument("--backend", choices=("local", "ray"), default="local",
                    help="in-process episodes in local processes (--workers) or as Ray tasks")
@@ -137,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
                             seed_start=args.seed_start, json_path=args.json, vehicles=args.vehicles,
                             sensor=args.sensor, memory_s=memory_s, overrides=over, fov_deg=args.fov_deg,
                             options={k: v for k, v in options.items() if k in GRAPH_OPTIONS}, stress=stress)
-        except ValueError as e:      # a stress the graph does not run, found before it starts
+        except ValueError as e:      # an input the launcher refuses before the graph starts
             raise SystemExit(f"stgat-hrl evaluate --graph: {e}")
     else:
         try:

@@ -73,16 +73,22 @@ def stress_record(levels: Mapping[str, float], details: Sequence[Dict]) -> Dict:
     return out
 
 
-def graph_stress(spec: str) -> Dict[str, float]:
-    """sim_bridge_node's `stress` parameter, "NAME=LEVEL,NAME=LEVEL" ('' = none), as {name: level},
-    checked: traffic stresses only (the bridge's simulator runs them; the sensing ones are
-    PerceptionStage's, which perception_node does not take)."""
+def node_stress(spec: str, kind: str) -> Dict[str, float]:
+    """A node's `stress` parameter, "NAME=LEVEL,NAME=LEVEL" ('' = none), as {name: level}, checked:
+    kind "traffic" (sim_bridge_node: its simulator runs them) or "sensing" (perception_node:
+    PerceptionStage runs them); a stress of the other kind is refused naming the node it belongs to."""
     levels = parse_stress([x for x in str(spec).split(",") if x.strip()])
-    sensing = [k for k in levels if k in SENSING_STRESSES]
-    if sensing:
-        raise ValueError(f"{', '.join(sensing)}: sensing stresses run in-process only (perception_node has no "
-                         f"stress parameters); the graph runs the traffic ones: {', '.join(TRAFFIC_STRESSES)}")
+    mine, node = {"traffic": (TRAFFIC_STRESSES, "perception_node"),
+                  "sensing": (SENSING_STRESSES, "sim_bridge_node")}[kind]
+    other = [k for k in levels if k not in mine]
+    if other:
+        raise ValueError(f"{', '.join(other)}: not a {kind} stress, {node}'s `stress` runs it")
     return levels
+
+
+def stress_param(levels: Mapping[str, float]) -> str:
+    """{name: level} as a node's `stress` parameter (levels exact: repr)."""
+    return ",".join(f"{k}={v!r}" for k, v in levels.items())
 
 
 def stall_counts(details: Sequence[Dict]) -> Dict[str, int]:

@@ -138,17 +138,19 @@ def reported_weights(peer_values: Dict[str, Dict[str, str]]) -> Dict[str, Dict[s
 
 # perception_node's sensor rig on /diagnostics, read back by the bridge: its record names the rig
 # that ran, whatever the bridge's own (recorded-only) sensor parameters say
-SENSOR_KEYS = ("sensor", "sensor_fov_deg", "sensor_memory_s")
+SENSOR_KEYS = ("sensor", "sensor_fov_deg", "sensor_memory_s", "sensor_stress")
 
 
-def report_sensor(diag: Diagnostics, sensor: str, fov_deg: float, memory_s: float) -> None:
-    """Put perception's rig (kind, front-camera FOV [deg], track memory [s]) on /diagnostics."""
-    diag.values.update(zip(SENSOR_KEYS, (sensor, repr(float(fov_deg)), repr(float(memory_s)))))
+def report_sensor(diag: Diagnostics, sensor: str, fov_deg: float, memory_s: float, stress: str = "") -> None:
+    """Put perception's rig (kind, front-camera FOV [deg], track memory [s], its sensing stresses as
+    its `stress` parameter, '' = none) on /diagnostics."""
+    diag.values.update(zip(SENSOR_KEYS, (sensor, repr(float(fov_deg)), repr(float(memory_s)), stress)))
 
 
 def reported_sensor(peer_values: Dict[str, Dict[str, str]]) -> Optional[tuple]:
-    """(sensor, fov_deg, memory_s) perception_node reports (report_sensor), None before it has."""
+    """(sensor, fov_deg, memory_s, sensing stress parameter) perception_node reports (report_sensor),
+    None before it has."""
     vals = peer_values.get(PERCEPTION_NODE, {})
     if not all(k in vals for k in SENSOR_KEYS):
         return None
-    return vals[SENSOR_KEYS[0]], float(vals[SENSOR_KEYS[1]]), float(vals[SENSOR_KEYS[2]])
+    return vals[SENSOR_KEYS[0]], float(vals[SENSOR_KEYS[1]]), float(vals[SENSOR_KEYS[2]]), vals[SENSOR_KEYS[3]]

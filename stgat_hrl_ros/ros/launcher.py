@@ -537,12 +537,11 @@ def run_graph(scenario: str, policy: str, episodes: int, seed_start: int, json_p
     (the same record as the in-process `stgat_hrl_ros.evaluation.evaluate`). The camera is off
     by default (nothing consumes it in an evaluation). container: the five stage nodes share one
     process (ros/nodes/container.py). executor: the nodes' event loop (transport.EXECUTORS; None = the
-    parameter files'). options: the policy's options (make_driver). stress: {name: level}, traffic
-    stresses only (the bridge's `stress`). Raises RuntimeError on failure (ValueError on a stress
-    the graph does not run)."""
+    parameter files'). options: the policy's options (make_driver). stress: {name: level}
+    (stress_overrides). Raises RuntimeError on failure."""
     ov = {BRIDGE_NODE: {"camera_enabled": bool(camera)}}
-    if stress:
-        ov[BRIDGE_NODE]["stress"] = bridge_stress([f"{k}={v!r}" for k, v in stress.items()])
+    for node, kv in stress_overrides(stress or {}).items():
+        ov.setdefault(node, {}).update(kv)
     for n, kv in (overrides or {}).items():
         ov.setdefault(n, {}).update(kv)
     lau = GraphLauncher(scenario, episodes, seed_start, json_path, policy=policy, params_files=params_files,
@@ -608,21 +607,24 @@ def build_parser() -> argparse.ArgumentParser:
                    help="gap acceptance at yield lines for gat-hrl / hrl-mlp (core.control.shield.YieldGate: "
                         "risk_node crossing_check, controller_node wcsac.yield_gate_s); default: the policy's")
     p.add_argument("--stress", action="append", metavar="NAME[=LEVEL]",
-                   help="a traffic stress of the run (repeatable; evaluation/stress.py: violators=p, hard_brake=p, "
-                        "stalled=p, speeders=p; the bridge's `stress` parameter), recorded as the in-process "
-                        "evaluation records it")
+                   help="a seeded stress of the run (repeatable; evaluation/stress.py): traffic violators=p, "
+                        "hard_brake=p, stalled=p, speeders=p (the bridge's `stress` parameter); sensing noise=sigma, "
+                        "misses=p, latency=k, occlusion (perception_node's); recorded as evaluate records it")
     p.add_argument("--executor", default=None, choices=EXECUTORS,
                    help="every node's event loop: dataloop (ros/dataloop.py, the default) or rclpy (rclpy's "
                         "SingleThreadedExecutor)")
     return p
 
 
-def bridge_stress(items: Sequence[str]) -> str:
-    """`--stress NAME[=LEVEL]` items as sim_bridge_node's `stress` parameter, checked (ValueError):
-    traffic stresses only (evaluation.stress.graph_stress)."""
-    from ..evaluation.stress import graph_stress
+def stress_overrides(levels: Dict[str, float]) -> Dict[str, Dict[str, object]]:
+    """{name: level} (evaluation.stress.parse_stress) as the nodes' `stress` parameters: the traffic
+    stresses the bridge's, the sensing ones perception_node's."""
+    from ..evaluation.stress import check_stress, stress_param, split_stress
 
-    return ",".join(f"{k}={v!r}" for k, v in graph_stress(",".join(items)).items())
+    traffic = split_stress(levels)[0]
+    sensing = {k: v for k, v in check_stress(levels).items() if k not in traffic}
+    return {node: {"stress": stress_param(part)} for node, part in ((BRIDGE_NODE, traffic), (PERCEPTION_NODE, sensing))
+            if part}
 
 
 def launch_options(risk_response: Optional[str] = None, aeb_hold: Optional[str] = None,
@@ -654,7 +656,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     interrupt_on_stop_signals()
     try:
         if args.stress:
-            ov[BRIDGE_NODE]["stress"] = bridge_stress(args.stress)
+            from ..evaluation.stress import parse_stress
+
+            for node, kv in stress_overrides(parse_stress(args.stress)).items():
+                ov.setdefault(node, {}).update(kv)
         lau = GraphLauncher(args.scenario, args.episodes, args.seed_start, args.json or None, policy=args.policy,
                             params_files=args.params_file, vehicles=args.vehicles, sensor=args.sensor, overrides=ov,
                             max_restarts=args.max_restarts, log_dir=args.log_dir, container=args.container,

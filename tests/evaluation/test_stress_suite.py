@@ -26,20 +26,30 @@ def test_parse_stress():
     assert split_stress(None) == ({}, None)
 
 
-def test_the_graph_takes_the_traffic_stresses_and_refuses_the_sensing_ones():
-    """evaluation.stress.graph_stress (sim_bridge_node's `stress`) and the launcher's --stress:
-    the traffic stresses parsed as evaluate parses them, exactly; a sensing one refused by name."""
-    from stgat_hrl_ros.evaluation.stress import graph_stress
-    from stgat_hrl_ros.ros.launcher import bridge_stress
+def test_the_graph_runs_each_stress_in_the_node_that_owns_it():
+    """evaluation.stress.node_stress (the bridge's and perception_node's `stress` parameters) and
+    the launcher's split of --stress: traffic stresses to the bridge, sensing ones to
+    perception_node, levels exact; a stress given to the other node is refused naming the owner."""
+    from stgat_hrl_ros.config import BRIDGE_NODE, PERCEPTION_NODE
+    from stgat_hrl_ros.evaluation.stress import node_stress
+    from stgat_hrl_ros.ros.launcher import stress_overrides
 
-    assert graph_stress("") == {} and graph_stress("stalled=1.0, violators") == {"violators": 0.1, "stalled": 1.0}
-    assert graph_stress(bridge_stress(["speeders=0.123456789", "stalled"])) == \
-        parse_stress(["speeders=0.123456789", "stalled"])
-    for bad in ("noise=0.3", "stalled=0.5,occlusion", "bogus=1", "stalled=2"):
-        with pytest.raises(ValueError, match="noise|occlusion|bogus|stalled"):
-            graph_stress(bad)
-    with pytest.raises(ValueError, match="sensing stresses run in-process only"):
-        bridge_stress(["latency=2"])
+    assert node_stress("", "traffic") == {} and node_stress("stalled=1.0, violators", "traffic") == \
+        {"violators": 0.1, "stalled": 1.0}
+    assert node_stress("noise=0.3,occlusion", "sensing") == {"noise": 0.3, "occlusion": 1}
+    levels = parse_stress(["speeders=0.123456789", "stalled", "misses=0.1", "latency=2"])
+    ov = stress_overrides(levels)
+    assert set(ov) == {BRIDGE_NODE, PERCEPTION_NODE}
+    assert node_stress(ov[BRIDGE_NODE]["stress"], "traffic") == {"stalled": 1.0, "speeders": 0.123456789}
+    assert node_stress(ov[PERCEPTION_NODE]["stress"], "sensing") == {"misses": 0.1, "latency": 2}
+    assert stress_overrides({}) == {} and set(stress_overrides({"noise": 0.3})) == {PERCEPTION_NODE}
+    with pytest.raises(ValueError, match="noise: not a traffic stress, perception_node"):
+        node_stress("noise=0.3", "traffic")
+    with pytest.raises(ValueError, match="stalled: not a sensing stress, sim_bridge_node"):
+        node_stress("stalled=0.5,misses=0.1", "sensing")
+    for bad in ("bogus=1", "stalled=2"):
+        with pytest.raises(ValueError):
+            node_stress(bad, "traffic")
 
 
 def test_evaluate_records_the_stress_and_level_zero_is_the_plain_run():
@@ -165,9 +175,6 @@ def test_cli_stress_sweep_and_evaluate(tmp_path, capsys):
     assert "idm@fiveway" not in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["evaluate", "--scenario", "fiveway", "--policy", "idm", "--stress", "bogus", "--json", str(ev)])
-    with pytest.raises(SystemExit):
-        main(["evaluate", "--scenario", "fiveway", "--policy", "classical", "--graph", "--stress", "noise=0.3",
-              "--json", str(ev)])
 
 
 def test_traffic_check_counts_per_1000_vehicles(monkeypatch):

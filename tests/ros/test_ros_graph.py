@@ -169,3 +169,27 @@ def test_the_record_names_the_sensor_rig_perception_runs(tmp_path):
         assert (rec["sensor"], rec.get("fov_deg")) == want, rec
         ref = in_process(*want)
         assert ref != front and rec["graph"]["command_sha256"][str(seed)] == ref
+
+
+def test_sensing_and_traffic_stresses_run_in_the_graph_as_in_process(tmp_path):
+    """run_graph(stress=) (stgat-hrl-launch --stress, evaluate --graph --stress): the traffic stress
+    runs in the bridge's simulator and the sensing ones in perception_node, drawn from the episode's
+    seed (which it reads from the route), so the commands equal the in-process run's under the same
+    stresses (which differ from the plain run's); the record names every stress, as evaluate's."""
+    from stgat_hrl_ros.evaluation.runner import EpisodeSpec, build_driver, build_env
+    from stgat_hrl_ros.ros.launcher import run_graph
+
+    seed, limit = 21, 6.0
+    stress = {"stalled": 1.0, "noise": 0.5, "misses": 0.2}
+
+    def in_process(levels):
+        spec = EpisodeSpec("fiveway", "classical", seed, time_limit_s=limit, stress=tuple(levels.items()))
+        return command_digest(build_env(spec), build_driver(spec), seed)[0]
+
+    ref = in_process(stress)
+    assert ref != in_process({"stalled": 1.0}) != in_process({}), "the stresses change nothing in this episode"
+    rec = run_graph("fiveway", "classical", 1, seed, str(tmp_path / "g.json"), verbose=False,
+                    log_dir=str(tmp_path / "logs"), overrides={"sim_bridge_node": {"time_limit_s": limit}},
+                    stress=stress)
+    assert rec["stress"] == stress and rec["stalled_counts"]["placed"] == 1
+    assert rec["graph"]["command_sha256"][str(seed)] == ref

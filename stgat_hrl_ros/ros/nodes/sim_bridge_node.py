@@ -178,8 +178,8 @@ class SimBridgeNode(LoopNode):
                               lo=0.0, hi=3600.0)
         self.episodes = p("episodes", 1, "episodes to run back to back", lo=1, hi=10_000_000)
         stress = p("stress", "", "traffic stresses of the run, 'NAME=LEVEL,...' (evaluation/stress.py: violators, "
-                   "hard_brake, stalled, speeders; a bare NAME: its default level; '' = none), recorded as the "
-                   "in-process evaluation records them")
+                   "hard_brake, stalled, speeders; a bare NAME: its default level; '' = none); recorded with "
+                   "perception_node's sensing ones as the in-process evaluation records them")
         self.seed_start = p("seed_start", TEST_SEED_START, "seed of the first episode (then +1 per episode)",
                             lo=0, hi=2 ** 31 - 1)
         self.mode = p("mode", "synchronous", "synchronous: wait for each frame's command; real_time: wall-clock steps",
@@ -263,11 +263,12 @@ class SimBridgeNode(LoopNode):
         except ValueError as e:
             raise ParameterError("fov_deg", str(e)) from None
 
-        from ...evaluation.stress import graph_stress
+        from ...evaluation.stress import node_stress
         from ...sim import make_env
 
         try:
-            self.stress = graph_stress(stress)
+            self.stress = node_stress(stress, "traffic")
+            self.sensing_stress: dict = {}      # perception_node's, as it reports them (_record_perception_rig)
         except ValueError as e:
             raise ParameterError("stress", str(e)) from None
         try:
@@ -412,10 +413,13 @@ class SimBridgeNode(LoopNode):
         from ...core.perception.sensor import FRONT_FOV_DEG
         from ...evaluation.runner import recorded_rig, run_conditions
 
+        from ...evaluation.stress import node_stress
+
         seen = reported_sensor(self.peer_values)
         if seen is None:
             return
-        sensor, fov, memory_s = seen
+        sensor, fov, memory_s, stress = seen
+        self.sensing_stress = node_stress(stress, "sensing")     # what perception_node runs (recorded)
         # the default camera is recorded with a FOV only where this run gave one (as in-process)
         fov_rec = recorded_rig(sensor, None if fov == FRONT_FOV_DEG and not self.fov_deg else fov)
         mine = (self.sensor, recorded_rig(self.sensor, self.fov_deg or None), self.memory_s)
@@ -425,6 +429,13 @@ class SimBridgeNode(LoopNode):
                                   f"recorded instead of this node's sensor parameters {mine}")
         self.sensor, self.fov_deg, self.memory_s = sensor, fov_rec or 0.0, memory_s
         self.conditions = run_conditions(self.scenario, sensor, self.time_limit_s or None, fov_rec)
+
+    def _stress_record(self, details: List[dict]) -> dict:
+        """The record's stress fields: the bridge's traffic stresses and perception_node's sensing ones."""
+        from ...evaluation.stress import stress_record
+
+        levels = {**self.stress, **self.sensing_stress}
+        return stress_record(levels, details) if levels else {}
 
     def stamp(self, obs) -> int:
         """The run-clock stamp [ns] of an observation of the current episode."""
@@ -666,7 +677,6 @@ class SimBridgeNode(LoopNode):
         after each episode rewrites the record only (the log grows by every frame of the run)."""
         from ...core.files import atomic_write_json
         from ...evaluation.records import summarise
-        from ...evaluation.stress import stress_record
 
         if not self.results_json and not self.latency_log:
             return
@@ -678,7 +688,7 @@ class SimBridgeNode(LoopNode):
             rec = summarise(self.scenario, self.policy, self.seed_start, details, sensor=self.sensor,
                             memory_s=self.memory_s, vehicles=None if self.vehicles < 0 else self.vehicles,
                             mode=self.mode, **self.conditions,
-                            **(stress_record(self.stress, details) if self.stress else {}),
+                            **self._stress_record(details),
                             graph={"sync_timeouts": c["sync_timeouts"],
                                    "late_commands": c["late_commands"],
                                    "rejected_commands": c["rejected_total"],
