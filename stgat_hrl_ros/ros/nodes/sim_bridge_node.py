@@ -268,9 +268,9 @@ class SimBridgeNode(LoopNode):
 
         try:
             self.stress = node_stress(stress, "traffic")
-            self.sensing_stress: dict = {}      # perception_node's, as it reports them (_record_perception_rig)
         except ValueError as e:
             raise ParameterError("stress", str(e)) from None
+        self.sensing_stress: dict = {}      # perception_node's, as it reports them (_record_perception_rig)
         try:
             self.env = make_env(self.scenario, vehicles=None if self.vehicles < 0 else self.vehicles,
                                 time_limit_s=self.time_limit_s or None,
@@ -412,7 +412,6 @@ class SimBridgeNode(LoopNode):
         file or `ros2 run` that sets perception_node's alone would otherwise be recorded wrongly."""
         from ...core.perception.sensor import FRONT_FOV_DEG
         from ...evaluation.runner import recorded_rig, run_conditions
-
         from ...evaluation.stress import node_stress
 
         seen = reported_sensor(self.peer_values)
