@@ -22,7 +22,7 @@ Per planning step, from the perceived graph (what the ego's sensor sees, with tr
   move over 4 m in less);
 - target lane: an adjacent lane covering the ego's position up to the blocker's plus the return
   distance; free when no perceived vehicle is in it from `free_behind_m` behind the ego to
-  `free_ahead_m` past the blocker, and none behind closes in on the ego within `free_ttc_s`;
+  `free_ahead_m` past the blocker's front, and none behind closes in on the ego within `free_ttc_s`;
 - the pass: lateral end point on the adjacent lane's centre, speed at most `pass_speed_mps` (and
   while not yet `over_m` from that lane's centre, at most the gap to the blocker's rear over the
   planner's `lateral_s`, so the move over ends before the ego gets there), until the ego's rear is
@@ -55,7 +55,7 @@ class PassParams:
     zone_back_m: float = 5.0      # [m] a conflict zone starting from this far behind it ...
     zone_ahead_m: float = 12.0    # [m] ... to this far ahead of it: it waits there, no blocker
     free_behind_m: float = 10.0   # [m] target lane free from this far behind the ego ...
-    free_ahead_m: float = 12.0    # [m] ... to this far past the blocker
+    free_ahead_m: float = 12.0    # [m] ... to this far past the blocker's front
     free_ttc_s: float = 4.0       # [s] a vehicle behind in the target lane closing in sooner: not free
     pass_speed_mps: float = 4.0   # [m/s] speed cap while passing
     back_after_m: float = 2.0     # [m] the ego's rear this far past the blocker's front: back in lane
@@ -109,12 +109,14 @@ class BlockedLanePass:
                 return float(lane.offset)
         return None
 
-    def _free(self, others, s_ego: float, s_blocker: float, offset: float) -> bool:
+    def _free(self, others, s_ego: float, s_front: float, offset: float) -> bool:
+        """The lane at `offset` is free for a pass of a blocker whose front is at s_front (the same
+        window to start a pass and to call it off, or a car at its edge starts and stops it)."""
         p, half = self.p, 0.5 * self.route.lane_width
         for _, s, d, v, _ in others:
             if abs(d - offset) >= half:
                 continue
-            if s_ego - p.free_behind_m <= s <= s_blocker + p.free_ahead_m:
+            if s_ego - p.free_behind_m <= s <= s_front + p.free_ahead_m:
                 return False
             if s < s_ego - p.free_behind_m and v > 0.1 and (s_ego - s) / v < p.free_ttc_s:
                 return False
@@ -159,7 +161,7 @@ class BlockedLanePass:
         # a standing vehicle ahead that may be a blocker: keep the room a pass needs behind it
         room = s_b - 0.5 * length - (s_ego + 0.5 * EGO_LENGTH_M) - p.hold_gap_m
         v_hold = float(np.sqrt(2.0 * p.hold_decel_mps2 * max(room, 0.0)))
-        if t - self.standing_since[vid] < p.blocked_s - 1e-9 or not self._free(others, s_ego, s_b, offset):
+        if t - self.standing_since[vid] < p.blocked_s - 1e-9 or not self._free(others, s_ego, s_front, offset):
             return None, v_hold
         self.passing = {"id": vid, "s_front": s_front, "s_rear": s_b - 0.5 * length, "offset": offset, "back": False}
         self.passes += 1

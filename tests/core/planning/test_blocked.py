@@ -76,6 +76,7 @@ def test_queues_waits_at_a_zone_moving_vehicles_and_missing_lanes_are_no_blockag
 def test_a_filled_lane_beside_or_traffic_closing_in_from_behind_holds_the_pass():
     for objs in ([STALLED, (9, 20.0, 4.0, 5.0)],                   # beside, ahead of the ego
                  [STALLED, (9, -15.0, 4.0, 8.0)],                  # 25 m behind at 8 m/s: 3.1 s away
+                 [STALLED, (9, 44.0, 4.0, 0.0)],                   # standing 11.5 m past its front
                  ):
         p = BlockedLanePass()
         p.reset(_route())
@@ -84,6 +85,10 @@ def test_a_filled_lane_beside_or_traffic_closing_in_from_behind_holds_the_pass()
     p = BlockedLanePass()
     p.reset(_route())
     assert _run(p, [STALLED, (9, -30.0, 4.0, 5.0)], t_end=6.0)[0] == 4.0      # 40 m behind at 5 m/s: 8 s away
+    p = BlockedLanePass()
+    p.reset(_route())
+    assert _run(p, [STALLED, (9, 45.0, 4.0, 0.0)], t_end=6.0)[0] == 4.0       # 12.5 m past its front: free
+    assert p.step(6.5, 10.0, 0.0, _graph([STALLED, (9, 45.0, 4.0, 0.0)]))[0] == 4.0   # and stays so: no call-off
 
 
 def test_a_pass_not_yet_begun_is_called_off_when_the_lane_beside_fills():
