@@ -20,4 +20,4 @@ fields:
   - {name: s, dtype: float64, unit: m, nullable: true, doc: "Frenet arc length along the route; NaN in every point = absent (None)"}
   - {name: d, dtype: float64, unit: m, nullable: true, doc: "Frenet lateral offset; NaN in every point = absent"}
   - {name: a, dtype: float64, unit: m/s^2, nullable: true, doc: "longitudinal acceleration; NaN in every point = absent"}
-  - {name: manoeuvre, dtype: float64, unit: "1", integer: true, range: [0, 1], doc: "what the plan is for (same in every point): 0 = follow the route lane, 1 = pass a vehicle that blocks it (core.planning.trajectory.MANOEUVRES)"}
+  - {name: manoeuvre, dtype: float64, unit: "1", integer: true, range: [0, 2], doc: "what the plan is for (same in every point): 0 = follow the route lane, 1 = pass a vehicle that blocks it, 2 = hold the room a pass needs behind a vehicle that may block it (core.planning.trajectory.MANOEUVRES)"}

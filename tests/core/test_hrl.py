@@ -473,10 +473,10 @@ def test_a_pass_plan_is_tracked_by_the_classical_tracker_behind_the_shields():
     for k in range(5):
         t = 0.1 * (k + 1)
         cmd = c.step(t, ego, pass_plan, lat, quiet)
-        assert np.array_equal(cmd, expert.step(t, ego, pass_plan, lat, quiet)) and c.tracking_pass
+        assert np.array_equal(cmd, expert.step(t, ego, pass_plan, lat, quiet)) and c.tracking
         assert cmd[CMD["throttle"]] > 0.0 and cmd[CMD["brake"]] == 0.0     # the tracker moves on at 1 m/s
     assert np.array_equal(c.step(0.6, ego, route_plan, lat, quiet), action_to_command(policy))
-    assert not c.tracking_pass
+    assert not c.tracking
     expert.reset()                                      # the next pass starts the tracker afresh
     for k in range(3):
         t = 0.65 + 0.1 * k
@@ -488,3 +488,45 @@ def test_a_pass_plan_is_tracked_by_the_classical_tracker_behind_the_shields():
     # training's actions override the plan's manoeuvre (the env drives the policy's own action)
     assert np.array_equal(c.step(1.1, ego, pass_plan, lat, quiet, action=np.array([0.0, 0.5, 0.0])),
                           action_to_command(np.array([0.0, 0.5, 0.0])))
+
+
+def test_a_hold_plan_keeps_the_policys_steering_with_pedals_no_faster_than_the_trackers():
+    """A plan whose manoeuvre is "hold" (core.planning.blocked: stop the room a pass needs behind a
+    vehicle that may block the lane) stays the policy's, but its throttle / brake are the tracker's
+    wherever the tracker asks for less acceleration: no creeping on at a standstill plan, no
+    lagging behind the cap; where the policy brakes harder its pedals stand. Training's actions
+    are not bounded."""
+    from dataclasses import replace
+
+    from stgat_hrl_ros.core.control.tracker import ControllerStage
+    from stgat_hrl_ros.core.control.wcsac_controller import cautious_pedals
+
+    p = SACPlanner(lambda o: np.array([0.0, -1.0]), context="none", scenario="roundabout")
+    p.reset(_route())
+    ego = _ego(x=10.0, y=0.0, v=2.0)
+    stand = replace(p.step(0.0, ego, np.zeros(0)), manoeuvre="hold")
+    stand = replace(stand, v=np.zeros_like(stand.v))          # the cap says: stop here
+    lat = np.zeros(MLP_K * MLP_OBJ_FEATS)
+    quiet = RiskAssessment(risk=0.0, first_conflict_time=np.inf, first_conflict_index=-1, min_distance=30.0)
+    creeping = np.array([0.2, 0.1, 0.0])                      # a touch of throttle: the policy's creep
+    c = WCSACController(lambda o: creeping, context="mlp")
+    c.reset(_route())
+    expert = ControllerStage("stanley")
+    expert.reset(_route())
+    for k in range(3):
+        t = 0.1 * k
+        cmd, ref = c.step(t, ego, stand, lat, quiet), expert.step(t, ego, stand, lat, quiet)
+        assert cmd[CMD["throttle"]] == 0.0 and cmd[CMD["brake"]] == ref[CMD["brake"]] > 0.0 and c.tracking
+        assert cmd[CMD["steer"]] == action_to_command(creeping)[CMD["steer"]]     # the policy steers
+    hard = np.array([0.2, -1.0, 0.0])                         # the policy brakes harder: it stands
+    c2 = WCSACController(lambda o: hard, context="mlp")
+    c2.reset(_route())
+    assert np.array_equal(c2.step(0.0, ego, stand, lat, quiet), action_to_command(hard))
+    assert np.array_equal(c.step(0.3, ego, replace(stand, manoeuvre="route"), lat, quiet), action_to_command(creeping))
+    assert not c.tracking
+    assert np.array_equal(c.step(0.4, ego, stand, lat, quiet, action=creeping), action_to_command(creeping))
+    # the pedals of the lower acceleration, steer and signal untouched
+    a, b = action_to_command([0.5, 0.4, 1.0]), action_to_command([-0.5, -0.2, 0.0])
+    assert np.array_equal(cautious_pedals(a, b)[[CMD["throttle"], CMD["brake"]]], b[[CMD["throttle"], CMD["brake"]]])
+    assert cautious_pedals(a, b)[CMD["steer"]] == 0.5 and cautious_pedals(a, b)[CMD["turn_signal"]] == 1.0
+    assert np.array_equal(cautious_pedals(b, a), b)

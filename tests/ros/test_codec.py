@@ -142,9 +142,10 @@ def test_prediction_plan_risk_command_round_trip_bit_exact():
     b2 = codec.decode_plan(codec.encode_plan(STAMP, plan_sd))
     assert np.array_equal(b2.s, plan_sd.s) and np.array_equal(b2.d, plan_sd.d) and b2.a is None
     assert bp.manoeuvre == b2.manoeuvre == "route"
-    passing = PlannedTrajectory(t0=0.0, times=np.arange(K) * 0.1, xy=np.zeros((K, 2)), yaw=np.zeros(K),
-                                v=np.ones(K), manoeuvre="pass")
-    assert codec.decode_plan(codec.encode_plan(STAMP, passing)).manoeuvre == "pass"
+    for kind in ("pass", "hold"):
+        other = PlannedTrajectory(t0=0.0, times=np.arange(K) * 0.1, xy=np.zeros((K, 2)), yaw=np.zeros(K),
+                                  v=np.ones(K), manoeuvre=kind)
+        assert codec.decode_plan(codec.encode_plan(STAMP, other)).manoeuvre == kind
     path = codec.encode_plan_path(STAMP, 1.5, plan)
     pa = codec.decode_plan_path(path)
     assert pa.shape == (K, 4)
@@ -281,7 +282,7 @@ def test_malformed_messages_raise_typed_errors_naming_the_problem():
     from stgat_hrl_ros.core.planning.trajectory import MANOEUVRES
 
     assert sch.fields[col].hi == len(MANOEUVRES) - 1           # every index names one, no more
-    for values, kind in (([0, 1, 0, 0, 0], "value"), ([2] * K, "range"), ([0.5] * K, "value")):
+    for values, kind in (([0, 1, 0, 0, 0], "value"), ([len(MANOEUVRES)] * K, "range"), ([0.5] * K, "value")):
         tab[:, col] = values
         assert _kind(codec.decode_plan, encode_records(sch, STAMP, tab, width=K)).kind == kind, values
     with pytest.raises(ValueError, match="manoeuvre"):

@@ -150,7 +150,8 @@ def test_a_stalled_car_is_passed_in_the_graph_with_the_tracker_driving_the_pass(
     drv = make_driver("gat-hrl", scenario=scenario, sensor="surround")
     tracked = []
     step = drv.controller.step
-    drv.controller.step = lambda *a, **k: (step(*a, **k), tracked.append(drv.controller.tracking_pass))[0]
+    drv.controller.step = lambda *a, **k: (step(*a, **k), tracked.append(drv.controller.tracking
+                                                                      and a[2].manoeuvre == "pass"))[0]
     ref = command_digest(make_env(scenario, time_limit_s=limit, stress={"stalled": 1.0}), drv, seed)
     assert sum(tracked) >= 20, "the tracker did not drive a pass in this episode: the digest cannot show the graph did"
     rec = _one_graph_episode(tmp_path, scenario, seed, limit, ["--sensor", "surround", "--stress", "stalled=1.0"])

@@ -16,6 +16,11 @@ expert the policy was cloned from) instead of the policy, behind the same shield
 trained on route-lane plans without obstacles: asked to crawl past a standing car at 1 m/s it kept
 braking for the car its risk inputs saw a few metres ahead, and stood behind it to the time limit
 (FINDINGS §22).
+
+A plan whose manoeuvre is "hold" (the pass layer's cap that stops the ego `hold_gap_m` behind a
+vehicle that may block the lane) is the policy's, with pedals no faster than the classical tracker's
+on the same plan (cautious_pedals): the policy lagged behind the cap and crept on at a standstill
+plan, stopped 2-4 m behind the car, where no move over fits, and stood there (FINDINGS §22).
 """
 from __future__ import annotations
 
@@ -30,7 +35,7 @@ from ..planning.sac_planner import field_index, yield_zones
 from ..planning.trajectory import PlannedTrajectory
 from ..prediction.context import context_dim, with_context
 from ..risk import RiskAssessment
-from ..types import A_SCALE, CMD, DT, EGO, MAX_STEER, V_SCALE, Route
+from ..types import A_SCALE, CMD, DT, EGO, MAX_ACCEL, MAX_BRAKE, MAX_STEER, V_SCALE, Route
 from .shield import StallBreaker, StallBreakerParams, YieldGate, YieldGateParams, aeb_override
 from .tracker import ControllerStage, tracking_errors
 
@@ -146,6 +151,19 @@ def command_to_action(cmd: np.ndarray) -> np.ndarray:
     return np.clip(np.array([c[CMD["steer"]], c[CMD["throttle"]] - c[CMD["brake"]], c[CMD["turn_signal"]]]), -1, 1)
 
 
+def cautious_pedals(cmd: np.ndarray, other: np.ndarray) -> np.ndarray:
+    """cmd with other's throttle and brake where they ask for the lower acceleration
+    (throttle * MAX_ACCEL - brake * MAX_BRAKE), else cmd unchanged; steer and signal stay cmd's."""
+    def accel(c: np.ndarray) -> float:
+        return float(c[CMD["throttle"]]) * MAX_ACCEL - float(c[CMD["brake"]]) * MAX_BRAKE
+
+    if accel(other) >= accel(cmd):
+        return cmd
+    out = cmd.copy()
+    out[CMD["throttle"]], out[CMD["brake"]] = other[CMD["throttle"]], other[CMD["brake"]]
+    return out
+
+
 class WCSACController:
     """WCSAC tracking controller (eqs. 6, 7, 9): (steer, throttle/brake, signal) = pi_2(s-bar^c)."""
 
@@ -166,8 +184,8 @@ class WCSACController:
         self._aeb_last_t = -np.inf     # [s] when the AEB last acted (the hold's clock)
         self.breaker = StallBreaker(StallBreakerParams(stall_s=params.stall_s), dt)
         self.gate = YieldGate(YieldGateParams(gap_s=params.yield_gate_s))
-        self.tracker = ControllerStage("stanley", dt=dt)     # drives "pass" plans (module docstring)
-        self.tracking_pass = False
+        self.tracker = ControllerStage("stanley", dt=dt)     # drives "pass" plans, bounds "hold" ones
+        self.tracking = False                                # the tracker runs (module docstring)
 
     def reset(self, route: Optional[Route] = None) -> None:
         self._plan_id, self._frame, self._plan_dv = None, None, None
@@ -175,7 +193,7 @@ class WCSACController:
         self.aeb_active = self.aeb_held = False
         self._aeb_last_t = -np.inf
         self.tracker.reset(route)
-        self.tracking_pass = False
+        self.tracking = False
         zones = [] if route is None or not self.p.breaker_reads_map else yield_zones(route)
         follower = RouteFollower(route.centerline) if route is not None and (
             self.breaker.enabled or self.gate.enabled) else None    # one projection per step for both
@@ -216,18 +234,20 @@ class WCSACController:
         """Same contract as ControllerStage.step. `action` (training only) overrides the policy."""
         obs = self.state(t, ego, plan, latent, risk)
         self.last_obs = obs
-        if action is None and plan.manoeuvre == "pass":      # the classical tracker (module docstring)
-            if not self.tracking_pass:
-                self.tracker.reset()
-            self.tracking_pass = True
+        tracked = action is None and plan.manoeuvre in ("pass", "hold")    # module docstring
+        if tracked and not self.tracking:
+            self.tracker.reset()                               # each pass or hold starts it afresh
+        self.tracking = tracked
+        if tracked and plan.manoeuvre == "pass":
             cmd = self.tracker.step(t, ego, plan, latent, risk)
         else:
             if action is None:
                 if self.policy is None:
                     raise RuntimeError("WCSACController has no policy (load weights or pass action=)")
                 action = self.policy(obs)
-            self.tracking_pass = False
             cmd = action_to_command(action)
+            if tracked:
+                cmd = cautious_pedals(cmd, self.tracker.step(t, ego, plan, latent, risk))
         self.aeb_active = aeb_override(cmd, float(ego[EGO["speed"]]), float(risk.motion_conflict_time),
                                        self.p.aeb_time, self.p.aeb_margin)
         self.aeb_held = False

@@ -19,7 +19,7 @@ Per planning step, from the perceived graph (what the ego's sensor sees, with tr
   `zone_back_m` behind it to `zone_ahead_m` ahead of it (it is not waiting to merge or cross);
   while such a vehicle has stood for less than that, or the lane beside is not free, the speed
   is capped so that the ego stops `hold_gap_m` behind it (the room a pass needs: a car cannot
-  move over 4 m in less);
+  move over 4 m in less; plans say "hold" while that cap binds, plan_manoeuvre);
 - target lane: an adjacent lane covering the ego's position up to the blocker's plus the return
   distance; free when no perceived vehicle is in it from `free_behind_m` behind the ego to
   `free_ahead_m` past the blocker's front, and none behind closes in on the ego within `free_ttc_s`;
@@ -67,9 +67,12 @@ class PassParams:
 
 def plan_manoeuvre(passer: Optional["BlockedLanePass"]) -> str:
     """A planner's plan's manoeuvre (core.planning.trajectory.MANOEUVRES) with this pass layer (or
-    none): "pass" from the move over until the ego is back in the route lane, else "route" (also
-    while the ego only keeps its distance behind a vehicle that may block the lane)."""
-    return "route" if passer is None or passer.passing is None else "pass"
+    none): "pass" from the move over until the ego is back in the route lane; "hold" while the
+    layer's cap (stop `hold_gap_m` behind a vehicle that may block the lane) is below the
+    planner's own speed; else "route"."""
+    if passer is None:
+        return "route"
+    return "pass" if passer.passing is not None else "hold" if passer.holding else "route"
 
 
 class BlockedLanePass:
@@ -83,11 +86,13 @@ class BlockedLanePass:
         self.standing_since: Dict[int, float] = {}
         self.passing: Optional[dict] = None      # {id, s_front, offset}
         self.passes = 0
+        self.holding = False                     # the last adjust's cap kept the hold gap (plan_manoeuvre)
 
     def reset(self, route: Route, frame: Optional[FrenetFrame] = None) -> None:
         self.route, self.frame = route, frame or FrenetFrame(route.centerline)
         self.standing_since.clear()
         self.passing = None
+        self.holding = False
 
     def _others(self, graph: Graph, s_ego: float):
         """(id, s, d, v along the route, length) of every vehicle perceived at the newest frame."""
@@ -172,6 +177,7 @@ class BlockedLanePass:
         """A planner's (d_end, v_target) with this step's override and speed cap applied, or None
         when the pass changes neither (the planner's choice stands as it was)."""
         d_over, v_cap = self.step(t, s_ego, d_ego, graph)
+        self.holding = d_over is None and v_cap is not None and v_cap < v_target
         if d_over is None and v_cap is None:
             return None
         return (d_end if d_over is None else d_over), (v_target if v_cap is None else min(v_target, v_cap))

@@ -46,8 +46,10 @@ class TrajectoryParams:
 
 # What a plan is for: "route" follows the route lane (the planner's own choice); "pass" is shaped by
 # core.planning.blocked while it passes a vehicle that blocks the route lane (moving over, beside it,
-# back), which the WCSAC controller hands to the classical tracker (core.control.wcsac_controller)
-MANOEUVRES = ("route", "pass")
+# back), which the WCSAC controller hands to the classical tracker; "hold" is capped by it to stop
+# the room a pass needs behind a vehicle that may block the lane, which the WCSAC controller drives
+# no faster than the classical tracker would (core.control.wcsac_controller)
+MANOEUVRES = ("route", "pass", "hold")
 
 
 @dataclass

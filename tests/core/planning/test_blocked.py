@@ -99,9 +99,10 @@ def test_a_pass_not_yet_begun_is_called_off_when_the_lane_beside_fills():
     assert p.passing is None
 
 
-def test_plans_say_pass_from_the_move_over_until_back_in_the_lane():
-    """core.planning.blocked.plan_manoeuvre, as both planners stamp it on their plans: "route"
-    without the layer, while waiting behind the car and after the return; "pass" while passing."""
+def test_plans_say_hold_behind_the_car_and_pass_from_the_move_over_until_back_in_the_lane():
+    """core.planning.blocked.plan_manoeuvre, as both planners stamp it on their plans (after
+    BlockedLanePass.adjust): "route" without the layer, after the return and while the hold's cap
+    is above the planner's own speed; "hold" while that cap binds; "pass" while passing."""
     from stgat_hrl_ros.core.planning.blocked import plan_manoeuvre
     from stgat_hrl_ros.core.planning.rule import PlannerStage
     from stgat_hrl_ros.core.planning.sac_planner import SACPlanner
@@ -110,14 +111,24 @@ def test_plans_say_pass_from_the_move_over_until_back_in_the_lane():
     assert plan_manoeuvre(None) == "route"
     p = BlockedLanePass()
     p.reset(_route())
-    _run(p, [STALLED], t_end=1.0)
-    assert plan_manoeuvre(p) == "route"                      # keeps its distance: no pass yet
-    _run(p, [STALLED], t0=1.5, t_end=1.5)
+    g = _graph([STALLED])
+    assert p.adjust(0.0, 10.0, 0.0, g, 0.0, 8.0) == (0.0, pytest.approx(np.sqrt(28.0)))
+    assert plan_manoeuvre(p) == "hold"                       # keeps its distance: no pass yet
+    assert p.adjust(0.5, 10.0, 0.0, g, 0.0, 4.0) == (0.0, 4.0)
+    assert plan_manoeuvre(p) == "route"                      # the planner is slower than the cap
+    assert p.adjust(1.0, 10.0, 0.0, g, 0.0, 8.0)[1] == pytest.approx(np.sqrt(28.0))
+    assert plan_manoeuvre(p) == "hold"
+    assert p.adjust(1.5, 10.0, 0.0, g, 0.0, 8.0)[0] == 4.0
     assert plan_manoeuvre(p) == "pass"
-    p.step(5.0, 38.0, 4.0, _graph([STALLED], 38.0))
+    p.adjust(5.0, 38.0, 4.0, _graph([STALLED], 38.0), 0.0, 8.0)
     assert plan_manoeuvre(p) == "pass"                       # returning to the route lane
-    p.step(5.5, 40.0, 0.3, _graph([STALLED], 40.0))
+    assert p.adjust(5.5, 40.0, 0.3, _graph([STALLED], 40.0), 0.0, 8.0) is None
     assert plan_manoeuvre(p) == "route"
+    p.reset(_route())
+    p.adjust(0.0, 10.0, 0.0, g, 0.0, 8.0)
+    assert plan_manoeuvre(p) == "hold"
+    p.reset(_route())
+    assert plan_manoeuvre(p) == "route"                      # a new episode holds nothing yet
     # both planners' plans carry it
     ego = np.zeros(len(EGO_FIELDS))
     ego[EGO["x"]], ego[EGO["speed"]] = 10.0, 0.0
@@ -127,4 +138,4 @@ def test_plans_say_pass_from_the_move_over_until_back_in_the_lane():
         planner.reset(_route())
         kinds = [planner.step(t, ego, np.zeros(0), graph=_graph([STALLED])).manoeuvre
                  for t in np.arange(0.0, 2.01, 0.5)]
-        assert kinds == ["route"] * 3 + ["pass"] * 2, type(planner).__name__
+        assert kinds == ["hold"] * 3 + ["pass"] * 2, type(planner).__name__
