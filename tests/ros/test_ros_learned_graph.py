@@ -139,10 +139,11 @@ def test_the_yield_gate_runs_in_the_graph(tmp_path):
 
 
 def test_a_stalled_car_is_passed_in_the_graph_with_the_tracker_driving_the_pass(tmp_path):
-    """--stress stalled=1.0 through the bridge, surround rig: planner_node passes the stalled car
-    (its plans say "pass" on /planning/trajectory/points) and controller_node hands those plans to
-    the classical tracker, as the in-process stack does: the tracker drives in this episode, and the
-    graph's commands equal the in-process ones; the record names the stress as evaluate's does."""
+    """--stress stalled=1.0 through the bridge, surround rig: planner_node holds behind the stalled
+    car and passes it (its plans say "hold", then "pass" on /planning/trajectory/points) and
+    controller_node bounds the first by the classical tracker and hands it the second, as the
+    in-process stack does: both happen in this episode, and the graph's commands equal the
+    in-process ones; the record names the stress as evaluate's does."""
     from stgat_hrl_ros.drivers.registry import make_driver
     from stgat_hrl_ros.sim import make_env
 
@@ -150,10 +151,11 @@ def test_a_stalled_car_is_passed_in_the_graph_with_the_tracker_driving_the_pass(
     drv = make_driver("gat-hrl", scenario=scenario, sensor="surround")
     tracked = []
     step = drv.controller.step
-    drv.controller.step = lambda *a, **k: (step(*a, **k), tracked.append(drv.controller.tracking
-                                                                      and a[2].manoeuvre == "pass"))[0]
+    drv.controller.step = lambda *a, **k: (step(*a, **k), tracked.append(a[2].manoeuvre if drv.controller.tracking
+                                                                      else None))[0]
     ref = command_digest(make_env(scenario, time_limit_s=limit, stress={"stalled": 1.0}), drv, seed)
-    assert sum(tracked) >= 20, "the tracker did not drive a pass in this episode: the digest cannot show the graph did"
+    assert tracked.count("pass") >= 20, "the tracker did not drive a pass in this episode: the digest cannot show the graph did"
+    assert tracked.count("hold") >= 5, "no hold before the pass in this episode: the digest cannot show the graph bounds it"
     rec = _one_graph_episode(tmp_path, scenario, seed, limit, ["--sensor", "surround", "--stress", "stalled=1.0"])
     assert rec["stress"] == {"stalled": 1.0} and rec["stalled_counts"]["placed"] == 1
     assert rec["graph"]["command_sha256"][str(seed)] == ref[0]
