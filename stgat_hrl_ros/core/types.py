@@ -59,6 +59,11 @@ EGO_LENGTH_M = 5.0      # [m] the ego's length (highway-env's vehicle; its kinem
 OUTCOMES = ("success", "collision", "timeout", "offroad", "fault")   # fault: the node graph did not recover (ros/)
 
 
+def command_accel(throttle: float, brake: float) -> float:
+    """[m/s^2] the longitudinal acceleration a command's pedals (each in [0, 1]) ask for."""
+    return float(throttle) * MAX_ACCEL - float(brake) * MAX_BRAKE
+
+
 def safe_command() -> np.ndarray:
     """Full brake, wheels straight, signal off: what to apply when inputs are missing/stale."""
     return np.array([0.0, 0.0, 1.0, 0.0])

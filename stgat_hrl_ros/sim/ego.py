@@ -11,7 +11,7 @@ import math
 import numpy as np
 from highway_env.vehicle.kinematics import Vehicle
 
-from ..core.types import CMD, EGO_LENGTH_M, MAX_ACCEL, MAX_BRAKE, MAX_STEER
+from ..core.types import CMD, EGO_LENGTH_M, MAX_BRAKE, MAX_STEER, command_accel
 
 
 class EgoVehicle(Vehicle):
@@ -42,7 +42,7 @@ class EgoVehicle(Vehicle):
         throttle = float(np.clip(cmd[CMD["throttle"]], 0.0, 1.0))
         brake = float(np.clip(cmd[CMD["brake"]], 0.0, 1.0))
         self.steer_map = steer
-        self.accel = throttle * MAX_ACCEL - brake * MAX_BRAKE
+        self.accel = command_accel(throttle, brake)
         self.turn_signal = int(np.clip(np.rint(cmd[CMD["turn_signal"]]), -1, 1))
         self.action = {"steering": -steer, "acceleration": self.accel}
 

@@ -35,7 +35,7 @@ from ..planning.sac_planner import field_index, yield_zones
 from ..planning.trajectory import PlannedTrajectory
 from ..prediction.context import context_dim, with_context
 from ..risk import RiskAssessment
-from ..types import A_SCALE, CMD, DT, EGO, MAX_ACCEL, MAX_BRAKE, MAX_STEER, V_SCALE, Route
+from ..types import A_SCALE, CMD, DT, EGO, MAX_STEER, V_SCALE, Route, command_accel
 from .shield import StallBreaker, StallBreakerParams, YieldGate, YieldGateParams, aeb_override
 from .tracker import ControllerStage, tracking_errors
 
@@ -153,9 +153,9 @@ def command_to_action(cmd: np.ndarray) -> np.ndarray:
 
 def cautious_pedals(cmd: np.ndarray, other: np.ndarray) -> np.ndarray:
     """cmd with other's throttle and brake where they ask for the lower acceleration
-    (throttle * MAX_ACCEL - brake * MAX_BRAKE), else cmd unchanged; steer and signal stay cmd's."""
+    (core.types.command_accel), else cmd unchanged; steer and signal stay cmd's."""
     def accel(c: np.ndarray) -> float:
-        return float(c[CMD["throttle"]]) * MAX_ACCEL - float(c[CMD["brake"]]) * MAX_BRAKE
+        return command_accel(c[CMD["throttle"]], c[CMD["brake"]])
 
     if accel(other) >= accel(cmd):
         return cmd
