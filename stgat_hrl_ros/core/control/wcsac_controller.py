@@ -20,7 +20,7 @@ braking for the car its risk inputs saw a few metres ahead, and stood behind it 
 A plan whose manoeuvre is "hold" (the pass layer's cap that stops the ego `hold_gap_m` behind a
 vehicle that may block the lane) is the policy's, with pedals no faster than the classical tracker's
 on the same plan (cautious_pedals): the policy lagged behind the cap and crept on at a standstill
-plan, stopped 2-4 m behind the car, where no move over fits, and stood there (FINDINGS §22).
+plan, stopped 1.5-4.5 m behind the car, where no move over fits, and stood there (FINDINGS §22).
 """
 from __future__ import annotations
 
