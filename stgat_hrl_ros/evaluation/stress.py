@@ -12,6 +12,7 @@ from __future__ import annotations
 import sys
 from typing import Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
+from ..config import BRIDGE_NODE, PERCEPTION_NODE
 from ..core.perception.stress import SENSING_STRESSES, SensingStress
 from ..sim.stress import STALL_RESULTS, TRAFFIC_STRESSES, check_traffic_levels
 
@@ -20,6 +21,9 @@ STRESSES = TRAFFIC_STRESSES + SENSING_STRESSES
 DEFAULT_LEVELS = {"violators": 0.1, "hard_brake": 1.0, "stalled": 1.0, "speeders": 0.2,
                   "noise": 0.5, "misses": 0.1, "latency": 2, "occlusion": 1}
 OUTCOME_RATES = ("success_rate", "collision_rate", "timeout_rate", "offroad_rate")
+# the node of the graph that runs each kind of stress (its `stress` parameter): the bridge's
+# simulator the traffic ones, perception_node's PerceptionStage the sensing ones
+STRESS_NODES = {"traffic": (BRIDGE_NODE, TRAFFIC_STRESSES), "sensing": (PERCEPTION_NODE, SENSING_STRESSES)}
 
 
 def check_stress(levels: Mapping[str, float]) -> Dict[str, float]:
@@ -78,12 +82,20 @@ def node_stress(spec: str, kind: str) -> Dict[str, float]:
     kind "traffic" (sim_bridge_node: its simulator runs them) or "sensing" (perception_node:
     PerceptionStage runs them); a stress of the other kind is refused naming the node it belongs to."""
     levels = parse_stress([x for x in str(spec).split(",") if x.strip()])
-    mine, node = {"traffic": (TRAFFIC_STRESSES, "perception_node"),
-                  "sensing": (SENSING_STRESSES, "sim_bridge_node")}[kind]
+    mine = STRESS_NODES[kind][1]
     other = [k for k in levels if k not in mine]
     if other:
-        raise ValueError(f"{', '.join(other)}: not a {kind} stress, {node}'s `stress` runs it")
+        owner = next(node for k, (node, _) in STRESS_NODES.items() if k != kind)
+        raise ValueError(f"{', '.join(other)}: not a {kind} stress, {owner}'s `stress` runs it")
     return levels
+
+
+def stress_by_node(levels: Mapping[str, float]) -> Dict[str, Dict[str, float]]:
+    """{name: level}, checked, split between the nodes that run them (STRESS_NODES): {node: {name:
+    level}}, a node with none left out."""
+    levels = check_stress(levels)
+    parts = {node: {k: v for k, v in levels.items() if k in names} for node, names in STRESS_NODES.values()}
+    return {node: part for node, part in parts.items() if part}
 
 
 def stress_param(levels: Mapping[str, float]) -> str:

@@ -619,12 +619,9 @@ def build_parser() -> argparse.ArgumentParser:
 def stress_overrides(levels: Dict[str, float]) -> Dict[str, Dict[str, object]]:
     """{name: level} (evaluation.stress.parse_stress) as the nodes' `stress` parameters: the traffic
     stresses the bridge's, the sensing ones perception_node's."""
-    from ..evaluation.stress import check_stress, stress_param, split_stress
+    from ..evaluation.stress import stress_by_node, stress_param
 
-    traffic = split_stress(levels)[0]
-    sensing = {k: v for k, v in check_stress(levels).items() if k not in traffic}
-    return {node: {"stress": stress_param(part)} for node, part in ((BRIDGE_NODE, traffic), (PERCEPTION_NODE, sensing))
-            if part}
+    return {node: {"stress": stress_param(part)} for node, part in stress_by_node(levels).items()}
 
 
 def launch_options(risk_response: Optional[str] = None, aeb_hold: Optional[str] = None,
