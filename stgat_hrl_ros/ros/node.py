@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from typing import Any, Callable, List, Optional, Sequence
 
 import rclpy
@@ -204,8 +205,11 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[List[str]]
         pass
     except RuntimeError:
         # rclpy's RCLError: SIGINT shut the context down while the event loop was building its wait
-        # set (seen at the end of a launcher run); after a shutdown that is a clean stop
-        if rclpy.ok():
+        # set (seen at the end of a launcher run); or the KeyboardInterrupt of a SIGINT raised inside
+        # an rclpy call (take_message), which pybind11 turns into a RuntimeError, before rclpy's
+        # signal thread has shut the context down (seen under a signalled process group): after a
+        # shutdown that is a clean stop
+        if not _shut_down_within(STOP_GRACE_S):
             raise
     finally:
         # a second SIGINT / SIGTERM (a launch parent signals the process group, then each process)
@@ -218,6 +222,19 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[List[str]]
                 pass
         rclpy.try_shutdown()
     return rc
+
+
+STOP_GRACE_S = 1.0     # [s] rclpy's signal handler shuts the context down from a thread of its own
+
+
+def _shut_down_within(timeout_s: float) -> bool:
+    """rclpy's default context is shut down now or within timeout_s [s]."""
+    end = time.monotonic() + timeout_s
+    while rclpy.ok():
+        if time.monotonic() >= end:
+            return False
+        time.sleep(0.01)
+    return True
 
 
 def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,

@@ -177,3 +177,28 @@ def test_the_startup_handlers_are_a_node_process_s_only():
 
     assert not nodes._started_as_a_node() and nodes.STARTUP_HANDLERS == {}
     assert all(signal.getsignal(s) is not nodes._leave_before_joining for s in (signal.SIGINT, signal.SIGTERM))
+
+
+_STOP_PROBE = """
+import sys, threading, rclpy
+from rclpy.node import Node
+from stgat_hrl_ros.ros.node import run_nodes
+def spin(node):
+    if sys.argv[1] == "stopping":     # the context shut down a moment later, as by rclpy's signal thread
+        threading.Timer(0.2, rclpy.shutdown).start()
+    raise RuntimeError("Unable to convert call argument '0' to Python object")
+print("rc", run_nodes([lambda: Node("stop_probe")], spin=spin), flush=True)
+"""
+
+
+@pytest.mark.parametrize("mode", ["stopping", "running"])
+def test_an_rclpy_error_is_a_clean_stop_only_while_the_context_shuts_down(mode):
+    """A SIGINT's KeyboardInterrupt raised inside an rclpy call (take_message) comes out as a
+    RuntimeError, before rclpy's signal thread has shut the context down: run_nodes stops cleanly
+    when the shutdown follows within its grace, and lets the error out when none comes."""
+    p = subprocess.run([sys.executable, "-c", _STOP_PROBE, mode], env=dict(os.environ), capture_output=True,
+                       text=True, timeout=60)
+    if mode == "stopping":
+        assert p.returncode == 0 and "rc 0" in p.stdout, p.stdout + p.stderr
+    else:
+        assert p.returncode != 0 and "RuntimeError: Unable to convert" in p.stderr, p.stdout + p.stderr
