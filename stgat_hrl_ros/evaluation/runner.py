@@ -97,8 +97,9 @@ def spec_from_record(rec: Dict, seed: int) -> EpisodeSpec:
     from .stress import check_stress
 
     opts = {k: (v["path"] if isinstance(v, dict) else v) for k, v in rec.items() if k in OPTION_POLICIES}
-    if rec["policy"] in OPTION_POLICIES["yield_gate"]:
-        opts.setdefault("yield_gate", False)      # a record written before the yield gate drove without it
+    for option in ("yield_gate", "pass_blocked"):         # a record written before the option drove without it
+        if rec["policy"] in OPTION_POLICIES[option]:
+            opts.setdefault(option, False)
     return EpisodeSpec(rec["scenario"], rec["policy"], int(seed), rec.get("vehicles"), rec.get("sensor", "front"),
                        rec.get("memory_s", TRACK_MEMORY_S), rec.get("time_limit_s"),
                        opts.pop("planner_weights", None), opts.pop("controller_weights", None), rec.get("fov_deg"),

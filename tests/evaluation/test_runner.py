@@ -228,3 +228,16 @@ def test_local_worker_processes_give_the_single_process_record(tmp_path):
     assert p.returncode == 0, p.stderr[-2000:]
     one = evaluate("roundabout", "gat-hrl", 2, 50000, progress=False)
     assert json.loads(out.read_text())["episodes_detail"] == one["episodes_detail"]
+
+
+def test_a_record_from_before_an_option_existed_replays_without_it():
+    """spec_from_record: a record that does not name the pass or the yield gate was written before
+    evaluate recorded them, and drove without them, whatever their defaults are now."""
+    from stgat_hrl_ros.evaluation.runner import spec_from_record
+
+    for policy, options in (("gat-hrl", {"pass_blocked": False, "yield_gate": False}),
+                            ("classical", {"pass_blocked": False}), ("idm", {})):
+        rec = {"scenario": "fiveway", "policy": policy, "sensor": "front"}
+        assert dict(spec_from_record(rec, 100000).options) == options, policy
+    rec = {"scenario": "fiveway", "policy": "classical", "sensor": "front", "pass_blocked": True}
+    assert dict(spec_from_record(rec, 100000).options) == {"pass_blocked": True}     # as recorded
