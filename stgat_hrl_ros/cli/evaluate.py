@@ -45,8 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "the stack's (gat-hrl: stgat, hrl-mlp: cv)")
     p.add_argument("--pass-blocked", choices=("on", "off"), default=None,
                    help=f"{takes('pass_blocked')}: the planner's pass of a vehicle that blocks the route "
-                        "lane (core.planning.blocked; default: on with a rig that sees the lane behind, the "
-                        "surround one; off with the front camera)")
+                        "lane (core.planning.blocked; default on)")
     p.add_argument("--risk-response", choices=("on", "off"), default=None,
                    help=f"{takes('risk_response')}: the risk-constrained response: also check the constant-velocity "
                         "boxes of vehicles that do not move as ST-GAT predicted (core.anomaly) and, with the AEB, "

@@ -54,17 +54,13 @@ OPTION_POLICIES: Dict[str, Tuple[str, ...]] = {
 RISK_PREDICTIONS = PredictionStage.KINDS     # the risk module's predictor option
 
 
-def pass_blocked_on(policy: str, sensor: str = "front", fov_deg: float = FRONT_FOV_DEG,
-                    pass_blocked: Optional[bool] = None) -> Optional[bool]:
+def pass_blocked_on(policy: str, pass_blocked: Optional[bool] = None) -> Optional[bool]:
     """Whether `policy` drives with the blocked-lane pass (core.planning.blocked): None for the
-    policies without one; else `pass_blocked`, by default on where the rig sees the lane behind
-    (SensorRig.sees_behind: surround), off with the paper's front camera, which cannot check the
-    lane it would move into."""
+    policies without one; else `pass_blocked`, by default on with every rig (the front camera sees
+    none of the lane beside behind the ego; docs/FINDINGS.md section 22 measures what that costs)."""
     if policy not in OPTION_POLICIES["pass_blocked"]:
         return None
-    if pass_blocked is not None:
-        return bool(pass_blocked)
-    return SensorRig(sensor, fov_deg=float(fov_deg)).sees_behind
+    return True if pass_blocked is None else bool(pass_blocked)
 
 
 def yield_gate_on(policy: str, yield_gate: Optional[bool] = None) -> Optional[bool]:
@@ -144,7 +140,7 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
     if yield_gate_on(name, opts.get("yield_gate")):
         w["yield_gate_s"] = YIELD_GATE_S
     ctx = opts.get("context", "stgat")
-    pb = bool(pass_blocked_on(name, sensor, f, opts.get("pass_blocked")))
+    pb = bool(pass_blocked_on(name, opts.get("pass_blocked")))
     builders: Dict[str, Callable] = {
         "idm": lambda: _baselines().IDMDriver(sensor=rig, memory_s=m, sensing=sensing),
         "fsm-ttc": lambda: _baselines().FSMTTCDriver(sensor=rig, memory_s=m, sensing=sensing),

@@ -10,7 +10,7 @@ from typing import Callable, Dict, Iterable, List, Optional
 
 import numpy as np
 
-from ..core.perception.sensor import FRONT_FOV_DEG, TRACK_MEMORY_S
+from ..core.perception.sensor import TRACK_MEMORY_S
 from ..scaleout import local_pool, one_thread
 from .records import summarise
 
@@ -219,7 +219,7 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
 
             for key, val in given.items():
                 extra[key] = {"path": str(val), "sha256": sha256_file(val)} if key.endswith("_weights") else val
-        pb = pass_blocked_on(policy, sensor, extra.get("fov_deg", FRONT_FOV_DEG), given.get("pass_blocked"))
+        pb = pass_blocked_on(policy, given.get("pass_blocked"))
         if pb is not None:
             extra["pass_blocked"] = pb       # recorded for every policy that has the pass, default or not
         gate = yield_gate_on(policy, given.get("yield_gate"))

@@ -157,7 +157,7 @@ def test_a_record_names_its_episodes_exactly():
     rec = evaluate("fiveway", "gat-hrl", 1, 50007, progress=False, time_limit_s=9.0, risk_response=True,
                    stress={"speeders": 0.5, "noise": 0.3})
     spec = spec_from_record(rec, 50007)
-    assert dict(spec.options) == {"risk_response": True, "aeb_hold": "queue", "pass_blocked": False,
+    assert dict(spec.options) == {"risk_response": True, "aeb_hold": "queue", "pass_blocked": True,
                                   "yield_gate": YIELD_GATE_DEFAULT}
     assert rec["aeb_hold"] == "queue"                     # the response's hold, recorded as given
     assert dict(spec.stress) == {"speeders": 0.5, "noise": 0.3} and spec.time_limit_s == 9.0

@@ -65,12 +65,6 @@ class SensorRig:
         """[rad] half angle of the wedge (pi for surround)."""
         return np.pi if self.kind == "surround" else np.deg2rad(self.fov_deg) / 2.0
 
-    @property
-    def sees_behind(self) -> bool:
-        """The rig covers the lanes beside and behind the ego (surround, or a wedge of >= 340 deg):
-        what a lane change needs checked (core.planning.blocked)."""
-        return bool(self.half_fov >= np.deg2rad(170.0) - 1e-9)
-
     def visible(self, ego: np.ndarray, objects: np.ndarray) -> np.ndarray:
         """(N,) bool: which rows of `objects` (OBJ_FIELDS) the rig sees from `ego` (EGO_FIELDS)."""
         return self.sample_points(ego, objects)[2].any(axis=1)

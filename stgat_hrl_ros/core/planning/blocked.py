@@ -7,10 +7,10 @@ planner never met one in training (the stress suite's `stalled`, sim/stress.py).
 on top of either planner (rule or SAC) and only moves its lateral end point (and caps its speed)
 while a pass lasts; everything else -- the risk check of the plan, the controller, the AEB --
 works on the plan as always. It reads the map's adjacent lanes and conflict zones, so the mapless
-policy does not get it. Whether the lane beside is free is judged from what the sensor sees, so
-the pass is only as safe as the rig's view of that lane behind the ego: drivers.registry turns it
-on by default only for a rig that sees behind (the surround one; with the paper's front camera,
-moving over into traffic it cannot see collided in 4 of 12 five-way validation episodes).
+policy does not get it. Whether the lane beside is free is judged from what the sensor sees: the
+surround rig sees that lane behind the ego, the paper's front camera does not, and there the pass
+relies on traffic from behind reacting to the ego moving over (docs/FINDINGS.md section 22 measures
+both; drivers.registry turns it on by default with either rig).
 
 Per planning step, from the perceived graph (what the ego's sensor sees, with track memory):
 - blocker: a vehicle in the route lane (|d| < half a lane), 2-30 m ahead (centre to centre),
