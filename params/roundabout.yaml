@@ -54,8 +54,8 @@
     kind: sac                      # rule | sac
     period: 5                      # [frames] replanning period (2 Hz)
     scenario: roundabout
-    pass_blocked: false            # pass a vehicle standing in the route lane (core.planning.blocked); on
-                                   # with the surround rig, which sees the lane beside behind the car
+    pass_blocked: true             # pass a vehicle standing in the route lane (core.planning.blocked);
+                                   # needs /perception/graph (drivers.registry.pass_blocked_on: on)
     sac:
       weights: hrl_planner_stgat_both.pt   # "" = weights/hrl_planner_<context>_<scenario|both>.pt
       context: stgat               # stgat | none (c_t of eq. 7: /prediction/latent)
