@@ -55,7 +55,7 @@
     period: 5                      # [frames] replanning period (2 Hz)
     scenario: fiveway
     pass_blocked: true             # pass a vehicle standing in the route lane (core.planning.blocked);
-                                   # needs /perception/graph (drivers.registry.pass_blocked_on: on)
+                                   # needs /perception/graph (drivers.registry.SWITCH_DEFAULTS: on)
     sac:
       weights: hrl_planner_stgat_both.pt   # "" = weights/hrl_planner_<context>_<scenario|both>.pt
       context: stgat               # stgat | none (c_t of eq. 7: /prediction/latent)

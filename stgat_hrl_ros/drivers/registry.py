@@ -36,6 +36,9 @@ RESPONSE_AEB_HOLD = "queue"
 # after the ego would have cleared the junction
 YIELD_GATE_S = 1.0
 YIELD_GATE_DEFAULT = False   # whether those stacks drive with it when the yield_gate option is not given
+# the on / off options, and what each is when not given: the blocked-lane pass (core.planning.blocked;
+# docs/FINDINGS.md section 22: on with the front camera too) and the yield gate
+SWITCH_DEFAULTS: Dict[str, bool] = {"pass_blocked": True, "yield_gate": YIELD_GATE_DEFAULT}
 
 
 # the options that only some policies take: option -> the policies it applies to
@@ -54,21 +57,19 @@ OPTION_POLICIES: Dict[str, Tuple[str, ...]] = {
 RISK_PREDICTIONS = PredictionStage.KINDS     # the risk module's predictor option
 
 
-def pass_blocked_on(policy: str, pass_blocked: Optional[bool] = None) -> Optional[bool]:
-    """Whether `policy` drives with the blocked-lane pass (core.planning.blocked): None for the
-    policies without one; else `pass_blocked`, by default on with every rig (the front camera sees
-    none of the lane beside behind the ego; docs/FINDINGS.md section 22 measures what that costs)."""
-    if policy not in OPTION_POLICIES["pass_blocked"]:
+def switch_on(option: str, policy: str, given: Optional[bool] = None) -> Optional[bool]:
+    """Whether `policy` drives with the on / off `option` (SWITCH_DEFAULTS): None for the policies
+    without it (OPTION_POLICIES), else `given`, by default SWITCH_DEFAULTS[option]."""
+    if policy not in OPTION_POLICIES[option]:
         return None
-    return True if pass_blocked is None else bool(pass_blocked)
+    return SWITCH_DEFAULTS[option] if given is None else bool(given)
 
 
-def yield_gate_on(policy: str, yield_gate: Optional[bool] = None) -> Optional[bool]:
-    """Whether `policy` drives with the yield gate: None for the policies without one, else
-    `yield_gate`, by default YIELD_GATE_DEFAULT."""
-    if policy not in OPTION_POLICIES["yield_gate"]:
-        return None
-    return YIELD_GATE_DEFAULT if yield_gate is None else bool(yield_gate)
+def switches(policy: str, options: Optional[Dict] = None) -> Dict[str, bool]:
+    """{option: on} of every on / off option `policy` has, given in `options` or by default: what a
+    record of its run says (evaluation.runner.spec_from_record reads an absent one as off)."""
+    on = {k: switch_on(k, policy, (options or {}).get(k)) for k in SWITCH_DEFAULTS}
+    return {k: v for k, v in on.items() if v is not None}
 
 
 def check_options(name: str, **options) -> Dict[str, object]:
@@ -116,7 +117,7 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
     was trained on: drivers.learned.matching_stgat_weights);
     flat_weights: another flat-sac policy file;
     pass_blocked: the planner's pass of a vehicle that blocks the route lane (core.planning.blocked)
-    for classical, gat-hrl and hrl-mlp, default: pass_blocked_on (gat-hrl-noaeb is the learned
+    for classical, gat-hrl and hrl-mlp, default: switch_on (gat-hrl-noaeb is the learned
     stack alone and gat-hrl-mapless reads no map, so neither has it);
     risk_response: the hierarchical stacks' risk-constrained response: vehicles that do not move as
     predicted are checked at constant velocity too (core.anomaly), and the learned stacks with the
@@ -124,7 +125,7 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
     aeb_hold: the AEB hold of the learned stacks with the AEB (AEB_HOLDS; default off, or the
     response's);
     yield_gate: gap acceptance at yield lines for gat-hrl and hrl-mlp (core.control.shield.YieldGate,
-    YIELD_GATE_S; default: yield_gate_on)."""
+    YIELD_GATE_S; default: switch_on)."""
     if name not in POLICIES:
         raise ValueError(f"unknown policy {name!r}; known: {', '.join(POLICIES)}")
     opts = check_options(name, planner_weights=planner_weights, controller_weights=controller_weights,
@@ -137,10 +138,10 @@ def make_driver(name: str, scenario: str = "roundabout", sensor: str = "front", 
     w["anomaly"] = AnomalyParams() if opts.get("risk_response") else None
     if opts.get("aeb_hold", "off") != "off":       # only the policies with the AEB get here (OPTION_POLICIES)
         w.update(aeb_hold_s=AEB_HOLD_S, aeb_hold_queue=opts["aeb_hold"] == "queue")
-    if yield_gate_on(name, opts.get("yield_gate")):
+    if switch_on("yield_gate", name, opts.get("yield_gate")):
         w["yield_gate_s"] = YIELD_GATE_S
     ctx = opts.get("context", "stgat")
-    pb = bool(pass_blocked_on(name, opts.get("pass_blocked")))
+    pb = bool(switch_on("pass_blocked", name, opts.get("pass_blocked")))
     builders: Dict[str, Callable] = {
         "idm": lambda: _baselines().IDMDriver(sensor=rig, memory_s=m, sensing=sensing),
         "fsm-ttc": lambda: _baselines().FSMTTCDriver(sensor=rig, memory_s=m, sensing=sensing),

@@ -92,12 +92,12 @@ def build_env(spec: EpisodeSpec):
 def spec_from_record(rec: Dict, seed: int) -> EpisodeSpec:
     """The EpisodeSpec with which `evaluate` ran episode `seed` of its record `rec`: the same
     policy options, weight files, stresses, sensor and limits (a replay drives the same episode)."""
-    from ..drivers.registry import OPTION_POLICIES
+    from ..drivers.registry import OPTION_POLICIES, SWITCH_DEFAULTS
 
     from .stress import check_stress
 
     opts = {k: (v["path"] if isinstance(v, dict) else v) for k, v in rec.items() if k in OPTION_POLICIES}
-    for option in ("yield_gate", "pass_blocked"):         # a record written before the option drove without it
+    for option in SWITCH_DEFAULTS:                  # a record written before the option drove without it
         if rec["policy"] in OPTION_POLICIES[option]:
             opts.setdefault(option, False)
     return EpisodeSpec(rec["scenario"], rec["policy"], int(seed), rec.get("vehicles"), rec.get("sensor", "front"),
@@ -199,7 +199,7 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
     when given, with the stalled-car results counted (`stalled_counts`) when it has `stalled`."""
     from tqdm import tqdm
 
-    from ..drivers.registry import check_options, pass_blocked_on, yield_gate_on
+    from ..drivers.registry import check_options, switches
     from .stress import check_stress, stress_record
 
     try:    # what the run is given, checked before its first episode
@@ -219,12 +219,7 @@ def evaluate(scenario: str, policy: str, episodes: int, seed_start: int, workers
 
             for key, val in given.items():
                 extra[key] = {"path": str(val), "sha256": sha256_file(val)} if key.endswith("_weights") else val
-        pb = pass_blocked_on(policy, given.get("pass_blocked"))
-        if pb is not None:
-            extra["pass_blocked"] = pb       # recorded for every policy that has the pass, default or not
-        gate = yield_gate_on(policy, given.get("yield_gate"))
-        if gate is not None:
-            extra["yield_gate"] = gate       # the same for the yield gate (spec_from_record: absent = off)
+        extra.update(switches(policy, given))     # recorded for every policy that has them, default or not
         files = driver_files(policy, scenario, sensor, memory_s, given)    # builds one driver: options checked
         if files:
             extra["weights"] = files

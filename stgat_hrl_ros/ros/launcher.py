@@ -50,7 +50,7 @@ from ..config import (
     params_file,
     private_domain_id,
 )
-from ..drivers.registry import AEB_HOLDS, check_options, yield_gate_on
+from ..drivers.registry import AEB_HOLDS, check_options, switches
 from .node import FAULT_RESTART_EXIT, STANDBY_ENV, STANDBY_GO
 from .policy_params import policy_params
 from .transport import EXECUTORS
@@ -555,9 +555,7 @@ def run_graph(scenario: str, policy: str, episodes: int, seed_start: int, json_p
         rec = json.load(fh)
     rec.setdefault("graph", {})["restarts"] = dict(lau.restarts)
     rec.update(check_options(policy, **(options or {})))   # recorded as the in-process evaluation records them
-    gate = yield_gate_on(policy, (options or {}).get("yield_gate"))
-    if gate is not None:
-        rec["yield_gate"] = gate
+    rec.update(switches(policy, options))
     return rec
 
 

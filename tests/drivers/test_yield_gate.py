@@ -3,7 +3,7 @@ yield_gate option): only the map-aware learned stacks with the AEB have it, its 
 the crossing check exactly when its controller gates, and records say whether a run had it."""
 import pytest
 
-from stgat_hrl_ros.drivers.registry import YIELD_GATE_DEFAULT, YIELD_GATE_S, make_driver, yield_gate_on
+from stgat_hrl_ros.drivers.registry import YIELD_GATE_DEFAULT, YIELD_GATE_S, make_driver, switch_on
 
 
 @pytest.mark.parametrize("policy", ["gat-hrl", "hrl-mlp"])
@@ -16,7 +16,7 @@ def test_the_gate_follows_the_option_and_the_risk_stage_checks_crossings_for_it(
 
 def test_the_stacks_that_read_no_map_or_have_no_aeb_refuse_the_gate():
     for policy in ("gat-hrl-noaeb", "gat-hrl-mapless", "classical", "flat-sac", "idm"):
-        assert yield_gate_on(policy) is None and yield_gate_on(policy, True) is None
+        assert switch_on("yield_gate", policy) is None and switch_on("yield_gate", policy, True) is None
         with pytest.raises(ValueError, match="yield_gate"):
             make_driver(policy, yield_gate=True)
         drv = make_driver(policy, scenario="fiveway")

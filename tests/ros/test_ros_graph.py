@@ -192,4 +192,5 @@ def test_sensing_and_traffic_stresses_run_in_the_graph_as_in_process(tmp_path):
                     log_dir=str(tmp_path / "logs"), overrides={"sim_bridge_node": {"time_limit_s": limit}},
                     stress=stress)
     assert rec["stress"] == stress and rec["stalled_counts"]["placed"] == 1
+    assert rec["pass_blocked"] is True          # the record names the pass it drove with, as evaluate's
     assert rec["graph"]["command_sha256"][str(seed)] == ref
